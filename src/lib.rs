@@ -1,0 +1,6 @@
+//! tetcast: distributed GPU-compute direct volume rendering of unstructured tetrahedral
+//! meshes. The modules follow the pipeline of Ma (1996): mesh I/O and cell split →
+//! topology (view-independent preprocessing) → ...
+
+pub mod mesh;
+pub mod topology;
