@@ -3,4 +3,7 @@
 //! topology (view-independent preprocessing) → ...
 
 pub mod mesh;
+pub mod info;
 pub mod topology;
+#[cfg(feature = "mpi")]
+pub mod dist;

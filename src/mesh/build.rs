@@ -14,9 +14,9 @@ use std::path::Path;
 
 /// VTK's ghost flags (vtkDataSetAttributes): a duplicate cell belongs to another piece, a
 /// hidden one is blanked. Both are dropped before pieces are merged.
-const GHOST_ARRAY: &str = "vtkGhostType";
-const GHOST_DUPLICATE_CELL: u8 = 1;
-const GHOST_HIDDEN_CELL: u8 = 32;
+pub(crate) const GHOST_ARRAY: &str = "vtkGhostType";
+pub(crate) const GHOST_DUPLICATE_CELL: u8 = 1;
+pub(crate) const GHOST_HIDDEN_CELL: u8 = 32;
 
 /// A tet is flagged zero-volume when |6V| ≤ this × (longest edge)³.
 const ZERO_VOLUME_RELATIVE: f64 = 1e-12;
@@ -28,6 +28,7 @@ pub fn build_tet_mesh(file: &Path, mut raw: RawMesh) -> Result<TetMesh, LoadErro
     let n_cells = raw.cells.len();
     let mut report = MeshReport {
         notes: std::mem::take(&mut raw.notes),
+        welded_points: raw.welded_points,
         ..MeshReport::default()
     };
 
@@ -170,7 +171,7 @@ pub fn build_tet_mesh(file: &Path, mut raw: RawMesh) -> Result<TetMesh, LoadErro
     }
     let point_names: Vec<String> = fields.iter().map(|f| f.name.clone()).collect();
     for a in &raw.cell_arrays {
-        let name = if point_names.iter().any(|n| *n == a.name) {
+        let name = if point_names.contains(&a.name) {
             format!("{}_cell", a.name)
         } else {
             a.name.clone()

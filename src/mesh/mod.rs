@@ -15,6 +15,7 @@ pub mod error;
 pub mod generate;
 pub mod raw;
 pub mod readers;
+pub mod vtu_writer;
 
 pub use build::build_tet_mesh;
 pub use error::LoadError;
