@@ -70,6 +70,8 @@ pub struct RawMesh {
     pub cell_arrays: Vec<RawArray>,
     /// Facts about the file worth showing in `info` (format variant, encoding, ...).
     pub notes: Vec<String>,
+    /// Points welded where `.pvtu` pieces meet (copied into the report).
+    pub welded_points: usize,
 }
 
 /// VTK cell type codes (vtkCellType.h) and what tetcast does with each.
