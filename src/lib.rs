@@ -2,8 +2,8 @@
 //! meshes. The modules follow the pipeline of Ma (1996): mesh I/O and cell split →
 //! topology (view-independent preprocessing) → ...
 
-pub mod mesh;
-pub mod info;
-pub mod topology;
 #[cfg(feature = "mpi")]
 pub mod dist;
+pub mod info;
+pub mod mesh;
+pub mod topology;

@@ -1,7 +1,7 @@
 //! Distribution of a mesh to MPI ranks (the paper's step 2), behind the `mpi` feature.
 //! For now the whole mesh goes to every rank; partitioning comes in a later issue.
 
-use crate::mesh::{Field, FieldKind, FieldSource, MeshReport, TetMesh};
+use crate::mesh::{Field, FieldKind, FieldSource, TetMesh};
 use glam::DVec3;
 use mpi::topology::{Process, SimpleCommunicator};
 use mpi::traits::*;
@@ -42,7 +42,7 @@ pub fn broadcast_mesh(world: &SimpleCommunicator, root: i32, mesh: Option<TetMes
         let name = broadcast_string(&root_process, field.map(|f| f.name.as_str()));
         let array = broadcast_string(&root_process, field.map(|f| f.array.as_str()));
         // source, kind tag, kind value
-        let mut tags: [u64; 3] = field.map_or([0; 3], |f| encode_field_tags(f));
+        let mut tags: [u64; 3] = field.map_or([0; 3], encode_field_tags);
         root_process.broadcast_into(&mut tags[..]);
         let mut values = field.map_or_else(|| vec![0.0; n_points], |f| f.values.clone());
         root_process.broadcast_into(&mut values[..]);
@@ -65,7 +65,7 @@ pub fn broadcast_mesh(world: &SimpleCommunicator, root: i32, mesh: Option<TetMes
             .map(|c| [c[0], c[1], c[2], c[3]])
             .collect(),
         fields,
-        report: mesh.map(|m| m.report).unwrap_or_else(MeshReport::default),
+        report: mesh.map(|m| m.report).unwrap_or_default(),
     }
 }
 

@@ -29,6 +29,7 @@ pub fn build_tet_mesh(file: &Path, mut raw: RawMesh) -> Result<TetMesh, LoadErro
     let mut report = MeshReport {
         notes: std::mem::take(&mut raw.notes),
         welded_points: raw.welded_points,
+        ghost_cells_dropped: raw.ghost_cells_dropped,
         ..MeshReport::default()
     };
 

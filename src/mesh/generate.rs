@@ -293,6 +293,7 @@ pub fn generate_raw(params: &GridParams) -> Result<RawMesh, GenerateError> {
         point_arrays,
         cell_arrays: Vec::new(),
         welded_points: 0,
+        ghost_cells_dropped: 0,
         notes: vec![format!(
             "generated {} mesh, {}×{}×{} cells",
             params.kind.name(),

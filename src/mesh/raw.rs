@@ -72,6 +72,8 @@ pub struct RawMesh {
     pub notes: Vec<String>,
     /// Points welded where `.pvtu` pieces meet (copied into the report).
     pub welded_points: usize,
+    /// Ghost cells a reader already dropped (`.pvtu` drops them per piece before merging).
+    pub ghost_cells_dropped: usize,
 }
 
 /// VTK cell type codes (vtkCellType.h) and what tetcast does with each.

@@ -169,6 +169,7 @@ pub fn tet_mesh_to_raw(mesh: &TetMesh) -> RawMesh {
             .collect(),
         cell_arrays: Vec::new(),
         welded_points: 0,
+        ghost_cells_dropped: 0,
         notes: Vec::new(),
     }
 }

@@ -5,6 +5,7 @@ pub mod gmsh;
 pub mod off;
 pub mod pvtu;
 pub mod vtk_legacy;
+pub mod vtk_model;
 pub mod vtu;
 pub mod vtu_appended;
 
@@ -13,7 +14,8 @@ use super::{build_tet_mesh, RawMesh, TetMesh};
 use std::path::Path;
 
 /// The formats tetcast reads, by extension.
-pub const SUPPORTED: &str = ".vtk (legacy, ASCII or binary), .vtu, .pvtu, .msh (Gmsh 4.1), .off";
+pub const SUPPORTED: &str =
+    ".vtk (legacy 2.x–5.x, ASCII or binary), .vtu, .pvtu, .msh (Gmsh 4.1), .off (tetra benchmark format)";
 
 /// Reads `path` and builds its tet mesh.
 pub fn load_mesh(path: &Path) -> Result<TetMesh, LoadError> {

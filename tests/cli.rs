@@ -1,0 +1,200 @@
+//! The `tetcast` binary end to end: `generate` then `info --json`, errors on bad input,
+//! and — when the shared data folder is present — `info` on every shared mesh and twin
+//! against the counts its generator recorded.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tetcast(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_tetcast"))
+        .args(args)
+        .output()
+        .expect("tetcast runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli");
+    std::fs::create_dir_all(&dir).expect("scratch folder");
+    dir.join(name)
+}
+
+fn info_json(path: &Path) -> Value {
+    let (ok, out, err) = tetcast(&["info", "--json", path.to_str().expect("utf-8 path")]);
+    assert!(ok, "info {} failed: {err}", path.display());
+    serde_json::from_str(&out).expect("info --json prints JSON")
+}
+
+#[test]
+fn generated_meshes_report_their_counts_and_boundary_shape() {
+    // (kind, cells, expected tets, boundary Euler characteristic)
+    let cases = [
+        ("kuhn", "4,3,2", 6 * 24, 2),
+        ("cavity", "3", 6 * 26, 4),
+        ("tunnel", "3", 6 * 24, 0),
+        ("hexgrid", "3,2,2", 6 * 12, 2),
+    ];
+    for (kind, cells, tets, euler) in cases {
+        let path = scratch(&format!("{kind}.vtu"));
+        let (ok, _, err) = tetcast(&[
+            "generate",
+            kind,
+            "--cells",
+            cells,
+            "-o",
+            path.to_str().unwrap(),
+        ]);
+        assert!(ok, "generate {kind}: {err}");
+        let info = info_json(&path);
+        assert_eq!(info["tets"], tets, "{kind}");
+        assert_eq!(
+            info["topology"]["boundary_euler_characteristic"], euler,
+            "{kind}"
+        );
+        assert_eq!(info["topology"]["non_manifold_faces"], 0, "{kind}");
+        assert_eq!(info["report"]["inverted_reoriented"], 0, "{kind}");
+        assert_eq!(info["default_field"], "radial", "{kind}");
+        let volume = info["total_volume"].as_f64().unwrap();
+        let removed = match kind {
+            "cavity" => 1.0 / 27.0,
+            "tunnel" => 1.0 / 9.0,
+            _ => 0.0,
+        };
+        assert!(
+            (volume - (1.0 - removed)).abs() < 1e-12,
+            "{kind}: volume {volume}"
+        );
+    }
+    let hex = info_json(&scratch("hexgrid.vtu"));
+    assert_eq!(hex["cell_types"]["hexahedron"]["cells"], 12);
+    assert_eq!(hex["cell_types"]["hexahedron"]["action"], "split");
+}
+
+#[test]
+fn text_report_names_fields_and_checks() {
+    let path = scratch("kuhn-text.vtu");
+    let (ok, _, err) = tetcast(&[
+        "generate",
+        "kuhn",
+        "--cells",
+        "2",
+        "-o",
+        path.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (ok, out, err) = tetcast(&["info", path.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    for needle in [
+        "tets        48",
+        "radial",
+        "linear",
+        "(default)",
+        "GPU memory",
+        "non-manifold faces",
+    ] {
+        assert!(out.contains(needle), "missing {needle:?} in:\n{out}");
+    }
+}
+
+#[test]
+fn bad_input_fails_with_the_file_name_and_no_panic() {
+    let missing = scratch("does-not-exist.vtu");
+    let (ok, _, err) = tetcast(&["info", missing.to_str().unwrap()]);
+    assert!(!ok);
+    assert!(err.contains("does-not-exist.vtu"), "{err}");
+    let unknown = scratch("mesh.stl");
+    std::fs::write(&unknown, "solid x\nendsolid x\n").unwrap();
+    let (ok, _, err) = tetcast(&["info", unknown.to_str().unwrap()]);
+    assert!(!ok);
+    assert!(
+        err.contains("mesh.stl") && err.contains("unknown mesh format"),
+        "{err}"
+    );
+    let garbage = scratch("garbage.vtk");
+    std::fs::write(&garbage, "this is not a VTK file\n").unwrap();
+    let (ok, _, err) = tetcast(&["info", garbage.to_str().unwrap()]);
+    assert!(!ok);
+    assert!(
+        err.contains("garbage.vtk") && !err.contains("panicked"),
+        "{err}"
+    );
+}
+
+/// Every shared mesh and every twin must report the counts, bounds and scalar range its
+/// generator recorded in NAME.json. Runs only where the shared data folder exists.
+#[test]
+fn shared_meshes_and_twins_match_their_recorded_facts() {
+    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    if !shared.is_dir() {
+        eprintln!(
+            "note: {} absent, shared-mesh checks not run",
+            shared.display()
+        );
+        return;
+    }
+    for (name, twins, euler) in [
+        (
+            "cube",
+            &["cube.vtu", "cube.bin.vtk", "cube.msh", "cube.off"][..],
+            2,
+        ),
+        (
+            "forebody",
+            &["forebody.vtu", "forebody.bin.vtk", "forebody.msh"][..],
+            4,
+        ),
+    ] {
+        let facts: Value = serde_json::from_str(
+            &std::fs::read_to_string(shared.join(format!("{name}.json"))).unwrap(),
+        )
+        .unwrap();
+        for twin in twins {
+            let info = info_json(&shared.join(twin));
+            assert_eq!(info["tets"], facts["tets"], "{twin}");
+            assert_eq!(info["points"], facts["points"], "{twin}");
+            assert_eq!(
+                info["report"]["inverted_reoriented"], facts["tets_flipped_to_positive"],
+                "{twin}"
+            );
+            assert_eq!(
+                info["topology"]["boundary_euler_characteristic"], euler,
+                "{twin}"
+            );
+            assert_eq!(info["topology"]["non_manifold_faces"], 0, "{twin}");
+            let b = facts["bounds"].as_array().unwrap();
+            for axis in 0..3 {
+                let lo = info["bounds"][0][axis].as_f64().unwrap();
+                let hi = info["bounds"][1][axis].as_f64().unwrap();
+                assert!(
+                    (lo - b[2 * axis].as_f64().unwrap()).abs() < 1e-6,
+                    "{twin} axis {axis}"
+                );
+                assert!(
+                    (hi - b[2 * axis + 1].as_f64().unwrap()).abs() < 1e-6,
+                    "{twin} axis {axis}"
+                );
+            }
+            let field = &info["fields"][0];
+            let range = facts["scalar_range"].as_array().unwrap();
+            assert!(
+                (field["min"].as_f64().unwrap() - range[0].as_f64().unwrap()).abs() < 1e-6,
+                "{twin}"
+            );
+            assert!(
+                (field["max"].as_f64().unwrap() - range[1].as_f64().unwrap()).abs() < 1e-6,
+                "{twin}"
+            );
+            let volume = info["total_volume"].as_f64().unwrap();
+            let expected = facts["total_volume"].as_f64().unwrap();
+            assert!(
+                (volume - expected).abs() < 1e-5 * expected,
+                "{twin}: volume {volume} vs {expected}"
+            );
+        }
+    }
+}
