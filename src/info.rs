@@ -34,6 +34,14 @@ pub struct TopologyInfo {
     pub non_manifold_faces: usize,
     /// V − E + F of the boundary surface: 2 per sphere-like component, 0 per torus.
     pub boundary_euler_characteristic: i64,
+    /// Connected pieces of the boundary surface (an enclosed cavity adds one).
+    pub boundary_components: usize,
+    /// Total genus of the boundary when it is a closed 2-manifold (a tunnel adds one).
+    pub boundary_genus: Option<i64>,
+    /// Boundary edges with more than two exterior faces (blocks touching along an edge).
+    pub boundary_non_manifold_edges: usize,
+    /// Interior faces whose two tets lie on the same side (folded or overlapping tets).
+    pub folded_face_pairs: usize,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -109,6 +117,10 @@ impl MeshInfo {
                 exterior_faces: topology.exterior_faces.len(),
                 non_manifold_faces: topology.non_manifold_faces.len(),
                 boundary_euler_characteristic: topology.boundary_euler_characteristic(),
+                boundary_components: topology.boundary.components,
+                boundary_genus: topology.boundary.genus(),
+                boundary_non_manifold_edges: topology.boundary.non_manifold_edges,
+                folded_face_pairs: topology.same_side_pairs,
             },
             gpu_memory_estimate: GpuMemoryEstimate {
                 bytes_per_point: GPU_BYTES_PER_POINT,
@@ -141,8 +153,9 @@ impl MeshInfo {
         );
         let _ = writeln!(
             s,
-            "volume      {:.6e} (smallest tet {:.3e})",
-            self.total_volume, self.min_tet_volume
+            "volume      {} (smallest tet {})",
+            number(self.total_volume),
+            number(self.min_tet_volume)
         );
         let _ = writeln!(s, "cell types");
         for (name, c) in &self.cell_types {
@@ -176,16 +189,28 @@ impl MeshInfo {
             };
             let _ = writeln!(
                 s,
-                "  {:<24} [{:.6e}, {:.6e}]  {origin}{default}",
-                f.name, f.min, f.max
+                "  {:<24} [{}, {}]  {origin}{default}",
+                f.name,
+                number(f.min),
+                number(f.max)
             );
         }
         let t = &self.topology;
         let _ = writeln!(s, "topology");
         let _ = writeln!(
             s,
-            "  faces {} (interior {}, exterior {}), boundary Euler characteristic {}",
-            t.faces, t.interior_faces, t.exterior_faces, t.boundary_euler_characteristic
+            "  faces {} (interior {}, exterior {})",
+            t.faces, t.interior_faces, t.exterior_faces
+        );
+        let genus = t
+            .boundary_genus
+            .map_or("not a closed manifold".to_string(), |g| {
+                format!("genus {g}")
+            });
+        let _ = writeln!(
+            s,
+            "  boundary: {} component(s), Euler characteristic {}, {genus}",
+            t.boundary_components, t.boundary_euler_characteristic
         );
         let _ = writeln!(s, "checks");
         let _ = writeln!(s, "  inverted tets re-oriented   {}", r.inverted_reoriented);
@@ -196,6 +221,12 @@ impl MeshInfo {
             examples(&r.zero_volume_examples)
         );
         let _ = writeln!(s, "  non-manifold faces          {}", t.non_manifold_faces);
+        let _ = writeln!(
+            s,
+            "  non-manifold boundary edges {}",
+            t.boundary_non_manifold_edges
+        );
+        let _ = writeln!(s, "  folded interior faces       {}", t.folded_face_pairs);
         let _ = writeln!(s, "  duplicate points            {}", r.duplicate_points);
         let _ = writeln!(s, "  unused points               {}", r.unused_points);
         let _ = writeln!(
@@ -223,6 +254,16 @@ impl MeshInfo {
             self.seconds.read_and_build, self.seconds.topology
         );
         s
+    }
+}
+
+/// Six significant digits, in scientific notation only where plain would mislead.
+fn number(x: f64) -> String {
+    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+        let digits = (5 - x.abs().log10().floor() as i32).max(0) as usize;
+        format!("{x:.digits$}")
+    } else {
+        format!("{x:.5e}")
     }
 }
 

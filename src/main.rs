@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use tetcast::info::{MeshInfo, Seconds};
 use tetcast::mesh::generate::{generate_raw, GridParams, MeshKind};
 use tetcast::mesh::vtu_writer::write_vtu;
-use tetcast::mesh::{self, TetMesh};
+use tetcast::mesh::{self, LoadStage, TetMesh};
 use tetcast::topology::Topology;
 
 #[derive(Parser)]
@@ -64,16 +64,26 @@ fn main() -> Result<()> {
     }
 }
 
-/// Loads a mesh with a spinner on the terminal (hidden when stderr is not one).
+/// Loads a mesh with a progress bar on the terminal (hidden when stderr is not one).
 fn load_with_progress(path: &Path) -> Result<(TetMesh, f64)> {
-    let spinner = ProgressBar::new_spinner().with_style(
-        ProgressStyle::with_template("{spinner} {msg} {elapsed}").expect("valid template"),
+    let bar = ProgressBar::new(0).with_style(
+        ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {bytes}/{total_bytes} {elapsed}")
+            .expect("valid template")
+            .progress_chars("=> "),
     );
-    spinner.set_message(format!("loading {}", path.display()));
-    spinner.enable_steady_tick(Duration::from_millis(100));
+    bar.enable_steady_tick(Duration::from_millis(100));
+    let name = path.display().to_string();
     let start = Instant::now();
-    let loaded = mesh::load_mesh(path);
-    spinner.finish_and_clear();
+    let loaded = mesh::load_mesh_reporting(path, &mut |stage| match stage {
+        LoadStage::Reading { done, total } => {
+            bar.set_length(total);
+            bar.set_position(done);
+            bar.set_message(format!("reading {name}"));
+        }
+        LoadStage::Parsing => bar.set_message(format!("parsing {name}")),
+        LoadStage::Building => bar.set_message(format!("splitting and checking {name}")),
+    });
+    bar.finish_and_clear();
     Ok((loaded?, start.elapsed().as_secs_f64()))
 }
 

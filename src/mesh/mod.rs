@@ -20,7 +20,7 @@ pub mod vtu_writer;
 pub use build::build_tet_mesh;
 pub use error::LoadError;
 pub use raw::{RawArray, RawCells, RawMesh};
-pub use readers::load_mesh;
+pub use readers::{load_mesh, load_mesh_reporting, LoadStage};
 
 use glam::DVec3;
 use std::collections::BTreeMap;
