@@ -259,7 +259,9 @@ impl MeshInfo {
 
 /// Six significant digits, in scientific notation only where plain would mislead.
 fn number(x: f64) -> String {
-    if x == 0.0 || (1e-3..1e6).contains(&x.abs()) {
+    if x == 0.0 {
+        "0".to_string()
+    } else if (1e-3..1e6).contains(&x.abs()) {
         let digits = (5 - x.abs().log10().floor() as i32).max(0) as usize;
         format!("{x:.digits$}")
     } else {
