@@ -1,9 +1,14 @@
 //! tetcast: distributed GPU-compute direct volume rendering of unstructured tetrahedral
-//! meshes. The modules follow the pipeline of Ma (1996): mesh I/O and cell split →
-//! topology (view-independent preprocessing) → ...
+//! meshes. The modules follow the pipeline of Ma (1996): mesh I/O and cell split (`mesh`)
+//! → view-independent preprocessing (`topology`) → camera and transfer function
+//! (`camera`, `transfer`) → the optical model (`optics`) → the exact f64 reference
+//! renderer (`reference`) → images (`film`) → distribution over MPI ranks (`dist`).
 
+pub mod camera;
 #[cfg(feature = "mpi")]
 pub mod dist;
+pub mod film;
 pub mod info;
 pub mod mesh;
 pub mod topology;
+pub mod transfer;
