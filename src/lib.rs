@@ -10,5 +10,8 @@ pub mod dist;
 pub mod film;
 pub mod info;
 pub mod mesh;
+pub mod optics;
+pub mod reference;
+pub mod stats;
 pub mod topology;
 pub mod transfer;
