@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
-# The built-in demo, from a fresh Debian 12 machine: set-up, build, then load the demo
-# meshes shipped in data/ and report what they hold. (Rendering arrives with the
-# renderer issues; until then the demo is the loader's and topology's report.)
+# The built-in demo, from a fresh Debian 12 machine: set-up, build, then render the demo
+# meshes shipped in data/ with their cameras and transfer functions to PNG (and report
+# what the forebody mesh holds).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/setup.sh
 cargo build --profile ci --bin tetcast
 tetcast=target/ci/tetcast
+mkdir -p demo-output
 "$tetcast" info data/forebody.vtu
-"$tetcast" generate cavity --cells 12 -o target/demo-cavity.vtu
-"$tetcast" info target/demo-cavity.vtu
+"$tetcast" render data/forebody.vtu --tf data/tf_fb.json --camera data/cam_fb.json \
+  --size 512x512 -o demo-output/forebody.png --stats demo-output/forebody-stats.json
+"$tetcast" render data/cube.vtu --tf data/tf_cube.json --camera data/cam_cube.json \
+  --size 512x512 -o demo-output/cube.png
+echo "demo images in demo-output/"

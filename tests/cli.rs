@@ -198,3 +198,170 @@ fn shared_meshes_and_twins_match_their_recorded_facts() {
         }
     }
 }
+
+#[test]
+fn render_writes_png_exr_and_stats_that_reproduce_the_frame() {
+    let mesh = scratch("render-kuhn.vtu");
+    let (ok, _, err) = tetcast(&[
+        "generate",
+        "kuhn",
+        "--cells",
+        "4",
+        "-o",
+        mesh.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let png = scratch("render.png");
+    let exr = scratch("render.exr");
+    let stats = scratch("render-stats.json");
+    let common = [
+        "render",
+        mesh.to_str().unwrap(),
+        "--preset",
+        "viridis",
+        "--orbit",
+        "40,25",
+        "--size",
+        "48x32",
+        "--backend",
+        "cpu",
+    ];
+    let (ok, out, err) = tetcast(&[&common[..], &["-o", png.to_str().unwrap()]].concat());
+    assert!(ok, "{err}");
+    assert!(out.contains("frame"), "render prints its time: {out}");
+    let (image, meta) = tetcast::film::read_png(&png).expect("PNG written");
+    assert_eq!((image.width, image.height), (48, 32));
+    for key in [
+        "tetcast.version",
+        "tetcast.camera",
+        "tetcast.tf",
+        "tetcast.integrator",
+    ] {
+        assert!(meta.iter().any(|(k, _)| k == key), "PNG lacks {key}");
+    }
+    assert!(
+        image.rgba.iter().any(|p| p[0] + p[1] + p[2] > 0.0),
+        "something is visible"
+    );
+
+    let args = [
+        &common[..],
+        &[
+            "-o",
+            exr.to_str().unwrap(),
+            "--repeat",
+            "2",
+            "--stats",
+            stats.to_str().unwrap(),
+        ],
+    ]
+    .concat();
+    let (ok, _, err) = tetcast(&args);
+    assert!(ok, "{err}");
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(s["backend"], "cpu");
+    assert_eq!(s["pixels"], 48 * 32);
+    assert_eq!(s["repeat"], 2);
+    assert_eq!(s["step_cap_hits"], 0);
+    assert!(s["adapter"].is_null() && s["seconds"]["upload"].is_null());
+    assert!(s["seconds"]["frame"].as_f64().unwrap() > 0.0);
+    assert!(s["rays"].as_u64().unwrap() > 0 && s["entries"].as_u64() >= s["rays"].as_u64());
+
+    // The same frame again, from the EXR's own metadata camera: identical pixels.
+    let (_, meta) = tetcast::film::read_exr(&exr).unwrap();
+    let camera_json = &meta.iter().find(|(k, _)| k == "tetcast.camera").unwrap().1;
+    let camera = scratch("render-camera.json");
+    std::fs::write(&camera, camera_json).unwrap();
+    let again = scratch("render-again.exr");
+    let (ok, _, err) = tetcast(&[
+        "render",
+        mesh.to_str().unwrap(),
+        "--preset",
+        "viridis",
+        "--camera",
+        camera.to_str().unwrap(),
+        "--size",
+        "48x32",
+        "-o",
+        again.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let (ok, out, err) = tetcast(&[
+        "compare",
+        "--json",
+        exr.to_str().unwrap(),
+        again.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let diff: Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(diff["max_abs"], 0.0, "{out}");
+}
+
+#[test]
+fn render_refuses_bad_arguments_with_clear_errors() {
+    let mesh = scratch("render-bad.vtu");
+    let (ok, _, err) = tetcast(&[
+        "generate",
+        "kuhn",
+        "--cells",
+        "2",
+        "-o",
+        mesh.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let m = mesh.to_str().unwrap();
+    let (ok, _, err) = tetcast(&[
+        "render",
+        m,
+        "--field",
+        "nope",
+        "-o",
+        scratch("x.png").to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("no field \"nope\"") && err.contains("radial"),
+        "{err}"
+    );
+    let camera = scratch("bad-camera.json");
+    std::fs::write(
+        &camera,
+        r#"{"position": [0, 0, 5], "focal_point": [0, 0, 0]}"#,
+    )
+    .unwrap();
+    let (ok, _, err) = tetcast(&["render", m, "--camera", camera.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("bad-camera.json") && err.contains("up"),
+        "{err}"
+    );
+    let tf = scratch("bad-tf.json");
+    std::fs::write(
+        &tf,
+        r#"{"color": [[0, 1, 1, 1]], "opacity": [[0.5, 1], [0.2, 1]]}"#,
+    )
+    .unwrap();
+    let (ok, _, err) = tetcast(&["render", m, "--tf", tf.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("bad-tf.json") && err.contains("opacity"),
+        "{err}"
+    );
+    let (ok, _, err) = tetcast(&["render", m, "-o", scratch("x.bmp").to_str().unwrap()]);
+    assert!(!ok && err.contains("unknown image format"), "{err}");
+    let (ok, _, err) = tetcast(&["render", m, "--size", "0x10"]);
+    assert!(!ok && err.contains("size"), "{err}");
+    let (ok, _, err) = tetcast(&["render", m, "--preset", "no-such-preset"]);
+    assert!(
+        !ok && err.contains("cool-warm"),
+        "unknown preset lists the known ones: {err}"
+    );
+}
+
+#[test]
+fn presets_lists_the_default() {
+    let (ok, out, err) = tetcast(&["presets"]);
+    assert!(ok, "{err}");
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("cool-warm") && l.contains("(default)")),
+        "{out}"
+    );
+}

@@ -898,33 +898,6 @@ fn shared_meshes() -> Vec<(&'static str, TetMesh, Camera, TransferFunction)> {
     .collect()
 }
 
-/// Render times of the shared meshes at 256²: `cargo test --profile ci --test reference
-/// -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn shared_meshes_render_times() {
-    for (name, mesh, camera, tf) in shared_meshes() {
-        let topology = Topology::build(&mesh);
-        let field = mesh.default_field().unwrap().values.clone();
-        let opts = RenderOptions::new(256, 256);
-        let (image, stats) = render(&mesh, &topology, &field, &tf, &camera, &opts);
-        let scene = Scene::new(&mesh, &topology, &field, &tf);
-        let (_, again) = scene.render(&camera, &opts, &|| {});
-        let mean_alpha: f64 =
-            image.rgba.iter().map(|p| p[3] as f64).sum::<f64>() / image.rgba.len() as f64;
-        println!(
-            "{name}: {} tets, {} threads, prep {:.0} ms, march {:.0} ms (again {:.0} ms), \
-             {stats:?}, mean A {mean_alpha:.4}",
-            mesh.tets.len(),
-            rayon::current_num_threads(),
-            stats.prep_seconds * 1e3,
-            stats.march_seconds * 1e3,
-            again.march_seconds * 1e3,
-        );
-        assert_clean_stats(&stats);
-    }
-}
-
 /// Brute force for one ray: every tet clipped against the ray by its own four planes, the
 /// pieces sorted by t, split at the breakpoints and composited. No marching, no BVH.
 fn brute_force(mesh: &TetMesh, field: &[f64], tf: &TransferFunction, r: &Ray) -> (DVec3, f64) {
