@@ -8,12 +8,13 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 /// Bytes the GPU renderer keeps per point: position as f32 × 3 relative to a mesh-local
-/// origin plus one f32 scalar, packed as one `vec4<f32>`.
-pub const GPU_BYTES_PER_POINT: u64 = 16;
+/// origin, padded to a `vec4<f32>`, plus one f32 scalar (src/gpu/mesh_buffers.rs).
+pub const GPU_BYTES_PER_POINT: u64 = 16 + 4;
 /// Bytes per tet: 4 × u32 vertex ids, 4 × u32 neighbour ids, and 4 face planes as
-/// `vec4<f32>` (normal, offset) for cell-to-cell marching.
+/// `vec4<f32>` (normal, offset) for cell-to-cell marching (src/gpu/mesh_buffers.rs).
 pub const GPU_BYTES_PER_TET: u64 = 16 + 16 + 64;
-/// Bytes per exterior face: tet id, local face, and a packed flag word, padded to 16.
+/// Bytes per exterior face: `tet * 4 + local face` and the 3 vertex ids as u32
+/// (src/gpu/mesh_buffers.rs).
 pub const GPU_BYTES_PER_EXTERIOR_FACE: u64 = 16;
 
 #[derive(Debug, Clone, Serialize)]

@@ -8,6 +8,7 @@ pub mod camera;
 #[cfg(feature = "mpi")]
 pub mod dist;
 pub mod film;
+pub mod gpu;
 pub mod info;
 pub mod mesh;
 pub mod optics;

@@ -1,0 +1,69 @@
+//! Shared definitions of every tetcast compute shader: the workgroup size, the uniform
+//! and record structs, and the 2-D dispatch helper.
+//!
+//! Keep in sync with src/gpu/layout.rs: every struct here has exactly one Rust mirror
+//! there, and tests/gpu_shaders.rs compares their sizes and member offsets via naga.
+//! Uniforms never leave a `vec3<f32>` with implicit padding: each is followed by a
+//! 4-byte scalar that fills its 16-byte slot.
+
+/// Threads per workgroup of the 1-D passes (src/gpu/layout.rs: WORKGROUP_SIZE).
+const WORKGROUP_SIZE: u32 = 256u;
+
+/// `Camera.mode` of a perspective camera.
+const MODE_PERSPECTIVE: u32 = 0u;
+/// `Camera.mode` of an orthographic (parallel) camera.
+const MODE_ORTHOGRAPHIC: u32 = 1u;
+
+/// The view, in mesh-local coordinates (world minus the mesh origin), f32.
+/// Keep in sync with src/gpu/layout.rs `CameraUniform`.
+struct Camera {
+    /// Eye position (perspective) or the centre of the view plane (orthographic).
+    origin: vec3<f32>,
+    /// MODE_PERSPECTIVE or MODE_ORTHOGRAPHIC.
+    mode: u32,
+    /// Unit view direction, towards the focal point.
+    forward: vec3<f32>,
+    /// tan(view_angle / 2) (perspective).
+    tan_half: f32,
+    /// Unit right vector of the image.
+    right: vec3<f32>,
+    /// Width / height.
+    aspect: f32,
+    /// Unit up vector of the image (re-orthogonalised).
+    up: vec3<f32>,
+    /// Half the view height in world units (orthographic).
+    parallel_scale: f32,
+    /// Near and far plane distances along `forward`; far is f32::MAX for "none".
+    near: f32,
+    far: f32,
+    /// Image size in pixels.
+    width: u32,
+    height: u32,
+}
+
+/// Sizes of a pass over `item_count` items in blocks of WORKGROUP_SIZE.
+/// Keep in sync with src/gpu/layout.rs `BlockParams`.
+struct BlockParams {
+    item_count: u32,
+    /// ceil(item_count / WORKGROUP_SIZE), at least 1.
+    block_count: u32,
+    /// Workgroups along x of the 2-D dispatch (the grid is x × y ≥ block_count).
+    workgroups_x: u32,
+    _pad0: u32,
+}
+
+/// An exterior face: `tet_face = tet * 4 + local face` (also the index of its plane in
+/// the planes array), and its three vertex ids, counter-clockwise seen from outside.
+/// Keep in sync with src/gpu/layout.rs `ExteriorFaceGpu`.
+struct ExteriorFace {
+    tet_face: u32,
+    v0: u32,
+    v1: u32,
+    v2: u32,
+}
+
+/// The linear block index of a 2-D dispatch (dispatches are 2-D so that more than
+/// 65,535 blocks fit the per-dimension limit).
+fn block_index(workgroup_id: vec3<u32>, workgroups_x: u32) -> u32 {
+    return workgroup_id.y * workgroups_x + workgroup_id.x;
+}

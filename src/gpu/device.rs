@@ -1,0 +1,405 @@
+//! The wgpu device: Vulkan, a hardware adapter when there is one, else lavapipe; the
+//! limits tetcast's shaders need, requested from the adapter's own; and the small helpers
+//! every pass uses (pipelines under an error scope, storage buffers, readback).
+
+use crate::gpu::layout::WORKGROUP_SIZE;
+use crate::gpu::shaders::{self, ShaderError, ENTRY_POINT};
+use std::sync::mpsc;
+use wgpu::util::DeviceExt;
+
+/// Environment variable choosing the adapter by name (as `--adapter` does).
+pub const ADAPTER_ENV: &str = "WGPU_ADAPTER_NAME";
+
+/// The most storage buffers any tetcast shader binds in one stage (the march will bind
+/// the most); tests/gpu_shaders.rs checks every shader stays within it.
+pub const STORAGE_BUFFERS_PER_STAGE: u32 = 12;
+
+/// Why no usable device was made, or a GPU operation failed.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuError {
+    #[error(
+        "no Vulkan adapter found (install Mesa's lavapipe, Debian package \
+         mesa-vulkan-drivers, or a vendor Vulkan driver)"
+    )]
+    NoAdapter,
+    #[error("no Vulkan adapter's name contains \"{wanted}\"; available: {available}")]
+    NoMatchingAdapter { wanted: String, available: String },
+    #[error(
+        "adapter \"{adapter}\" allows {available} for {limit}, tetcast needs at least {needed}"
+    )]
+    LimitTooLow {
+        adapter: String,
+        limit: &'static str,
+        needed: u64,
+        available: u64,
+    },
+    #[error("adapter \"{adapter}\" refused the device: {source}")]
+    RequestDevice {
+        adapter: String,
+        source: wgpu::RequestDeviceError,
+    },
+    #[error(transparent)]
+    Shader(#[from] ShaderError),
+    #[error("creating pipeline \"{label}\": {message}")]
+    Pipeline { label: String, message: String },
+    #[error("waiting for the device: {0}")]
+    Poll(#[from] wgpu::PollError),
+    #[error("reading back \"{label}\": {message}")]
+    Readback { label: String, message: String },
+    #[error("{what} needs {needed} workgroups, more than a {max} × {max} dispatch grid holds")]
+    DispatchTooLarge {
+        what: &'static str,
+        needed: u64,
+        max: u32,
+    },
+}
+
+/// Makes sure `XDG_RUNTIME_DIR` names a private folder before the Vulkan instance is
+/// created (Mesa's loader warns and some WSI paths fail without one). Sets it to
+/// `$TMPDIR/tetcast-xdg-runtime` (mode 0700) when unset or missing; call it early,
+/// while the program (or test) is still single-threaded.
+pub fn ensure_runtime_dir() {
+    use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
+    let current = std::env::var_os("XDG_RUNTIME_DIR");
+    if current
+        .as_ref()
+        .is_some_and(|d| std::path::Path::new(d).is_dir())
+    {
+        return;
+    }
+    let dir = std::env::temp_dir().join("tetcast-xdg-runtime");
+    // Errors surface when Vulkan starts; an existing folder is fine.
+    let _ = std::fs::DirBuilder::new().mode(0o700).create(&dir);
+    let _ = std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700));
+    std::env::set_var("XDG_RUNTIME_DIR", &dir);
+}
+
+/// The device tetcast renders with, and what it was given.
+pub struct GpuContext {
+    pub instance: wgpu::Instance,
+    pub adapter: wgpu::Adapter,
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+    /// The limits the device was created with (= what it enforces).
+    pub limits: wgpu::Limits,
+}
+
+/// Preference among adapter kinds: hardware first, the CPU adapter last.
+fn rank(device_type: wgpu::DeviceType) -> u8 {
+    match device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu => 2,
+        wgpu::DeviceType::Cpu => 3,
+        wgpu::DeviceType::Other => 4,
+    }
+}
+
+/// The limits tetcast requests: wgpu's defaults, with the storage and compute limits
+/// raised to the adapter's own (checked against what the shaders need).
+fn required_limits(
+    info: &wgpu::AdapterInfo,
+    adapter: &wgpu::Limits,
+) -> Result<wgpu::Limits, GpuError> {
+    let check = |limit: &'static str, needed: u64, available: u64| {
+        if available < needed {
+            Err(GpuError::LimitTooLow {
+                adapter: info.name.clone(),
+                limit,
+                needed,
+                available,
+            })
+        } else {
+            Ok(())
+        }
+    };
+    check(
+        "max_storage_buffers_per_shader_stage",
+        STORAGE_BUFFERS_PER_STAGE as u64,
+        adapter.max_storage_buffers_per_shader_stage as u64,
+    )?;
+    check(
+        "max_compute_invocations_per_workgroup",
+        WORKGROUP_SIZE as u64,
+        adapter.max_compute_invocations_per_workgroup as u64,
+    )?;
+    check(
+        "max_compute_workgroup_size_x",
+        WORKGROUP_SIZE as u64,
+        adapter.max_compute_workgroup_size_x as u64,
+    )?;
+    let defaults = wgpu::Limits::default();
+    Ok(wgpu::Limits {
+        max_storage_buffers_per_shader_stage: adapter.max_storage_buffers_per_shader_stage,
+        max_storage_buffer_binding_size: adapter.max_storage_buffer_binding_size,
+        max_buffer_size: adapter.max_buffer_size,
+        max_compute_workgroups_per_dimension: adapter.max_compute_workgroups_per_dimension,
+        max_compute_invocations_per_workgroup: defaults
+            .max_compute_invocations_per_workgroup
+            .max(WORKGROUP_SIZE),
+        max_compute_workgroup_size_x: defaults.max_compute_workgroup_size_x.max(WORKGROUP_SIZE),
+        ..defaults
+    })
+}
+
+impl GpuContext {
+    /// Opens a device on the Vulkan adapter whose name contains `adapter_name`
+    /// (case-insensitive), else on the one named by `WGPU_ADAPTER_NAME`, else the best:
+    /// discrete, integrated, virtual, then CPU (lavapipe).
+    pub fn new(adapter_name: Option<&str>) -> Result<Self, GpuError> {
+        pollster::block_on(Self::new_async(adapter_name))
+    }
+
+    async fn new_async(adapter_name: Option<&str>) -> Result<Self, GpuError> {
+        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
+            backends: wgpu::Backends::VULKAN,
+            ..wgpu::InstanceDescriptor::new_without_display_handle()
+        });
+        let mut adapters = instance.enumerate_adapters(wgpu::Backends::VULKAN).await;
+        if adapters.is_empty() {
+            return Err(GpuError::NoAdapter);
+        }
+        let wanted = adapter_name
+            .map(str::to_string)
+            .or_else(|| std::env::var(ADAPTER_ENV).ok().filter(|s| !s.is_empty()));
+        if let Some(wanted) = &wanted {
+            let needle = wanted.to_lowercase();
+            let available = adapters
+                .iter()
+                .map(|a| {
+                    let i = a.get_info();
+                    format!("\"{}\" ({:?})", i.name, i.device_type)
+                })
+                .collect::<Vec<_>>()
+                .join(", ");
+            adapters.retain(|a| a.get_info().name.to_lowercase().contains(&needle));
+            if adapters.is_empty() {
+                return Err(GpuError::NoMatchingAdapter {
+                    wanted: wanted.clone(),
+                    available,
+                });
+            }
+        }
+        // Stable: among equals, the driver's order decides.
+        adapters.sort_by_key(|a| rank(a.get_info().device_type));
+        let adapter = adapters.swap_remove(0);
+        let info = adapter.get_info();
+        let limits = required_limits(&info, &adapter.limits())?;
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("tetcast"),
+                required_features: wgpu::Features::empty(),
+                required_limits: limits.clone(),
+                experimental_features: wgpu::ExperimentalFeatures::disabled(),
+                memory_hints: wgpu::MemoryHints::Performance,
+                trace: wgpu::Trace::Off,
+            })
+            .await
+            .map_err(|source| GpuError::RequestDevice {
+                adapter: info.name.clone(),
+                source,
+            })?;
+        let limits = device.limits();
+        Ok(Self {
+            instance,
+            adapter,
+            device,
+            queue,
+            info,
+            limits,
+        })
+    }
+
+    /// One line naming the adapter: name, type, backend, driver.
+    pub fn describe(&self) -> String {
+        let i = &self.info;
+        format!(
+            "{} ({:?}, {:?}, driver {} {})",
+            i.name, i.device_type, i.backend, i.driver, i.driver_info
+        )
+    }
+
+    /// A compute pipeline from resolved WGSL `source`, entry point `main`, its bind group
+    /// layouts derived from the shader; validation errors come back as `Err`.
+    pub fn compute_pipeline_from_source(
+        &self,
+        label: &str,
+        source: &str,
+    ) -> Result<wgpu::ComputePipeline, GpuError> {
+        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let module = self
+            .device
+            .create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some(label),
+                source: wgpu::ShaderSource::Wgsl(source.into()),
+            });
+        let pipeline = self
+            .device
+            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some(label),
+                layout: None,
+                module: &module,
+                entry_point: Some(ENTRY_POINT),
+                compilation_options: Default::default(),
+                cache: None,
+            });
+        match pollster::block_on(scope.pop()) {
+            None => Ok(pipeline),
+            Some(error) => Err(GpuError::Pipeline {
+                label: label.to_string(),
+                message: error.to_string(),
+            }),
+        }
+    }
+
+    /// The compute pipeline of the entry-point file `name` in `shaders/`.
+    pub fn compute_pipeline(&self, name: &str) -> Result<wgpu::ComputePipeline, GpuError> {
+        self.compute_pipeline_from_source(name, &shaders::resolve(name)?)
+    }
+
+    /// A storage buffer holding `contents` (at least 4 bytes: bindings cannot be empty),
+    /// readable back with [`GpuContext::read_buffer`].
+    pub fn storage_buffer(&self, label: &str, contents: &[u8]) -> wgpu::Buffer {
+        let padded;
+        let contents = if contents.len() < 4 {
+            padded = [contents, &[0u8; 4][contents.len()..]].concat();
+            &padded[..]
+        } else {
+            contents
+        };
+        self.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::STORAGE
+                    | wgpu::BufferUsages::COPY_SRC
+                    | wgpu::BufferUsages::COPY_DST,
+            })
+    }
+
+    /// A zeroed storage buffer of `bytes` bytes (at least 4).
+    pub fn storage_buffer_zeroed(&self, label: &str, bytes: u64) -> wgpu::Buffer {
+        self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size: bytes.max(4).next_multiple_of(4),
+            usage: wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST
+                | wgpu::BufferUsages::INDIRECT,
+            mapped_at_creation: false,
+        })
+    }
+
+    /// A uniform buffer holding `contents`, rewritable with `queue.write_buffer`.
+    pub fn uniform_buffer(&self, label: &str, contents: &[u8]) -> wgpu::Buffer {
+        self.device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents,
+                usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+            })
+    }
+
+    /// A bind group for group 0 of `pipeline`, binding i = `buffers[i]` (whole buffers).
+    pub fn bind_group(
+        &self,
+        label: &str,
+        pipeline: &wgpu::ComputePipeline,
+        buffers: &[&wgpu::Buffer],
+    ) -> wgpu::BindGroup {
+        let entries: Vec<wgpu::BindGroupEntry> = buffers
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout: &pipeline.get_bind_group_layout(0),
+            entries: &entries,
+        })
+    }
+
+    /// A 2-D workgroup grid of at least `workgroups` workgroups.
+    pub fn dispatch_grid(&self, what: &'static str, workgroups: u64) -> Result<[u32; 2], GpuError> {
+        let max = self.limits.max_compute_workgroups_per_dimension.max(1);
+        let x = workgroups.clamp(1, max as u64);
+        let y = workgroups.div_ceil(x).max(1);
+        if y > max as u64 {
+            return Err(GpuError::DispatchTooLarge {
+                what,
+                needed: workgroups,
+                max,
+            });
+        }
+        Ok([x as u32, y as u32])
+    }
+
+    /// Submits `encoder` and waits until the device has finished it.
+    pub fn submit_and_wait(&self, encoder: wgpu::CommandEncoder) -> Result<(), GpuError> {
+        let index = self.queue.submit([encoder.finish()]);
+        self.device.poll(wgpu::PollType::Wait {
+            submission_index: Some(index),
+            timeout: None,
+        })?;
+        Ok(())
+    }
+
+    /// Copies `bytes` bytes from the start of `buffer` (a COPY_SRC buffer) to the host,
+    /// after all work submitted so far. `bytes` is rounded up to 4 for the copy.
+    pub fn read_buffer(
+        &self,
+        label: &str,
+        buffer: &wgpu::Buffer,
+        bytes: u64,
+    ) -> Result<Vec<u8>, GpuError> {
+        let copy_bytes = bytes.next_multiple_of(4).max(4);
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback staging"),
+            size: copy_bytes,
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        let mut encoder = self
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("readback"),
+            });
+        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, copy_bytes);
+        let (sender, receiver) = mpsc::channel();
+        encoder.map_buffer_on_submit(&staging, wgpu::MapMode::Read, .., move |result| {
+            // The receiver outlives the poll below; a failed send cannot happen.
+            let _ = sender.send(result);
+        });
+        self.submit_and_wait(encoder)?;
+        let readback_error = |message: String| GpuError::Readback {
+            label: label.to_string(),
+            message,
+        };
+        receiver
+            .recv()
+            .map_err(|_| readback_error("the map callback never ran".into()))?
+            .map_err(|e| readback_error(e.to_string()))?;
+        let view = staging
+            .get_mapped_range(..)
+            .map_err(|e| readback_error(e.to_string()))?;
+        let out = view[..bytes as usize].to_vec();
+        drop(view);
+        staging.unmap();
+        Ok(out)
+    }
+
+    /// [`GpuContext::read_buffer`] as `u32` values.
+    pub fn read_u32s(
+        &self,
+        label: &str,
+        buffer: &wgpu::Buffer,
+        count: usize,
+    ) -> Result<Vec<u32>, GpuError> {
+        let bytes = self.read_buffer(label, buffer, count as u64 * 4)?;
+        Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+}

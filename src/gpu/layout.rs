@@ -1,0 +1,189 @@
+//! The one Rust mirror of every WGSL struct in `shaders/` (keep in sync with
+//! shaders/common.wgsl): `#[repr(C)]`, bytemuck `Pod`, padding spelled out.
+//! tests/gpu_shaders.rs asks naga for each WGSL struct's size and member offsets and
+//! compares them with these, so a drifted field fails CI without a GPU.
+
+use crate::camera::Camera;
+use bytemuck::{Pod, Zeroable};
+use glam::DVec3;
+
+/// Threads per workgroup of the 1-D passes (shaders/common.wgsl `WORKGROUP_SIZE`).
+pub const WORKGROUP_SIZE: u32 = 256;
+
+/// `CameraUniform::mode` of a perspective camera (shaders/common.wgsl).
+pub const MODE_PERSPECTIVE: u32 = 0;
+/// `CameraUniform::mode` of an orthographic camera (shaders/common.wgsl).
+pub const MODE_ORTHOGRAPHIC: u32 = 1;
+
+/// The camera in mesh-local f32 coordinates. Keep in sync with shaders/common.wgsl
+/// `Camera`: each `[f32; 3]` is a WGSL `vec3<f32>` (align 16) whose fourth word is the
+/// scalar after it.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct CameraUniform {
+    /// Eye (perspective) or view-plane centre (orthographic), world minus mesh origin.
+    pub origin: [f32; 3],
+    pub mode: u32,
+    pub forward: [f32; 3],
+    pub tan_half: f32,
+    pub right: [f32; 3],
+    pub aspect: f32,
+    pub up: [f32; 3],
+    pub parallel_scale: f32,
+    pub near: f32,
+    /// `f32::MAX` for an infinite far plane (no infinities in uniforms).
+    pub far: f32,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl CameraUniform {
+    /// `camera` for a `width` × `height` image, relative to `mesh_origin` (the world
+    /// position of the mesh-local zero, [`crate::gpu::mesh_buffers::MeshArrays::origin`]).
+    /// The subtraction happens in f64, then each value is rounded to f32 once.
+    pub fn new(camera: &Camera, width: u32, height: u32, mesh_origin: DVec3) -> Self {
+        let basis = camera.basis();
+        let v3 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32];
+        let finite = |x: f64| (x as f32).clamp(-f32::MAX, f32::MAX);
+        let (near, far) = camera.clipping_range;
+        Self {
+            origin: v3(camera.position - mesh_origin),
+            mode: if camera.parallel {
+                MODE_ORTHOGRAPHIC
+            } else {
+                MODE_PERSPECTIVE
+            },
+            forward: v3(basis.forward),
+            tan_half: (camera.view_angle.to_radians() * 0.5).tan() as f32,
+            right: v3(basis.right),
+            aspect: (width as f64 / height.max(1) as f64) as f32,
+            up: v3(basis.up),
+            parallel_scale: camera.parallel_scale as f32,
+            near: finite(near),
+            far: finite(far),
+            width,
+            height,
+        }
+    }
+
+    pub fn is_orthographic(&self) -> bool {
+        self.mode == MODE_ORTHOGRAPHIC
+    }
+}
+
+/// Sizes of a blocked 1-D pass. Keep in sync with shaders/common.wgsl `BlockParams`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct BlockParams {
+    pub item_count: u32,
+    /// `ceil(item_count / WORKGROUP_SIZE)`, at least 1.
+    pub block_count: u32,
+    /// Workgroups along x of the 2-D dispatch grid.
+    pub workgroups_x: u32,
+    pub _pad0: u32,
+}
+
+impl BlockParams {
+    /// The blocks of `item_count` items and a 2-D grid of at most
+    /// `max_workgroups_per_dimension` along each axis; `None` if even that is too small.
+    pub fn new(item_count: u32, max_workgroups_per_dimension: u32) -> Option<(Self, [u32; 2])> {
+        let block_count = item_count.div_ceil(WORKGROUP_SIZE).max(1);
+        let max = max_workgroups_per_dimension.max(1);
+        let workgroups_x = block_count.min(max);
+        let workgroups_y = block_count.div_ceil(workgroups_x);
+        (workgroups_y <= max).then_some((
+            Self {
+                item_count,
+                block_count,
+                workgroups_x,
+                _pad0: 0,
+            },
+            [workgroups_x, workgroups_y],
+        ))
+    }
+}
+
+/// An exterior face. Keep in sync with shaders/common.wgsl `ExteriorFace`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct ExteriorFaceGpu {
+    /// `tet * 4 + local face`: also the index of the face's plane in the planes array.
+    pub tet_face: u32,
+    /// Vertex ids, counter-clockwise seen from outside the mesh.
+    pub v0: u32,
+    pub v1: u32,
+    pub v2: u32,
+}
+
+impl ExteriorFaceGpu {
+    pub fn tet(&self) -> u32 {
+        self.tet_face >> 2
+    }
+    pub fn local_face(&self) -> u32 {
+        self.tet_face & 3
+    }
+}
+
+/// One WGSL struct and its Rust mirror, for the layout test: the struct's name in
+/// shaders/common.wgsl, the mirror's size and its members' names and offsets in order.
+pub struct MirroredStruct {
+    pub wgsl_name: &'static str,
+    pub size: usize,
+    pub members: Vec<(&'static str, usize)>,
+}
+
+macro_rules! mirrored {
+    ($wgsl:literal, $ty:ty, [$($field:ident),* $(,)?]) => {
+        MirroredStruct {
+            wgsl_name: $wgsl,
+            size: std::mem::size_of::<$ty>(),
+            members: vec![$((stringify!($field), std::mem::offset_of!($ty, $field))),*],
+        }
+    };
+}
+
+/// Every mirrored struct (tests/gpu_shaders.rs checks each against naga's layout).
+pub fn mirrored_structs() -> Vec<MirroredStruct> {
+    vec![
+        mirrored!(
+            "Camera",
+            CameraUniform,
+            [
+                origin,
+                mode,
+                forward,
+                tan_half,
+                right,
+                aspect,
+                up,
+                parallel_scale,
+                near,
+                far,
+                width,
+                height
+            ]
+        ),
+        mirrored!(
+            "BlockParams",
+            BlockParams,
+            [item_count, block_count, workgroups_x, _pad0]
+        ),
+        mirrored!("ExteriorFace", ExteriorFaceGpu, [tet_face, v0, v1, v2]),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn block_params_cover_the_items() {
+        let (p, [x, y]) = BlockParams::new(1_000_000, 65_535).expect("fits");
+        assert_eq!(p.block_count, 3907);
+        assert!(x * y >= p.block_count && x == p.workgroups_x);
+        let (p, [x, y]) = BlockParams::new(300 * 256, 100).expect("fits");
+        assert_eq!((p.block_count, x, y), (300, 100, 3));
+        assert!(BlockParams::new(u32::MAX, 10).is_none());
+        assert_eq!(BlockParams::new(0, 65_535).expect("fits").0.block_count, 1);
+    }
+}

@@ -1,0 +1,287 @@
+//! The mesh on the device: f32 arrays relative to a mesh-local origin (the bounding-box
+//! centre, so coordinates keep f32's precision wherever the mesh sits in the world),
+//! checked against the device's binding and buffer limits before anything is uploaded.
+//!
+//! Arrays and bytes (src/info.rs `GPU_BYTES_PER_*` is the same sum):
+//! - points      `vec4<f32>` per point: x, y, z relative to the origin, w = 1 (16 B)
+//! - scalars     `f32` per point (4 B)
+//! - tets        `vec4<u32>` vertex ids per tet (16 B)
+//! - neighbors   `vec4<u32>` tet across each local face or NO_NEIGHBOR (16 B)
+//! - planes      4 × `vec4<f32>` per tet: outward unit normal, offset relative to the
+//!   origin, index `tet * 4 + face` (64 B)
+//! - exterior faces  [`ExteriorFaceGpu`] per exterior face (16 B)
+
+use crate::gpu::device::GpuContext;
+use crate::gpu::layout::ExteriorFaceGpu;
+use crate::mesh::TetMesh;
+use crate::topology::Topology;
+use glam::DVec3;
+
+/// Why a mesh cannot go to the device as one set of bindings.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum MeshBuffersError {
+    #[error(
+        "the {array} array needs {bytes} bytes, but the device allows {limit} per \
+         {limit_name}; the mesh must be split (partitions come in a later version)"
+    )]
+    ArrayTooLarge {
+        array: &'static str,
+        bytes: u64,
+        limit: u64,
+        limit_name: &'static str,
+    },
+    #[error("the field has {values} values, the mesh has {points} points")]
+    FieldLength { values: usize, points: usize },
+    #[error("{count} {what} are more than the 2^32 a u32 index holds")]
+    TooMany { what: &'static str, count: usize },
+}
+
+/// The host-side f32 arrays exactly as they are uploaded; the CPU twins read these.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeshArrays {
+    /// World position of the mesh-local zero (the bounding-box centre), f64.
+    pub origin: DVec3,
+    pub points: Vec<[f32; 4]>,
+    pub scalars: Vec<f32>,
+    pub tets: Vec<[u32; 4]>,
+    pub neighbors: Vec<[u32; 4]>,
+    /// `(normal, offset)` per local face, 4 per tet, relative to `origin`.
+    pub planes: Vec<[f32; 4]>,
+    pub exterior_faces: Vec<ExteriorFaceGpu>,
+}
+
+impl MeshArrays {
+    /// The arrays of `mesh` with `topology` and one point `field`.
+    pub fn new(
+        mesh: &TetMesh,
+        topology: &Topology,
+        field: &[f64],
+    ) -> Result<Self, MeshBuffersError> {
+        if field.len() != mesh.points.len() {
+            return Err(MeshBuffersError::FieldLength {
+                values: field.len(),
+                points: mesh.points.len(),
+            });
+        }
+        // tet * 4 + face must fit a u32.
+        if mesh.tets.len() > (u32::MAX / 4) as usize {
+            return Err(MeshBuffersError::TooMany {
+                what: "tets × 4 faces",
+                count: mesh.tets.len() * 4,
+            });
+        }
+        let (lo, hi) = mesh.bounds();
+        let origin = if mesh.tets.is_empty() {
+            DVec3::ZERO
+        } else {
+            (lo + hi) * 0.5
+        };
+        let points = mesh
+            .points
+            .iter()
+            .map(|p| {
+                let local = *p - origin;
+                [local.x as f32, local.y as f32, local.z as f32, 1.0]
+            })
+            .collect();
+        let planes = topology
+            .planes
+            .iter()
+            .flat_map(|tet_planes| {
+                tet_planes.map(|plane| {
+                    // n · (x − origin) = offset − n · origin, in f64 before rounding.
+                    let n = plane.normal;
+                    let offset_local = plane.offset - n.dot(origin);
+                    [n.x as f32, n.y as f32, n.z as f32, offset_local as f32]
+                })
+            })
+            .collect();
+        let exterior_faces = topology
+            .exterior_faces
+            .iter()
+            .map(|f| ExteriorFaceGpu {
+                tet_face: f.tet * 4 + f.face as u32,
+                v0: f.vertices[0],
+                v1: f.vertices[1],
+                v2: f.vertices[2],
+            })
+            .collect();
+        Ok(Self {
+            origin,
+            points,
+            scalars: field.iter().map(|&s| s as f32).collect(),
+            tets: mesh.tets.clone(),
+            neighbors: topology.neighbors.clone(),
+            planes,
+            exterior_faces,
+        })
+    }
+
+    /// Each array's name and size in bytes, in upload order.
+    pub fn array_bytes(&self) -> [(&'static str, u64); 6] {
+        fn bytes<T>(v: &[T]) -> u64 {
+            std::mem::size_of_val(v) as u64
+        }
+        [
+            ("points", bytes(&self.points)),
+            ("scalars", bytes(&self.scalars)),
+            ("tets", bytes(&self.tets)),
+            ("neighbors", bytes(&self.neighbors)),
+            ("planes", bytes(&self.planes)),
+            ("exterior faces", bytes(&self.exterior_faces)),
+        ]
+    }
+
+    /// Bytes of all arrays together.
+    pub fn memory_bytes(&self) -> u64 {
+        self.array_bytes().iter().map(|(_, b)| b).sum()
+    }
+
+    /// Refuses the first array that exceeds a binding or a buffer of `limits`.
+    pub fn check_limits(&self, limits: &wgpu::Limits) -> Result<(), MeshBuffersError> {
+        for (array, bytes) in self.array_bytes() {
+            let checks = [
+                (
+                    limits.max_storage_buffer_binding_size,
+                    "storage buffer binding (max_storage_buffer_binding_size)",
+                ),
+                (limits.max_buffer_size, "buffer (max_buffer_size)"),
+            ];
+            for (limit, limit_name) in checks {
+                if bytes > limit {
+                    return Err(MeshBuffersError::ArrayTooLarge {
+                        array,
+                        bytes,
+                        limit,
+                        limit_name,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The mesh's storage buffers on one device.
+pub struct GpuMesh {
+    /// World position of the mesh-local zero.
+    pub origin: DVec3,
+    pub points: wgpu::Buffer,
+    pub scalars: wgpu::Buffer,
+    pub tets: wgpu::Buffer,
+    pub neighbors: wgpu::Buffer,
+    pub planes: wgpu::Buffer,
+    pub exterior_faces: wgpu::Buffer,
+    pub point_count: u32,
+    pub tet_count: u32,
+    pub exterior_face_count: u32,
+    memory_bytes: u64,
+}
+
+impl GpuMesh {
+    /// Builds the arrays of `mesh` and uploads them (see [`GpuMesh::from_arrays`]).
+    pub fn upload(
+        ctx: &GpuContext,
+        mesh: &TetMesh,
+        topology: &Topology,
+        field: &[f64],
+    ) -> Result<Self, MeshBuffersError> {
+        Self::from_arrays(ctx, &MeshArrays::new(mesh, topology, field)?)
+    }
+
+    /// Uploads `arrays` after checking each against the device's limits.
+    pub fn from_arrays(ctx: &GpuContext, arrays: &MeshArrays) -> Result<Self, MeshBuffersError> {
+        arrays.check_limits(&ctx.limits)?;
+        let count = |what: &'static str, n: usize| {
+            u32::try_from(n).map_err(|_| MeshBuffersError::TooMany { what, count: n })
+        };
+        let b = |label, bytes: &[u8]| ctx.storage_buffer(label, bytes);
+        Ok(Self {
+            origin: arrays.origin,
+            points: b("points", bytemuck::cast_slice(&arrays.points)),
+            scalars: b("scalars", bytemuck::cast_slice(&arrays.scalars)),
+            tets: b("tets", bytemuck::cast_slice(&arrays.tets)),
+            neighbors: b("neighbors", bytemuck::cast_slice(&arrays.neighbors)),
+            planes: b("planes", bytemuck::cast_slice(&arrays.planes)),
+            exterior_faces: b(
+                "exterior faces",
+                bytemuck::cast_slice(&arrays.exterior_faces),
+            ),
+            point_count: count("points", arrays.points.len())?,
+            tet_count: count("tets", arrays.tets.len())?,
+            exterior_face_count: count("exterior faces", arrays.exterior_faces.len())?,
+            memory_bytes: arrays.memory_bytes(),
+        })
+    }
+
+    /// Bytes of the mesh's arrays on the device (empty arrays' 4-byte stand-ins aside).
+    pub fn memory_bytes(&self) -> u64 {
+        self.memory_bytes
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::info::{GPU_BYTES_PER_EXTERIOR_FACE, GPU_BYTES_PER_POINT, GPU_BYTES_PER_TET};
+    use crate::mesh::generate::{generate, GridParams, MeshKind};
+
+    fn arrays() -> MeshArrays {
+        let mut params = GridParams::new(MeshKind::Cavity, [3, 3, 3]);
+        params.bounds = (
+            DVec3::new(1000.0, 2000.0, 3000.0),
+            DVec3::new(1001.0, 2002.0, 3003.0),
+        );
+        let mesh = generate(&params).expect("valid grid");
+        let topology = Topology::build(&mesh);
+        let field = mesh.default_field().expect("a field").values.clone();
+        MeshArrays::new(&mesh, &topology, &field).expect("fits")
+    }
+
+    #[test]
+    fn memory_matches_the_info_estimate() {
+        let a = arrays();
+        let estimate = a.points.len() as u64 * GPU_BYTES_PER_POINT
+            + a.tets.len() as u64 * GPU_BYTES_PER_TET
+            + a.exterior_faces.len() as u64 * GPU_BYTES_PER_EXTERIOR_FACE;
+        assert_eq!(a.memory_bytes(), estimate);
+    }
+
+    #[test]
+    fn origin_is_the_box_centre_and_planes_pass_through_local_points() {
+        let a = arrays();
+        assert_eq!(a.origin, DVec3::new(1000.5, 2001.0, 3001.5));
+        for (t, tet) in a.tets.iter().enumerate() {
+            for (face, plane) in a.planes[t * 4..t * 4 + 4].iter().enumerate() {
+                // The face's vertices are the tet's others; each lies on the plane.
+                for (i, &v) in tet.iter().enumerate().filter(|(i, _)| *i != face) {
+                    let p = a.points[v as usize];
+                    let s = plane[0] * p[0] + plane[1] * p[1] + plane[2] * p[2] - plane[3];
+                    assert!(s.abs() < 1e-5, "tet {t} face {face} vertex {i}: {s}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn oversized_arrays_are_refused_with_their_size() {
+        let a = arrays();
+        let limits = wgpu::Limits {
+            max_storage_buffer_binding_size: 1000,
+            ..wgpu::Limits::default()
+        };
+        let err = a.check_limits(&limits).unwrap_err();
+        let MeshBuffersError::ArrayTooLarge {
+            array,
+            bytes,
+            limit,
+            ..
+        } = &err
+        else {
+            panic!("{err}")
+        };
+        assert_eq!((*array, *limit), ("points", 1000));
+        assert_eq!(*bytes, a.points.len() as u64 * 16);
+        assert!(err.to_string().contains("max_storage_buffer_binding_size"));
+    }
+}

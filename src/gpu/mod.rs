@@ -1,0 +1,14 @@
+//! The GPU engine (wgpu compute, WGSL in `shaders/`): the device, the one Rust mirror of
+//! the WGSL structs, the mesh's buffers, and the stages of a frame — visible exterior
+//! faces, then (coming) entry lists and the cell-to-cell march. Each stage has a CPU twin
+//! that reads like its shader; `twin` holds those of the later stages.
+
+pub mod device;
+pub mod layout;
+pub mod mesh_buffers;
+pub mod shaders;
+pub mod twin;
+pub mod visible_faces;
+
+pub use device::{GpuContext, GpuError};
+pub use mesh_buffers::{GpuMesh, MeshArrays, MeshBuffersError};

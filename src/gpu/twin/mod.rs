@@ -1,0 +1,1 @@
+//! CPU twins of the GPU stages (being written).
