@@ -1,0 +1,314 @@
+//! CPU twin of the raster stage: the visible exterior faces drawn into per-pixel entry
+//! lists (face, t), in the count → prefix-sum → fill → sort layout the GPU uses, and the
+//! perspective eye's tet (the one start that no face gives).
+//!
+//! **Projection.** Each vertex goes to homogeneous pixel coordinates `(X, Y, W)`: `W` its
+//! depth along `forward` and `(X / W, Y / W)` its pixel position (column, row from the
+//! top, pixel centres at `k + ½`); orthographic `W = 1`. The edge function of the edge
+//! `P → Q` at pixel `(x, y)` is `E = det[P; Q; (x, y, 1)] = A x + B y + C` (Olano & Greer
+//! 1997): it needs no clipping, so a face that reaches behind a perspective eye is drawn
+//! exactly where rays in front of the eye cross it, and nothing is culled at `near`.
+//! For a face that faces the camera, the pixel's ray crosses it in front of the eye
+//! exactly when `F = −E ≥ 0` on its three edges (outward vertex order).
+//!
+//! **Fill rule (top-left).** A pixel centre with `F = 0` on an edge is inside when the
+//! edge's `A > 0`, or `A = 0` and `B > 0`: the sign of `F` at the centre moved right by ε
+//! and down by ε². `(A, B, C)` are computed once per edge in canonical order (smaller
+//! vertex id first) and negated for the face that runs the edge the other way, so the two
+//! visible faces of a shared edge get exactly opposite `F` and exactly one takes a centre
+//! on it: watertight, whatever the evaluation order of the one formula. (Where several
+//! faces meet at a vertex, rounding can still split a centre within ~1e-7 px of the
+//! vertex two ways; exactly placed centres — axis views — are covered once.)
+//!
+//! **Entry depth.** `t` is recomputed from the pixel's ray and the face's plane, not
+//! interpolated; each pixel's entries are sorted by `t`, ties by face id.
+//!
+//! **Starts inside the mesh.** Faces are drawn at every depth (orthographic) or every
+//! depth in front of the eye (perspective), so every stretch of a ray through the mesh in
+//! front of the eye has an entry, even where `near` cuts the mesh: the march walks from
+//! an entry before `near` and integrates only from `t_near` (steps before `near` are
+//! counted work, no point location at `near` is needed, on the GPU either). What no face
+//! gives is the stretch from a perspective eye inside the mesh: its tet is found once per
+//! frame ([`locate_eye`]; brute force here, a BVH on the host for the GPU) and every ray
+//! starts there too, counted as an entry.
+
+use super::{pixel_ray, v3};
+use crate::gpu::layout::CameraUniform;
+use crate::gpu::mesh_buffers::MeshArrays;
+use glam::Vec3;
+
+/// One entry: an exterior face id (index into [`MeshArrays::exterior_faces`]) and the
+/// ray parameter where the pixel's ray crosses the face's plane.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Entry {
+    pub face: u32,
+    pub t: f32,
+}
+
+/// The entry lists of one frame as the GPU lays them out: per-pixel counts (pass 1), their
+/// exclusive prefix sum (the 4-byte total is the one readback), then the entries of pixel
+/// `p` at `entries[offsets[p] .. offsets[p] + counts[p]]` (pass 2), each list sorted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EntryLists {
+    pub width: u32,
+    pub height: u32,
+    /// Pixel `p = j · width + i`.
+    pub counts: Vec<u32>,
+    pub offsets: Vec<u32>,
+    pub total: u32,
+    pub entries: Vec<Entry>,
+}
+
+impl EntryLists {
+    /// The sorted entries of pixel (i, j), row j from the top.
+    pub fn pixel(&self, i: u32, j: u32) -> &[Entry] {
+        let p = (j * self.width + i) as usize;
+        let start = self.offsets[p] as usize;
+        &self.entries[start..start + self.counts[p] as usize]
+    }
+}
+
+/// A vertex in homogeneous pixel coordinates `(X, Y, W)`.
+pub fn project(camera: &CameraUniform, p: Vec3) -> [f32; 3] {
+    let a = p - v3(camera.origin);
+    let (f, r, u) = (v3(camera.forward), v3(camera.right), v3(camera.up));
+    let (half_w, half_h) = (0.5 * camera.width as f32, 0.5 * camera.height as f32);
+    if camera.is_orthographic() {
+        let h = camera.parallel_scale;
+        let x = (a.dot(r) / (h * camera.aspect) + 1.0) * half_w;
+        let y = (1.0 - a.dot(u) / h) * half_h;
+        [x, y, 1.0]
+    } else {
+        let w = a.dot(f);
+        let tan = camera.tan_half;
+        let x = (a.dot(r) / (tan * camera.aspect) + w) * half_w;
+        let y = (w - a.dot(u) / tan) * half_h;
+        [x, y, w]
+    }
+}
+
+/// `(A, B, C)` of `E = det[P; Q; (x, y, 1)]`.
+fn edge_coefficients(p: [f32; 3], q: [f32; 3]) -> [f32; 3] {
+    [
+        p[1] * q[2] - p[2] * q[1],
+        p[2] * q[0] - p[0] * q[2],
+        p[0] * q[1] - p[1] * q[0],
+    ]
+}
+
+/// The inside test of one directed edge, `F = −E` with `(A, B, C)` the canonical edge's
+/// and `flip` set when the face runs it from the larger id to the smaller.
+fn inside_edge(canonical: [f32; 3], flip: bool, x: f32, y: f32) -> bool {
+    let [a, b, c] = canonical;
+    let e = a * x + b * y + c;
+    // F = −E for the canonical direction, +E for the flipped one.
+    let (f, fa, fb) = if flip { (e, a, b) } else { (-e, -a, -b) };
+    f > 0.0 || (f == 0.0 && (fa > 0.0 || (fa == 0.0 && fb > 0.0)))
+}
+
+/// A visible face ready to draw: its three canonical edges and its pixel bounds.
+struct Raster {
+    edges: [([f32; 3], bool); 3],
+    /// Inclusive pixel ranges (columns, rows).
+    cols: (u32, u32),
+    rows: (u32, u32),
+}
+
+fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster> {
+    let f = mesh.exterior_faces[face as usize];
+    let ids = [f.v0, f.v1, f.v2];
+    let h = ids.map(|v| project(camera, v3(mesh.points[v as usize])));
+    let edges = [0usize, 1, 2].map(|k| {
+        let (i, j) = (k, (k + 1) % 3);
+        if ids[i] < ids[j] {
+            (edge_coefficients(h[i], h[j]), false)
+        } else {
+            (edge_coefficients(h[j], h[i]), true)
+        }
+    });
+    let (w, hgt) = (camera.width, camera.height);
+    if w == 0 || hgt == 0 {
+        return None;
+    }
+    let full = ((0, w - 1), (0, hgt - 1));
+    let (cols, rows) = if h.iter().all(|p| p[2] > 0.0) {
+        let xs = h.map(|p| p[0] / p[2]);
+        let ys = h.map(|p| p[1] / p[2]);
+        // One pixel of margin: the edge functions decide, the box only bounds the loop.
+        let range = |v: [f32; 3], n: u32| -> Option<(u32, u32)> {
+            let lo = (v[0].min(v[1]).min(v[2]) - 1.5).ceil().max(0.0);
+            let hi = (v[0].max(v[1]).max(v[2]) + 0.5).floor().min(n as f32 - 1.0);
+            (lo <= hi).then_some((lo as u32, hi as u32))
+        };
+        (range(xs, w)?, range(ys, hgt)?)
+    } else {
+        full
+    };
+    Some(Raster { edges, cols, rows })
+}
+
+/// Calls `hit(pixel)` for each pixel centre the face covers.
+fn draw(raster: &Raster, width: u32, mut hit: impl FnMut(usize)) {
+    for j in raster.rows.0..=raster.rows.1 {
+        let y = j as f32 + 0.5;
+        for i in raster.cols.0..=raster.cols.1 {
+            let x = i as f32 + 0.5;
+            if raster
+                .edges
+                .iter()
+                .all(|&(e, flip)| inside_edge(e, flip, x, y))
+            {
+                hit((j * width + i) as usize);
+            }
+        }
+    }
+}
+
+/// The ray parameter where pixel (i, j)'s ray meets the plane of exterior face `face`.
+pub fn entry_t(camera: &CameraUniform, mesh: &MeshArrays, face: u32, i: u32, j: u32) -> f32 {
+    let ray = pixel_ray(camera, i, j);
+    let plane = mesh.planes[mesh.exterior_faces[face as usize].tet_face as usize];
+    let n = Vec3::new(plane[0], plane[1], plane[2]);
+    let denom = n.dot(ray.dir);
+    if denom == 0.0 {
+        return 0.0;
+    }
+    (plane[3] - n.dot(ray.origin)) / denom
+}
+
+/// Draws the `visible` faces (ascending ids, as the selection pass writes them) into
+/// entry lists: count, scan, fill, then each pixel's list sorted by (t, face).
+pub fn rasterize(camera: &CameraUniform, mesh: &MeshArrays, visible: &[u32]) -> EntryLists {
+    let (width, height) = (camera.width, camera.height);
+    let pixels = width as usize * height as usize;
+    let rasters: Vec<(u32, Raster)> = visible
+        .iter()
+        .filter_map(|&f| setup(camera, mesh, f).map(|r| (f, r)))
+        .collect();
+    // Pass 1: counts.
+    let mut counts = vec![0u32; pixels];
+    for (_, r) in &rasters {
+        draw(r, width, |p| counts[p] += 1);
+    }
+    // The scan.
+    let mut offsets = Vec::with_capacity(pixels);
+    let mut total = 0u32;
+    for &c in &counts {
+        offsets.push(total);
+        total += c;
+    }
+    // Pass 2: fill through per-pixel cursors (the GPU's atomics), then sort each list.
+    let mut cursor = offsets.clone();
+    let mut entries = vec![Entry { face: 0, t: 0.0 }; total as usize];
+    for (face, r) in &rasters {
+        draw(r, width, |p| {
+            let (i, j) = (p as u32 % width, p as u32 / width);
+            entries[cursor[p] as usize] = Entry {
+                face: *face,
+                t: entry_t(camera, mesh, *face, i, j),
+            };
+            cursor[p] += 1;
+        });
+    }
+    for p in 0..pixels {
+        let list = &mut entries[offsets[p] as usize..(offsets[p] + counts[p]) as usize];
+        // Insertion sort, as a thread sorts its short list on the GPU.
+        for k in 1..list.len() {
+            let mut m = k;
+            while m > 0 && before(list[m], list[m - 1]) {
+                list.swap(m, m - 1);
+                m -= 1;
+            }
+        }
+    }
+    EntryLists {
+        width,
+        height,
+        counts,
+        offsets,
+        total,
+        entries,
+    }
+}
+
+/// The entry order: by t, ties by face id.
+fn before(a: Entry, b: Entry) -> bool {
+    match a.t.total_cmp(&b.t) {
+        std::cmp::Ordering::Less => true,
+        std::cmp::Ordering::Equal => a.face < b.face,
+        std::cmp::Ordering::Greater => false,
+    }
+}
+
+/// The tet a perspective eye lies in, and the field there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EyeStart {
+    pub tet: u32,
+    pub s: f32,
+}
+
+/// How far outside its tet (in barycentric weight) an eye on a face may round to.
+const EYE_TOLERANCE: f32 = 1e-6;
+
+/// The tet containing the eye `eye` (mesh-local), if any: the tet whose smallest
+/// barycentric weight is largest, taken when that weight is ≥ −[`EYE_TOLERANCE`]. Brute
+/// force over every tet, once per frame.
+pub fn locate_eye(mesh: &MeshArrays, eye: Vec3) -> Option<EyeStart> {
+    let mut best: Option<(f32, u32, [f32; 4])> = None;
+    for (t, tet) in mesh.tets.iter().enumerate() {
+        let a = tet.map(|v| v3(mesh.points[v as usize]) - eye);
+        let det = |p: Vec3, q: Vec3, r: Vec3| p.dot(q.cross(r));
+        // Volumes of the tet with each vertex replaced by the eye, in the tet's sense.
+        let w = [
+            det(a[1], a[2], a[3]),
+            -det(a[0], a[2], a[3]),
+            det(a[0], a[1], a[3]),
+            -det(a[0], a[1], a[2]),
+        ];
+        let volume = w[0] + w[1] + w[2] + w[3];
+        if volume.is_nan() || volume <= 0.0 {
+            continue;
+        }
+        let lambda = w.map(|x| x / volume);
+        let min = lambda.iter().copied().fold(f32::INFINITY, f32::min);
+        if best.is_none_or(|(m, _, _)| min > m) {
+            best = Some((min, t as u32, lambda));
+        }
+    }
+    let (min, tet, lambda) = best?;
+    if min < -EYE_TOLERANCE {
+        return None;
+    }
+    let lambda = lambda.map(|l| l.max(0.0));
+    let sum: f32 = lambda.iter().sum();
+    let ids = mesh.tets[tet as usize];
+    let s = (0..4)
+        .map(|k| lambda[k] * mesh.scalars[ids[k] as usize])
+        .sum::<f32>()
+        / sum;
+    Some(EyeStart { tet, s })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_shared_edge_gives_each_centre_on_it_to_one_face() {
+        // Two triangles of the square [0, 4]² split along its diagonal, in pixel space
+        // (W = 1), the diagonal through the pixel centres (k + ½, k + ½).
+        let p = [
+            [0.5f32, 0.5, 1.0],
+            [4.5, 0.5, 1.0],
+            [4.5, 4.5, 1.0],
+            [0.5, 4.5, 1.0],
+        ];
+        let diagonal = edge_coefficients(p[0], p[2]);
+        for k in 0..5 {
+            let (x, y) = (k as f32 + 0.5, k as f32 + 0.5);
+            let one = inside_edge(diagonal, false, x, y);
+            let other = inside_edge(diagonal, true, x, y);
+            assert_ne!(one, other, "centre {k}");
+        }
+    }
+}
