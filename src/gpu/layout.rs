@@ -124,6 +124,39 @@ impl ExteriorFaceGpu {
     }
 }
 
+/// `MarchParamsGpu::integrator` of the exact segments (shaders/march_common.wgsl).
+pub const MARCH_EXACT: u32 = 0;
+/// `MarchParamsGpu::integrator` of the fixed Δt (shaders/march_common.wgsl).
+pub const MARCH_FIXED: u32 = 1;
+
+/// The march's settings. Keep in sync with shaders/march_common.wgsl `MarchParams`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct MarchParamsGpu {
+    /// Stop a ray once its opacity reaches this; ≥ 1 never stops.
+    pub termination: f32,
+    pub step_cap: u32,
+    /// Breakpoints in the TF table buffer.
+    pub tf_count: u32,
+    /// The perspective eye's tet, or `NO_NEIGHBOR`.
+    pub eye_tet: u32,
+    pub eye_s: f32,
+    /// [`MARCH_EXACT`] or [`MARCH_FIXED`].
+    pub integrator: u32,
+    /// Δt of the fixed integrator, world units.
+    pub dt: f32,
+    pub workgroups_x: u32,
+}
+
+/// The march's compositing state (function-local in WGSL; mirrored because it is a
+/// shared struct). Keep in sync with shaders/march_common.wgsl `MarchComposite`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct MarchCompositeGpu {
+    pub rgb: [f32; 3],
+    pub depth: f32,
+}
+
 /// One WGSL struct and its Rust mirror, for the layout test: the struct's name in
 /// shaders/common.wgsl, the mirror's size and its members' names and offsets in order.
 pub struct MirroredStruct {
@@ -169,7 +202,34 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
             [item_count, block_count, workgroups_x, _pad0]
         ),
         mirrored!("ExteriorFace", ExteriorFaceGpu, [tet_face, v0, v1, v2]),
+        mirrored!("PixelEntry", PixelEntryGpu, [face, t]),
+        mirrored!(
+            "MarchParams",
+            MarchParamsGpu,
+            [
+                termination,
+                step_cap,
+                tf_count,
+                eye_tet,
+                eye_s,
+                integrator,
+                dt,
+                workgroups_x
+            ]
+        ),
+        mirrored!("MarchComposite", MarchCompositeGpu, [rgb, depth]),
     ]
+}
+
+/// One entry of a pixel's list. Keep in sync with shaders/raster_common.wgsl
+/// `PixelEntry` (CPU twin: `crate::gpu::twin::entries::Entry`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct PixelEntryGpu {
+    /// Exterior face id (index into the exterior-face array).
+    pub face: u32,
+    /// Ray parameter where the pixel's ray crosses the face's plane.
+    pub t: f32,
 }
 
 #[cfg(test)]

@@ -4,7 +4,9 @@
 //! that reads like its shader; `twin` holds those of the later stages.
 
 pub mod device;
+pub mod entries;
 pub mod layout;
+pub mod march;
 pub mod mesh_buffers;
 pub mod shaders;
 pub mod twin;

@@ -20,10 +20,49 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../shaders/scan_blocks.wgsl"),
     ),
     ("compact.wgsl", include_str!("../../shaders/compact.wgsl")),
+    (
+        "march_common.wgsl",
+        include_str!("../../shaders/march_common.wgsl"),
+    ),
+    ("march.wgsl", include_str!("../../shaders/march.wgsl")),
+    (
+        "raster_common.wgsl",
+        include_str!("../../shaders/raster_common.wgsl"),
+    ),
+    (
+        "raster_count.wgsl",
+        include_str!("../../shaders/raster_count.wgsl"),
+    ),
+    (
+        "entry_blocks.wgsl",
+        include_str!("../../shaders/entry_blocks.wgsl"),
+    ),
+    (
+        "entry_offsets.wgsl",
+        include_str!("../../shaders/entry_offsets.wgsl"),
+    ),
+    (
+        "raster_fill.wgsl",
+        include_str!("../../shaders/raster_fill.wgsl"),
+    ),
+    (
+        "entries_sort.wgsl",
+        include_str!("../../shaders/entries_sort.wgsl"),
+    ),
 ];
 
 /// The files with an entry point (`main`, one per file); the rest are shared includes.
-pub const ENTRY_POINTS: &[&str] = &["visible_faces.wgsl", "scan_blocks.wgsl", "compact.wgsl"];
+pub const ENTRY_POINTS: &[&str] = &[
+    "visible_faces.wgsl",
+    "scan_blocks.wgsl",
+    "compact.wgsl",
+    "march.wgsl",
+    "raster_count.wgsl",
+    "entry_blocks.wgsl",
+    "entry_offsets.wgsl",
+    "raster_fill.wgsl",
+    "entries_sort.wgsl",
+];
 
 /// The entry point every tetcast compute shader uses.
 pub const ENTRY_POINT: &str = "main";

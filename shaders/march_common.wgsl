@@ -1,0 +1,129 @@
+//! Shared definitions of the march (shaders/march.wgsl): its settings uniform and the
+//! f32 optics of one ray–tet segment, a line-by-line port of src/gpu/twin/integrate.rs
+//! (TF lookup, Kahan's expm1, exact pieces with Gauss–Legendre emission, fixed Δt).
+//! Names start with `march_`/`MARCH_` so this include composes with any other.
+
+/// `MarchParams.integrator` of the exact per-tet segments.
+const MARCH_EXACT: u32 = 0u;
+/// `MarchParams.integrator` of the paper's fixed Δt.
+const MARCH_FIXED: u32 = 1u;
+/// "No tet" (topology NO_NEIGHBOR): also `MarchParams.eye_tet` when the eye is outside.
+const MARCH_NO_TET: u32 = 0xffffffffu;
+/// f32::MAX: the far plane's "none" and the depth of a pixel with nothing integrated.
+const MARCH_F32_MAX: f32 = 3.40282347e38;
+/// Optical depth per Gauss–Legendre panel and past which emission is neglected.
+const MARCH_MAX_DEPTH_PER_PANEL: f32 = 4.0;
+const MARCH_DEPTH_CUTOFF: f32 = 16.0;
+
+/// The march's settings. Keep in sync with src/gpu/layout.rs `MarchParamsGpu`.
+struct MarchParams {
+    /// Stop a ray once its opacity reaches this; ≥ 1 never stops.
+    termination: f32,
+    /// Most tet steps per ray, all starts together.
+    step_cap: u32,
+    /// Breakpoints of the TF table (`tf` holds 2 × tf_count vec4s).
+    tf_count: u32,
+    /// The perspective eye's tet, or MARCH_NO_TET.
+    eye_tet: u32,
+    /// The field at the eye.
+    eye_s: f32,
+    /// MARCH_EXACT or MARCH_FIXED.
+    integrator: u32,
+    /// Δt of MARCH_FIXED, world units.
+    dt: f32,
+    /// Workgroups along x of the 2-D dispatch.
+    workgroups_x: u32,
+}
+
+/// Front-to-back compositing state: premultiplied colour and optical depth so far.
+struct MarchComposite {
+    rgb: vec3<f32>,
+    depth: f32,
+}
+
+/// e^x − 1 without cancellation near 0 (Kahan: only exp and log).
+fn march_expm1(x: f32) -> f32 {
+    let u = exp(x);
+    if u == 1.0 {
+        return x;
+    }
+    let um1 = u - 1.0;
+    if um1 == -1.0 || u > MARCH_F32_MAX {
+        return um1;
+    }
+    return um1 * x / log(u);
+}
+
+fn march_add(acc: ptr<function, MarchComposite>, emission: vec3<f32>, depth: f32) {
+    (*acc).rgb = (*acc).rgb + emission * exp(-(*acc).depth);
+    (*acc).depth = (*acc).depth + depth;
+}
+
+fn march_alpha(acc: MarchComposite) -> f32 {
+    return -march_expm1(-acc.depth);
+}
+
+/// B = ∫₀¹ (e^{−D(x)} − e^{−D(1)}) dx (see integrate.rs `emission_ramp`).
+fn march_ramp_integrand(x: f32, a: f32, b: f32, t_end: f32) -> f32 {
+    let u = (1.0 - x) * (a * (1.0 - x) + b * (1.0 + x)) * 0.5;
+    if u < 1.0 {
+        return t_end * march_expm1(u);
+    }
+    return exp(-(x * (a * (2.0 - x) + b * x) * 0.5)) - t_end;
+}
+
+fn march_emission_ramp(a: f32, b: f32) -> f32 {
+    // 8-point Gauss–Legendre on [−1, 1]: positive nodes and weights.
+    let nodes = array<f32, 4>(0.18343464, 0.5255324, 0.7966665, 0.9602899);
+    let weights = array<f32, 4>(0.36268378, 0.31370665, 0.22238103, 0.10122854);
+    let depth = 0.5 * (a + b);
+    let t_end = exp(-depth);
+    var x_end = 1.0;
+    var covered = depth;
+    if depth > MARCH_DEPTH_CUTOFF {
+        // Where D(x) reaches the cutoff: the stable root of the quadratic.
+        let disc = max(a * a + 2.0 * (b - a) * MARCH_DEPTH_CUTOFF, 0.0);
+        x_end = min(2.0 * MARCH_DEPTH_CUTOFF / (a + sqrt(disc)), 1.0);
+        covered = MARCH_DEPTH_CUTOFF;
+    }
+    let panels = u32(max(ceil(covered / MARCH_MAX_DEPTH_PER_PANEL), 1.0));
+    let half = 0.5 * x_end / f32(panels);
+    var sum = 0.0;
+    for (var p = 0u; p < panels; p++) {
+        let mid = f32(2u * p + 1u) * half;
+        var panel = 0.0;
+        for (var k = 0u; k < 4u; k++) {
+            let x = nodes[k] * half;
+            let w = weights[k];
+            panel = panel + w * (march_ramp_integrand(mid - x, a, b, t_end)
+                + march_ramp_integrand(mid + x, a, b, t_end));
+        }
+        sum = sum + panel * half;
+    }
+    return sum;
+}
+
+/// One piece on which colour and τ are linear: adds its emission and optical depth.
+fn march_piece(acc: ptr<function, MarchComposite>, length: f32, q0: vec4<f32>, q1: vec4<f32>) {
+    let a = q0.w * length;
+    let b = q1.w * length;
+    let depth = 0.5 * (a + b);
+    // Also refuses NaN.
+    if !(depth > 0.0) {
+        return;
+    }
+    let absorbed = -march_expm1(-depth);
+    let emission = q0.xyz * absorbed + (q1.xyz - q0.xyz) * march_emission_ramp(a, b);
+    march_add(acc, emission, depth);
+}
+
+/// One trapezoid step of MARCH_FIXED between samples qa and qb, h apart.
+fn march_trapezoid(acc: ptr<function, MarchComposite>, h: f32, qa: vec4<f32>, qb: vec4<f32>) {
+    let tau_sum = qa.w + qb.w;
+    let depth = 0.5 * h * tau_sum;
+    if !(depth > 0.0) {
+        return;
+    }
+    let colour = (qa.xyz * qa.w + qb.xyz * qb.w) / tau_sum;
+    march_add(acc, colour * -march_expm1(-depth), depth);
+}

@@ -1,0 +1,40 @@
+//! Entry lists, pass 1: one invocation per visible face draws it with the edge functions
+//! of raster_common.wgsl and counts each covered pixel centre (atomically). The counts are
+//! then prefix-summed (entry_blocks.wgsl, scan_blocks.wgsl, entry_offsets.wgsl). CPU
+//! twin: src/gpu/twin/entries.rs `rasterize`, pass 1.
+
+//!include common.wgsl
+//!include raster_common.wgsl
+
+@group(0) @binding(0) var<uniform> camera: Camera;
+/// Blocks over the exterior faces (the most that can be visible).
+@group(0) @binding(1) var<uniform> params: BlockParams;
+/// [0]: how many faces are visible (visible-face pass).
+@group(0) @binding(2) var<storage, read> visible_total: array<u32>;
+@group(0) @binding(3) var<storage, read> visible_ids: array<u32>;
+@group(0) @binding(4) var<storage, read> faces: array<ExteriorFace>;
+@group(0) @binding(5) var<storage, read> points: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> counts: array<atomic<u32>>;
+
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn main(
+    @builtin(workgroup_id) workgroup_id: vec3<u32>,
+    @builtin(local_invocation_index) local: u32,
+) {
+    let slot = block_index(workgroup_id, params.workgroups_x) * WORKGROUP_SIZE + local;
+    if slot >= visible_total[0] || slot >= params.item_count {
+        return;
+    }
+    let f = faces[visible_ids[slot]];
+    let ids = vec3<u32>(f.v0, f.v1, f.v2);
+    if !raster_setup(camera, ids, points[f.v0].xyz, points[f.v1].xyz, points[f.v2].xyz) {
+        return;
+    }
+    for (var j = raster_box.z; j <= raster_box.w; j++) {
+        for (var i = raster_box.x; i <= raster_box.y; i++) {
+            if raster_covers(i, j) {
+                atomicAdd(&counts[j * camera.width + i], 1u);
+            }
+        }
+    }
+}

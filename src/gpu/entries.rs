@@ -1,0 +1,427 @@
+//! The raster stage on the GPU: the visible exterior faces drawn into per-pixel entry
+//! lists (face, t), in exactly the layout and order of its CPU twin,
+//! [`crate::gpu::twin::entries::rasterize`] (see there for the projection, the edge
+//! functions and the top-left rule).
+//!
+//! A compute rasterizer, in two submissions with one 4-byte readback between them:
+//! 1. `raster_count.wgsl`: one invocation per visible face (the selection's compacted
+//!    ids) loops over the pixel centres of its bounding box and atomically counts each
+//!    one it covers; then the counts are prefix-summed with the block scan of the
+//!    visible-face pass (`entry_blocks.wgsl` → `scan_blocks.wgsl` → `entry_offsets.wgsl`,
+//!    which also sets each pixel's fill cursor to its offset).
+//! 2. The total is read back and the entry buffer grown to fit it — no silent loss; a
+//!    total beyond one storage binding is refused with [`EntriesError::TooManyEntries`]
+//!    (tiling comes later).
+//! 3. `raster_fill.wgsl` draws each face again and writes (face, t) through the pixel's
+//!    atomic cursor, t recomputed from the pixel's ray and the face's plane;
+//!    `entries_sort.wgsl` insertion-sorts each pixel's list by t, ties by face id, so the
+//!    result does not depend on the order the atomics happened in.
+//!
+//! Counting and filling with the same edge functions gives the same coverage twice, so
+//! the counts are exact capacities. One invocation per face is unbalanced for big faces;
+//! it is the simple first design, measured in tests/gpu_entries.rs.
+
+use crate::gpu::device::{GpuContext, GpuError};
+use crate::gpu::layout::{BlockParams, CameraUniform, PixelEntryGpu, WORKGROUP_SIZE};
+use crate::gpu::mesh_buffers::GpuMesh;
+use crate::gpu::twin::entries::{Entry, EntryLists};
+use crate::gpu::visible_faces::VisibleFaces;
+use bytemuck::Zeroable;
+
+/// Why the entry lists could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum EntriesError {
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(
+        "the entry lists hold {entries} entries ({bytes} bytes), more than the {limit} bytes \
+         of one storage binding on this device (rendering in tiles comes later)"
+    )]
+    TooManyEntries {
+        entries: u64,
+        bytes: u64,
+        limit: u64,
+    },
+    #[error("the image has {pixels} pixels, more than a u32 pixel index holds")]
+    ImageTooLarge { pixels: u64 },
+}
+
+/// The compiled pipelines of the raster stage (made once per device).
+#[derive(Clone)]
+pub struct EntriesPipelines {
+    count: wgpu::ComputePipeline,
+    blocks: wgpu::ComputePipeline,
+    scan: wgpu::ComputePipeline,
+    offsets: wgpu::ComputePipeline,
+    fill: wgpu::ComputePipeline,
+    sort: wgpu::ComputePipeline,
+}
+
+impl EntriesPipelines {
+    pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
+        Ok(Self {
+            count: ctx.compute_pipeline("raster_count.wgsl")?,
+            blocks: ctx.compute_pipeline("entry_blocks.wgsl")?,
+            scan: ctx.compute_pipeline("scan_blocks.wgsl")?,
+            offsets: ctx.compute_pipeline("entry_offsets.wgsl")?,
+            fill: ctx.compute_pipeline("raster_fill.wgsl")?,
+            sort: ctx.compute_pipeline("entries_sort.wgsl")?,
+        })
+    }
+}
+
+/// The entry buffer, replaced when a total outgrows it, and the bind groups that use it.
+struct FillState {
+    entries: wgpu::Buffer,
+    /// Entries the buffer holds.
+    capacity: u64,
+    fill_group: wgpu::BindGroup,
+    sort_group: wgpu::BindGroup,
+}
+
+/// The raster stage's buffers for one mesh, its visible-face selection and one image
+/// size. The entry buffer grows to the largest total seen; the lists stay on the device
+/// for the march ([`Entries::counts`], [`Entries::offsets`], [`Entries::entries`]).
+pub struct Entries {
+    pipelines: EntriesPipelines,
+    width: u32,
+    height: u32,
+    camera: wgpu::Buffer,
+    face_params: wgpu::Buffer,
+    pixel_params: wgpu::Buffer,
+    visible_total: wgpu::Buffer,
+    visible_ids: wgpu::Buffer,
+    exterior_faces: wgpu::Buffer,
+    points: wgpu::Buffer,
+    planes: wgpu::Buffer,
+    counts: wgpu::Buffer,
+    offsets: wgpu::Buffer,
+    cursors: wgpu::Buffer,
+    total: wgpu::Buffer,
+    count_group: wgpu::BindGroup,
+    blocks_group: wgpu::BindGroup,
+    scan_group: wgpu::BindGroup,
+    offsets_group: wgpu::BindGroup,
+    /// The entry buffer and the groups that bind it; set by `grow` in `new`.
+    fill: Option<FillState>,
+    face_grid: [u32; 2],
+    pixel_grid: [u32; 2],
+    /// The total of the last [`Entries::run`].
+    last_total: u32,
+}
+
+impl Entries {
+    /// Buffers for drawing the faces `visible` selects from `mesh` into a `width` ×
+    /// `height` image.
+    pub fn new(
+        ctx: &GpuContext,
+        pipelines: &EntriesPipelines,
+        mesh: &GpuMesh,
+        visible: &VisibleFaces,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, EntriesError> {
+        let pixels = width as u64 * height as u64;
+        if pixels > u32::MAX as u64 {
+            return Err(EntriesError::ImageTooLarge { pixels });
+        }
+        let max = ctx.limits.max_compute_workgroups_per_dimension;
+        let too_large = |what, items: u64| GpuError::DispatchTooLarge {
+            what,
+            needed: items.div_ceil(WORKGROUP_SIZE as u64),
+            max,
+        };
+        let (face_params, face_grid) = BlockParams::new(mesh.exterior_face_count, max)
+            .ok_or_else(|| too_large("the raster", mesh.exterior_face_count as u64))?;
+        let (pixel_params, pixel_grid) = BlockParams::new(pixels as u32, max)
+            .ok_or_else(|| too_large("the entry scan", pixels))?;
+        let pixel_bytes = pixels * 4;
+        let camera = ctx.uniform_buffer(
+            "raster camera",
+            bytemuck::bytes_of(&CameraUniform::zeroed()),
+        );
+        let face_params_buffer =
+            ctx.uniform_buffer("raster face params", bytemuck::bytes_of(&face_params));
+        let pixel_params_buffer =
+            ctx.uniform_buffer("raster pixel params", bytemuck::bytes_of(&pixel_params));
+        let counts = ctx.storage_buffer_zeroed("entry counts", pixel_bytes);
+        let offsets = ctx.storage_buffer_zeroed("entry offsets", pixel_bytes);
+        let cursors = ctx.storage_buffer_zeroed("entry cursors", pixel_bytes);
+        let block_sums =
+            ctx.storage_buffer_zeroed("entry block sums", pixel_params.block_count as u64 * 4);
+        let total = ctx.storage_buffer_zeroed("entry total", 4);
+        let count_group = ctx.bind_group(
+            "raster count",
+            &pipelines.count,
+            &[
+                &camera,
+                &face_params_buffer,
+                visible.total(),
+                visible.ids(),
+                &mesh.exterior_faces,
+                &mesh.points,
+                &counts,
+            ],
+        );
+        let blocks_group = ctx.bind_group(
+            "entry blocks",
+            &pipelines.blocks,
+            &[&pixel_params_buffer, &counts, &block_sums],
+        );
+        let scan_group = ctx.bind_group(
+            "entry scan",
+            &pipelines.scan,
+            &[&pixel_params_buffer, &block_sums, &total],
+        );
+        let offsets_group = ctx.bind_group(
+            "entry offsets",
+            &pipelines.offsets,
+            &[
+                &pixel_params_buffer,
+                &counts,
+                &block_sums,
+                &offsets,
+                &cursors,
+            ],
+        );
+        let mut this = Self {
+            pipelines: pipelines.clone(),
+            width,
+            height,
+            camera,
+            face_params: face_params_buffer,
+            pixel_params: pixel_params_buffer,
+            visible_total: visible.total().clone(),
+            visible_ids: visible.ids().clone(),
+            exterior_faces: mesh.exterior_faces.clone(),
+            points: mesh.points.clone(),
+            planes: mesh.planes.clone(),
+            counts,
+            offsets,
+            cursors,
+            total,
+            count_group,
+            blocks_group,
+            scan_group,
+            offsets_group,
+            fill: None,
+            face_grid,
+            pixel_grid,
+            last_total: 0,
+        };
+        this.grow(ctx, pixels.max(1))?;
+        Ok(this)
+    }
+
+    /// Makes the entry buffer hold at least `needed` entries (with headroom, so a moving
+    /// camera does not reallocate every frame), or says it cannot.
+    fn grow(&mut self, ctx: &GpuContext, needed: u64) -> Result<(), EntriesError> {
+        if needed <= self.capacity() && self.fill.is_some() {
+            return Ok(());
+        }
+        let entry_bytes = std::mem::size_of::<PixelEntryGpu>() as u64;
+        let limit = ctx
+            .limits
+            .max_storage_buffer_binding_size
+            .min(ctx.limits.max_buffer_size);
+        if needed * entry_bytes > limit {
+            return Err(EntriesError::TooManyEntries {
+                entries: needed,
+                bytes: needed * entry_bytes,
+                limit,
+            });
+        }
+        let capacity = (needed + needed / 4).min(limit / entry_bytes).max(1);
+        let entries = ctx.storage_buffer_zeroed("entries", capacity * entry_bytes);
+        let fill_group = ctx.bind_group(
+            "raster fill",
+            &self.pipelines.fill,
+            &[
+                &self.camera,
+                &self.face_params,
+                &self.visible_total,
+                &self.visible_ids,
+                &self.exterior_faces,
+                &self.points,
+                &self.planes,
+                &self.cursors,
+                &entries,
+            ],
+        );
+        let sort_group = ctx.bind_group(
+            "entries sort",
+            &self.pipelines.sort,
+            &[&self.pixel_params, &self.counts, &self.offsets, &entries],
+        );
+        self.fill = Some(FillState {
+            entries,
+            capacity,
+            fill_group,
+            sort_group,
+        });
+        Ok(())
+    }
+
+    /// Sets the camera of the next encode; its width and height must be this stage's.
+    pub fn write_camera(&self, ctx: &GpuContext, camera: &CameraUniform) {
+        debug_assert_eq!((camera.width, camera.height), (self.width, self.height));
+        ctx.queue
+            .write_buffer(&self.camera, 0, bytemuck::bytes_of(camera));
+    }
+
+    /// Records pass 1 (count and scan) into `encoder`, after the visible-face selection.
+    pub fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
+        encoder.clear_buffer(&self.counts, 0, None);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("entry count"),
+            timestamp_writes: None,
+        });
+        let ([fx, fy], [px, py]) = (self.face_grid, self.pixel_grid);
+        pass.set_pipeline(&self.pipelines.count);
+        pass.set_bind_group(0, &self.count_group, &[]);
+        pass.dispatch_workgroups(fx, fy, 1);
+        pass.set_pipeline(&self.pipelines.blocks);
+        pass.set_bind_group(0, &self.blocks_group, &[]);
+        pass.dispatch_workgroups(px, py, 1);
+        pass.set_pipeline(&self.pipelines.scan);
+        pass.set_bind_group(0, &self.scan_group, &[]);
+        pass.dispatch_workgroups(1, 1, 1);
+        pass.set_pipeline(&self.pipelines.offsets);
+        pass.set_bind_group(0, &self.offsets_group, &[]);
+        pass.dispatch_workgroups(px, py, 1);
+    }
+
+    /// Records pass 2 (fill and sort) into `encoder`; the entry buffer must already hold
+    /// the total ([`Entries::run`] sees to it).
+    pub fn encode_fill(&self, encoder: &mut wgpu::CommandEncoder) {
+        let Some(fill) = &self.fill else {
+            return;
+        };
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("entry fill"),
+            timestamp_writes: None,
+        });
+        let ([fx, fy], [px, py]) = (self.face_grid, self.pixel_grid);
+        pass.set_pipeline(&self.pipelines.fill);
+        pass.set_bind_group(0, &fill.fill_group, &[]);
+        pass.dispatch_workgroups(fx, fy, 1);
+        pass.set_pipeline(&self.pipelines.sort);
+        pass.set_bind_group(0, &fill.sort_group, &[]);
+        pass.dispatch_workgroups(px, py, 1);
+    }
+
+    /// Builds the entry lists for `camera`, after the visible-face selection for the same
+    /// camera has been submitted: count and scan, read the 4-byte total, grow the entry
+    /// buffer if needed, fill and sort, and wait. Returns the total.
+    pub fn run(&mut self, ctx: &GpuContext, camera: &CameraUniform) -> Result<u32, EntriesError> {
+        self.write_camera(ctx, camera);
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("entry count"),
+            });
+        self.encode_count(&mut encoder);
+        ctx.queue.submit([encoder.finish()]);
+        // The readback waits for the count submission.
+        let total = ctx.read_u32s("entry total", &self.total, 1)?[0];
+        self.grow(ctx, total as u64)?;
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("entry fill"),
+            });
+        self.encode_fill(&mut encoder);
+        ctx.submit_and_wait(encoder)?;
+        self.last_total = total;
+        Ok(total)
+    }
+
+    /// The selection and the entry lists for `camera`, one after the other.
+    pub fn build(
+        &mut self,
+        ctx: &GpuContext,
+        visible: &VisibleFaces,
+        camera: &CameraUniform,
+    ) -> Result<u32, EntriesError> {
+        visible.run(ctx, camera)?;
+        self.run(ctx, camera)
+    }
+
+    /// The lists of the last [`Entries::run`], read back in the twin's layout (for tests;
+    /// a frame keeps them on the device).
+    pub fn read_lists(&self, ctx: &GpuContext) -> Result<EntryLists, GpuError> {
+        let pixels = self.width as usize * self.height as usize;
+        let counts = ctx.read_u32s("entry counts", &self.counts, pixels)?;
+        let offsets = ctx.read_u32s("entry offsets", &self.offsets, pixels)?;
+        let total = self.last_total;
+        let entry_bytes = std::mem::size_of::<PixelEntryGpu>() as u64;
+        let bytes = match &self.fill {
+            Some(fill) if total > 0 => {
+                ctx.read_buffer("entries", &fill.entries, total as u64 * entry_bytes)?
+            }
+            _ => Vec::new(),
+        };
+        let raw: Vec<PixelEntryGpu> = bytemuck::pod_collect_to_vec(&bytes);
+        Ok(EntryLists {
+            width: self.width,
+            height: self.height,
+            counts,
+            offsets,
+            total,
+            entries: raw
+                .into_iter()
+                .map(|e| Entry {
+                    face: e.face,
+                    t: e.t,
+                })
+                .collect(),
+        })
+    }
+
+    /// `[p]`: how many entries pixel `p = j · width + i` has.
+    pub fn counts(&self) -> &wgpu::Buffer {
+        &self.counts
+    }
+
+    /// `[p]`: where pixel `p`'s entries start.
+    pub fn offsets(&self) -> &wgpu::Buffer {
+        &self.offsets
+    }
+
+    /// The [`PixelEntryGpu`] lists, each sorted by t then face.
+    pub fn entries(&self) -> &wgpu::Buffer {
+        &self.fill.as_ref().expect("set in new").entries
+    }
+
+    /// `[0]`: the total entry count of the last run.
+    pub fn total(&self) -> &wgpu::Buffer {
+        &self.total
+    }
+
+    /// The total entry count of the last run.
+    pub fn last_total(&self) -> u32 {
+        self.last_total
+    }
+
+    /// Entries the entry buffer holds now.
+    pub fn capacity(&self) -> u64 {
+        self.fill.as_ref().map_or(0, |f| f.capacity)
+    }
+
+    /// Bytes of this stage's buffers (the shared mesh and selection buffers excluded).
+    pub fn memory_bytes(&self) -> u64 {
+        let pixels = self.width as u64 * self.height as u64;
+        3 * pixels * 4
+            + self.pixel_grid_blocks() * 4
+            + 4
+            + self.capacity() * std::mem::size_of::<PixelEntryGpu>() as u64
+            + std::mem::size_of::<CameraUniform>() as u64
+            + 2 * std::mem::size_of::<BlockParams>() as u64
+    }
+
+    fn pixel_grid_blocks(&self) -> u64 {
+        (self.width as u64 * self.height as u64)
+            .div_ceil(WORKGROUP_SIZE as u64)
+            .max(1)
+    }
+}

@@ -1,0 +1,249 @@
+//! The march stage on the device (shaders/march.wgsl, CPU twin src/gpu/twin/march.rs):
+//! one invocation per pixel marches its entries cell to cell, composites front to back
+//! and writes premultiplied RGBA and depth; counters (tet steps, step-cap hits, fallback
+//! steps, starts, rays) are summed with atomics. Its inputs: the mesh ([`GpuMesh`]), the
+//! transfer function as control points ([`GpuTf`]) and the entry lists in the twin's
+//! layout ([`GpuEntryLists`]: `W·H + 1` offsets, entries as `(face, t)` pairs).
+
+use crate::film::Image;
+use crate::gpu::device::{GpuContext, GpuError};
+use crate::gpu::layout::{CameraUniform, MarchParamsGpu, MARCH_EXACT, MARCH_FIXED, WORKGROUP_SIZE};
+use crate::gpu::mesh_buffers::GpuMesh;
+use crate::gpu::twin::entries::{EntryLists, EyeStart};
+use crate::gpu::twin::integrate::TfTable;
+use crate::gpu::twin::Integrator;
+use crate::topology::NO_NEIGHBOR;
+
+/// The shader file of the march.
+pub const SHADER: &str = "march.wgsl";
+
+/// Counters of one march, as the shader sums them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MarchCounters {
+    pub tet_steps: u64,
+    pub step_cap_hits: u64,
+    pub fallback_steps: u64,
+    /// Entries marched plus eye starts.
+    pub starts: u64,
+    /// Pixels with at least one start.
+    pub rays: u64,
+}
+
+const COUNTERS: usize = 5;
+
+/// Settings of one march.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MarchSettings {
+    pub integrator: Integrator,
+    /// Δt of `Fixed` (already scaled), world units; ignored by `Exact`.
+    pub dt: f32,
+    /// Stop at this opacity; 1 (or more) turns termination off.
+    pub termination: f32,
+    /// Most tet steps per ray ([`crate::gpu::twin::step_cap`]).
+    pub step_cap: u32,
+}
+
+/// The transfer function's control points on the device: `(r, g, b, τ)` per breakpoint,
+/// then each breakpoint's `s` in `.x` of a second run of vec4s.
+pub struct GpuTf {
+    pub buffer: wgpu::Buffer,
+    pub count: u32,
+}
+
+impl GpuTf {
+    pub fn new(ctx: &GpuContext, table: &TfTable) -> Self {
+        let mut data: Vec<[f32; 4]> = table.rgbt.clone();
+        data.extend(table.s.iter().map(|&s| [s, 0.0, 0.0, 0.0]));
+        Self {
+            buffer: ctx.storage_buffer("tf table", bytemuck::cast_slice(&data)),
+            count: table.s.len() as u32,
+        }
+    }
+}
+
+/// Per-pixel entry lists on the device, in the twin's layout.
+pub struct GpuEntryLists {
+    /// `W·H + 1` u32: pixel `p`'s entries are `offsets[p] .. offsets[p + 1]`.
+    pub offsets: wgpu::Buffer,
+    /// `(face u32, t f32)` pairs.
+    pub entries: wgpu::Buffer,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl GpuEntryLists {
+    /// Uploads lists built on the host (the twin's raster).
+    pub fn upload(ctx: &GpuContext, lists: &EntryLists) -> Self {
+        let mut offsets = lists.offsets.clone();
+        offsets.push(lists.total);
+        let pairs: Vec<[u32; 2]> = lists
+            .entries
+            .iter()
+            .map(|e| [e.face, e.t.to_bits()])
+            .collect();
+        Self {
+            offsets: ctx.storage_buffer("entry offsets", bytemuck::cast_slice(&offsets)),
+            entries: ctx.storage_buffer("entries", bytemuck::cast_slice(&pairs)),
+            width: lists.width,
+            height: lists.height,
+        }
+    }
+}
+
+/// The march pipeline and one image's output and uniforms.
+pub struct MarchPass {
+    pipeline: wgpu::ComputePipeline,
+    camera: wgpu::Buffer,
+    params: wgpu::Buffer,
+    rgba: wgpu::Buffer,
+    depth: wgpu::Buffer,
+    counters: wgpu::Buffer,
+    width: u32,
+    height: u32,
+    grid: [u32; 2],
+}
+
+impl MarchPass {
+    /// The pipeline and buffers for `width` × `height` images.
+    pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Result<Self, GpuError> {
+        let pipeline = ctx.compute_pipeline(SHADER)?;
+        let pixels = width as u64 * height as u64;
+        let grid = ctx.dispatch_grid("march", pixels.div_ceil(WORKGROUP_SIZE as u64))?;
+        let zero_camera = bytemuck::Zeroable::zeroed();
+        let zero_params: MarchParamsGpu = bytemuck::Zeroable::zeroed();
+        Ok(Self {
+            pipeline,
+            camera: ctx.uniform_buffer(
+                "march camera",
+                bytemuck::bytes_of::<CameraUniform>(&zero_camera),
+            ),
+            params: ctx.uniform_buffer("march params", bytemuck::bytes_of(&zero_params)),
+            rgba: ctx.storage_buffer_zeroed("march rgba", pixels * 16),
+            depth: ctx.storage_buffer_zeroed("march depth", pixels * 4),
+            counters: ctx.storage_buffer_zeroed("march counters", COUNTERS as u64 * 4),
+            width,
+            height,
+            grid,
+        })
+    }
+
+    /// Writes the uniforms of one march: `camera` must be of this pass's size.
+    pub fn set_frame(
+        &self,
+        ctx: &GpuContext,
+        camera: &CameraUniform,
+        tf: &GpuTf,
+        eye: Option<EyeStart>,
+        settings: &MarchSettings,
+    ) {
+        assert_eq!(
+            (camera.width, camera.height),
+            (self.width, self.height),
+            "camera size vs march pass size"
+        );
+        let (integrator, dt) = match settings.integrator {
+            Integrator::Exact => (MARCH_EXACT, 0.0),
+            Integrator::Fixed { .. } => (MARCH_FIXED, settings.dt),
+        };
+        let params = MarchParamsGpu {
+            termination: settings.termination,
+            step_cap: settings.step_cap,
+            tf_count: tf.count,
+            eye_tet: eye.map_or(NO_NEIGHBOR, |e| e.tet),
+            eye_s: eye.map_or(0.0, |e| e.s),
+            integrator,
+            dt,
+            workgroups_x: self.grid[0],
+        };
+        ctx.queue
+            .write_buffer(&self.camera, 0, bytemuck::bytes_of(camera));
+        ctx.queue
+            .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+    }
+
+    /// Records the counter reset and the march into `encoder`.
+    pub fn encode(
+        &self,
+        ctx: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        mesh: &GpuMesh,
+        tf: &GpuTf,
+        lists: &GpuEntryLists,
+    ) {
+        assert_eq!(
+            (lists.width, lists.height),
+            (self.width, self.height),
+            "entry lists size vs march pass size"
+        );
+        let bind_group = ctx.bind_group(
+            "march",
+            &self.pipeline,
+            &[
+                &self.camera,
+                &self.params,
+                &mesh.points,
+                &mesh.scalars,
+                &mesh.tets,
+                &mesh.neighbors,
+                &mesh.exterior_faces,
+                &tf.buffer,
+                &lists.offsets,
+                &lists.entries,
+                &self.rgba,
+                &self.depth,
+                &self.counters,
+            ],
+        );
+        encoder.clear_buffer(&self.counters, 0, None);
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("march"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &bind_group, &[]);
+        pass.dispatch_workgroups(self.grid[0], self.grid[1], 1);
+    }
+
+    /// Encodes, submits and waits for one march.
+    pub fn run(
+        &self,
+        ctx: &GpuContext,
+        mesh: &GpuMesh,
+        tf: &GpuTf,
+        lists: &GpuEntryLists,
+    ) -> Result<(), GpuError> {
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("march"),
+            });
+        self.encode(ctx, &mut encoder, mesh, tf, lists);
+        ctx.submit_and_wait(encoder)
+    }
+
+    /// The last march's image (depth +∞ where nothing was integrated).
+    pub fn read_image(&self, ctx: &GpuContext) -> Result<Image, GpuError> {
+        let pixels = self.width as usize * self.height as usize;
+        let rgba = ctx.read_buffer("march rgba", &self.rgba, pixels as u64 * 16)?;
+        let depth = ctx.read_buffer("march depth", &self.depth, pixels as u64 * 4)?;
+        let mut image = Image::new(self.width, self.height);
+        image.rgba = bytemuck::pod_collect_to_vec(&rgba);
+        image.depth = bytemuck::pod_collect_to_vec::<u8, f32>(&depth)
+            .into_iter()
+            .map(|d| if d >= f32::MAX { f32::INFINITY } else { d })
+            .collect();
+        Ok(image)
+    }
+
+    /// The last march's counters.
+    pub fn read_counters(&self, ctx: &GpuContext) -> Result<MarchCounters, GpuError> {
+        let c = ctx.read_u32s("march counters", &self.counters, COUNTERS)?;
+        Ok(MarchCounters {
+            tet_steps: c[0] as u64,
+            step_cap_hits: c[1] as u64,
+            fallback_steps: c[2] as u64,
+            starts: c[3] as u64,
+            rays: c[4] as u64,
+        })
+    }
+}

@@ -1,0 +1,512 @@
+//! The GPU's entry lists (src/gpu/entries.rs) against the CPU twin's
+//! (src/gpu/twin/entries.rs), both drawing the GPU's visible faces: equal lists, in order,
+//! wherever the pixel centre is more than 1e-3 px from every projected edge of the faces
+//! involved and the face is not edge-on; at the edges, the watertight property instead
+//! (no pixel gets two faces that share an edge; a face lost at an edge is taken by a face
+//! across that edge). Also: exactly placed centres on a Kuhn grid's axis view are covered
+//! exactly once, runs are bitwise identical, and the stage is timed on the forebody.
+
+use glam::DVec3;
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::Instant;
+use tetcast::camera::Camera;
+use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::entries::{Entries, EntriesPipelines};
+use tetcast::gpu::layout::CameraUniform;
+use tetcast::gpu::twin::entries::{project, rasterize, EntryLists};
+use tetcast::gpu::visible_faces::{is_edge_on, VisibleFaces, VisibleFacesPipelines};
+use tetcast::gpu::{GpuMesh, MeshArrays};
+use tetcast::mesh::generate::{generate, GridParams, MeshKind};
+use tetcast::mesh::TetMesh;
+use tetcast::topology::Topology;
+
+/// How close (px) to a projected edge a centre may be decided differently.
+const EDGE_PX: f64 = 1e-3;
+/// Relative tolerance of t (relative to max(|t|, 1% of the mesh's diagonal)).
+const T_REL: f32 = 1e-5;
+
+struct Scene {
+    mesh: TetMesh,
+    arrays: MeshArrays,
+    gpu_mesh: GpuMesh,
+    visible: VisibleFaces,
+}
+
+struct Gpu {
+    ctx: GpuContext,
+    visible: VisibleFacesPipelines,
+    entries: EntriesPipelines,
+}
+
+fn gpu() -> Gpu {
+    ensure_runtime_dir();
+    let ctx = GpuContext::new(None).unwrap_or_else(|e| panic!("no GPU context: {e}"));
+    let visible = VisibleFacesPipelines::new(&ctx).expect("selection pipelines");
+    let entries = EntriesPipelines::new(&ctx).expect("raster pipelines");
+    Gpu {
+        ctx,
+        visible,
+        entries,
+    }
+}
+
+fn scene(g: &Gpu, mesh: TetMesh) -> Scene {
+    let topology = Topology::build(&mesh);
+    let field = mesh.default_field().expect("a field").values.clone();
+    let arrays = MeshArrays::new(&mesh, &topology, &field).expect("arrays");
+    let gpu_mesh = GpuMesh::from_arrays(&g.ctx, &arrays).expect("fits the device");
+    let visible = VisibleFaces::new(&g.ctx, &g.visible, &gpu_mesh).expect("selection");
+    Scene {
+        mesh,
+        arrays,
+        gpu_mesh,
+        visible,
+    }
+}
+
+fn grid(kind: MeshKind, n: usize, bounds: (DVec3, DVec3)) -> TetMesh {
+    let mut params = GridParams::new(kind, [n, n, n]);
+    params.bounds = bounds;
+    generate(&params).expect("valid grid")
+}
+
+fn look(position: [f64; 3], focal: [f64; 3], up: [f64; 3], parallel: bool) -> Camera {
+    let mut c = Camera::new(position.into(), focal.into(), up.into());
+    c.parallel = parallel;
+    c
+}
+
+/// What one comparison found.
+#[derive(Debug, Default)]
+struct Outcome {
+    entries: u32,
+    /// Pixels whose lists differ (all of them explained by an edge or an edge-on face).
+    edge_pixels: usize,
+}
+
+/// GPU lists for `camera` at `width` × `height`, read back; and the GPU's visible ids.
+fn gpu_lists(
+    g: &Gpu,
+    s: &Scene,
+    entries: &mut Entries,
+    cam: &CameraUniform,
+) -> (EntryLists, Vec<u32>) {
+    let total = entries.build(&g.ctx, &s.visible, cam).expect("GPU raster");
+    let visible = s.visible.select_visible(&g.ctx, cam).expect("visible ids");
+    let lists = entries.read_lists(&g.ctx).expect("read back");
+    assert_eq!(lists.total, total);
+    (lists, visible)
+}
+
+/// The projected lines of a face's three edges, `(A, B, C)` in f64 from the f32
+/// homogeneous vertices, and the face's vertex ids.
+fn face_lines(cam: &CameraUniform, arrays: &MeshArrays, face: u32) -> ([u32; 3], [[f64; 3]; 3]) {
+    let f = arrays.exterior_faces[face as usize];
+    let ids = [f.v0, f.v1, f.v2];
+    let h = ids.map(|v| {
+        let p = arrays.points[v as usize];
+        project(cam, glam::Vec3::new(p[0], p[1], p[2])).map(f64::from)
+    });
+    let line = |p: [f64; 3], q: [f64; 3]| {
+        [
+            p[1] * q[2] - p[2] * q[1],
+            p[2] * q[0] - p[0] * q[2],
+            p[0] * q[1] - p[1] * q[0],
+        ]
+    };
+    (ids, [line(h[0], h[1]), line(h[1], h[2]), line(h[2], h[0])])
+}
+
+fn line_distance(l: [f64; 3], x: f64, y: f64) -> f64 {
+    let norm = l[0].hypot(l[1]);
+    if norm == 0.0 {
+        return 0.0;
+    }
+    (l[0] * x + l[1] * y + l[2]).abs() / norm
+}
+
+/// Compares the GPU's lists with the twin's (see the file's header); checks a second run
+/// is bitwise identical.
+fn check(g: &Gpu, s: &Scene, camera: &Camera, size: (u32, u32), what: &str) -> Outcome {
+    let cam = CameraUniform::new(camera, size.0, size.1, s.arrays.origin);
+    let mut entries = Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, size.0, size.1)
+        .expect("raster buffers");
+    let (lists, visible) = gpu_lists(g, s, &mut entries, &cam);
+    let (again, _) = gpu_lists(g, s, &mut entries, &cam);
+    assert_eq!(lists.counts, again.counts, "{what}: counts run to run");
+    assert_eq!(lists.offsets, again.offsets, "{what}: offsets run to run");
+    let bits = |l: &EntryLists| -> Vec<(u32, u32)> {
+        l.entries.iter().map(|e| (e.face, e.t.to_bits())).collect()
+    };
+    assert_eq!(bits(&lists), bits(&again), "{what}: entries run to run");
+
+    let twin = rasterize(&cam, &s.arrays, &visible);
+    let (lo, hi) = s.mesh.bounds();
+    let t_floor = 0.01 * (hi - lo).length() as f32;
+    let t_close = |a: f32, b: f32| (a - b).abs() <= T_REL * b.abs().max(t_floor);
+
+    // Visible faces' edge lines, edge-on flags, and which visible faces share each edge.
+    let mut lines = HashMap::new();
+    let mut shared: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
+    for &f in &visible {
+        let (ids, l) = face_lines(&cam, &s.arrays, f);
+        let plane = s.arrays.planes[s.arrays.exterior_faces[f as usize].tet_face as usize];
+        lines.insert(f, (ids, l, is_edge_on(&cam, plane)));
+        for k in 0..3 {
+            let (a, b) = (ids[k], ids[(k + 1) % 3]);
+            shared.entry((a.min(b), a.max(b))).or_default().push(f);
+        }
+    }
+    // The visible faces across the edges of `f` that pass within EDGE_PX of (x, y), and
+    // whether every such edge is shared (not a silhouette).
+    let near_neighbours = |f: u32, x: f64, y: f64| -> (bool, Vec<u32>, bool) {
+        let (ids, l, edge_on) = lines[&f];
+        let (mut near, mut across, mut all_shared) = (false, Vec::new(), true);
+        for k in 0..3 {
+            if line_distance(l[k], x, y) <= EDGE_PX {
+                near = true;
+                let (a, b) = (ids[k], ids[(k + 1) % 3]);
+                let others: Vec<u32> = shared[&(a.min(b), a.max(b))]
+                    .iter()
+                    .copied()
+                    .filter(|&o| o != f)
+                    .collect();
+                all_shared &= !others.is_empty();
+                across.extend(others);
+            }
+        }
+        (near || edge_on, across, all_shared && !edge_on)
+    };
+
+    let mut out = Outcome {
+        entries: lists.total,
+        ..Outcome::default()
+    };
+    assert_eq!(lists.width, size.0);
+    for j in 0..size.1 {
+        for i in 0..size.0 {
+            let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
+            let (gl, tl) = (lists.pixel(i, j), twin.pixel(i, j));
+            let at = format!("{what}: pixel ({i}, {j})");
+            // No double hit: two faces sharing an edge never both take a centre.
+            for list in [gl, tl] {
+                for (a, ea) in list.iter().enumerate() {
+                    for eb in &list[a + 1..] {
+                        let (ia, _, oa) = lines[&ea.face];
+                        let (ib, _, ob) = lines[&eb.face];
+                        let common = ia.iter().filter(|v| ib.contains(v)).count();
+                        assert!(
+                            common < 2 || oa || ob,
+                            "{at}: faces {} and {} share an edge and both cover it",
+                            ea.face,
+                            eb.face
+                        );
+                    }
+                }
+            }
+            let gf: Vec<u32> = gl.iter().map(|e| e.face).collect();
+            let tf: Vec<u32> = tl.iter().map(|e| e.face).collect();
+            if gf == tf {
+                for (a, b) in gl.iter().zip(tl) {
+                    assert!(
+                        t_close(a.t, b.t),
+                        "{at}: face {} t {} vs {}",
+                        a.face,
+                        a.t,
+                        b.t
+                    );
+                }
+                continue;
+            }
+            let (mut gs, mut ts) = (gf.clone(), tf.clone());
+            gs.sort_unstable();
+            ts.sort_unstable();
+            if gs == ts {
+                // Same faces, order swapped: only between (nearly) equal t.
+                for (a, b) in gl.iter().zip(tl) {
+                    assert!(
+                        t_close(a.t, b.t),
+                        "{at}: order {gf:?} vs twin {tf:?} with t {} vs {}",
+                        a.t,
+                        b.t
+                    );
+                }
+                out.edge_pixels += 1;
+                continue;
+            }
+            out.edge_pixels += 1;
+            for (mine, other, who) in [(&gf, &tf, "GPU"), (&tf, &gf, "twin")] {
+                for &f in mine.iter().filter(|f| !other.contains(f)) {
+                    let (near, across, all_shared) = near_neighbours(f, x, y);
+                    assert!(
+                        near,
+                        "{at}: only the {who} has face {f} (GPU {gf:?}, twin {tf:?}), \
+                         more than {EDGE_PX} px from its edges"
+                    );
+                    // Watertight: the other side took the centre with a face across.
+                    if all_shared {
+                        assert!(
+                            across.iter().any(|a| other.contains(a)),
+                            "{at}: the {who} alone has face {f}, no face across its near \
+                             edges took the centre (GPU {gf:?}, twin {tf:?})"
+                        );
+                    }
+                }
+            }
+            for e in gl {
+                if let Some(t) = tl.iter().find(|t| t.face == e.face) {
+                    assert!(
+                        t_close(e.t, t.t),
+                        "{at}: face {} t {} vs {}",
+                        e.face,
+                        e.t,
+                        t.t
+                    );
+                }
+            }
+        }
+    }
+    println!(
+        "{what} {}x{}: {} visible faces, {} entries, {} edge pixels",
+        size.0,
+        size.1,
+        visible.len(),
+        out.entries,
+        out.edge_pixels
+    );
+    out
+}
+
+fn orbits(mesh: &TetMesh) -> Vec<(String, Camera)> {
+    let (lo, hi) = mesh.bounds();
+    let radius = (hi - lo).length() * 0.5;
+    let mut out = Vec::new();
+    for (az, el) in [(30.0, 20.0), (45.0, 35.264), (200.0, -50.0)] {
+        let camera = Camera::orbit(lo, hi, az, el);
+        let mut parallel = camera.clone();
+        parallel.parallel = true;
+        parallel.parallel_scale = radius;
+        out.push((format!("orbit {az},{el} perspective"), camera));
+        out.push((format!("orbit {az},{el} orthographic"), parallel));
+    }
+    out
+}
+
+const SIZES: [(u32, u32); 2] = [(64, 48), (96, 96)];
+
+/// An orthographic view down a unit Kuhn grid with its vertices, edges and diagonals on
+/// pixel centres exactly (f32-exact arithmetic): every centre inside the square is
+/// covered exactly once, on GPU and twin alike, and the two agree everywhere.
+#[test]
+fn kuhn_axis_view_covers_exactly_placed_centres_once() {
+    let g = gpu();
+    let s = scene(&g, grid(MeshKind::Kuhn, 4, (DVec3::ZERO, DVec3::ONE)));
+    // Shift half a pixel (1/128 of the unit square at 64 px) so lines hit centres.
+    let d = 1.0 / 128.0;
+    let mut camera = look(
+        [0.5 - d, 0.5 + d, 3.0],
+        [0.5 - d, 0.5 + d, 0.5],
+        [0.0, 1.0, 0.0],
+        true,
+    );
+    camera.parallel_scale = 0.5;
+    let out = check(&g, &s, &camera, (64, 64), "kuhn axis");
+    assert_eq!(
+        out.edge_pixels, 0,
+        "exact arithmetic leaves nothing to rounding"
+    );
+    let cam = CameraUniform::new(&camera, 64, 64, s.arrays.origin);
+    let mut entries =
+        Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, 64, 64).expect("buffers");
+    let (lists, _) = gpu_lists(&g, &s, &mut entries, &cam);
+    // The square spans pixel x, y in [0.5, 64.5]: centres 1..=63 strictly inside.
+    for j in 0..64 {
+        for i in 0..64 {
+            let c = lists.counts[(j * 64 + i) as usize];
+            assert!(c <= 1, "pixel ({i}, {j}) covered {c} times");
+            if i >= 1 && j >= 1 {
+                assert_eq!(c, 1, "pixel ({i}, {j}) not covered");
+            }
+        }
+    }
+}
+
+#[test]
+fn generated_meshes_match_the_twin_from_orbits() {
+    let g = gpu();
+    let far = (
+        DVec3::new(1.0e4, -2.0e4, 3.0e4),
+        DVec3::new(1.0e4 + 2.0, -2.0e4 + 1.0, 3.0e4 + 1.5),
+    );
+    for (kind, n, bounds) in [
+        (MeshKind::Kuhn, 4, (DVec3::ZERO, DVec3::ONE)),
+        (MeshKind::Tunnel, 6, (DVec3::splat(-1.0), DVec3::ONE)),
+        (MeshKind::Cavity, 6, far),
+    ] {
+        let s = scene(&g, grid(kind, n, bounds));
+        for (what, camera) in orbits(&s.mesh) {
+            for size in SIZES {
+                let out = check(&g, &s, &camera, size, &format!("{} {what}", kind.name()));
+                assert!(out.entries > 0);
+            }
+        }
+    }
+}
+
+/// Eyes whose visible faces reach behind them (homogeneous edge functions, no clipping):
+/// inside the tunnel's hole looking along it, inside the cavity, and just outside a
+/// Kuhn grid looking across its top face.
+#[test]
+fn faces_behind_a_perspective_eye_match_the_twin() {
+    let g = gpu();
+    let n = 6;
+    let tunnel = scene(&g, grid(MeshKind::Tunnel, n, (DVec3::ZERO, DVec3::ONE)));
+    let cavity = scene(&g, grid(MeshKind::Cavity, n, (DVec3::ZERO, DVec3::ONE)));
+    let kuhn = scene(&g, grid(MeshKind::Kuhn, 4, (DVec3::ZERO, DVec3::ONE)));
+    let mut cases = vec![
+        (
+            &tunnel,
+            look([0.45, 0.52, 0.5], [0.5, 0.5, 0.0], [0.0, 1.0, 0.0], false),
+            "tunnel, eye in the hole",
+        ),
+        (
+            &cavity,
+            look([0.4, 0.55, 0.45], [0.6, 0.5, 0.5], [0.0, 0.0, 1.0], false),
+            "cavity, eye in the cavity",
+        ),
+        (
+            &kuhn,
+            look([0.3, 0.2, 1.05], [0.6, 1.0, 0.9], [0.0, 0.0, 1.0], false),
+            "kuhn, eye above the top",
+        ),
+    ];
+    for (_, camera, _) in &mut cases {
+        camera.view_angle = 100.0;
+    }
+    for (s, camera, what) in cases {
+        let cam = CameraUniform::new(&camera, 8, 8, s.arrays.origin);
+        let behind = s
+            .visible
+            .select_visible(&g.ctx, &cam)
+            .expect("visible")
+            .iter()
+            .filter(|&&f| {
+                let fc = s.arrays.exterior_faces[f as usize];
+                [fc.v0, fc.v1, fc.v2].iter().any(|&v| {
+                    let p = s.arrays.points[v as usize];
+                    project(&cam, glam::Vec3::new(p[0], p[1], p[2]))[2] <= 0.0
+                })
+            })
+            .count();
+        assert!(behind > 0, "{what}: no visible face reaches behind the eye");
+        for size in SIZES {
+            let out = check(&g, s, &camera, size, what);
+            assert!(out.entries > 0, "{what}");
+        }
+    }
+}
+
+fn forebody(g: &Gpu) -> (Scene, Camera) {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
+    let mesh = tetcast::mesh::load_mesh(&data.join("forebody.vtu")).expect("forebody");
+    let (camera, _) = Camera::from_json_file(data.join("cam_fb.json")).expect("camera");
+    (scene(g, mesh), camera)
+}
+
+#[test]
+fn forebody_matches_the_twin() {
+    let g = gpu();
+    let (s, camera) = forebody(&g);
+    let mut parallel = camera.clone();
+    parallel.parallel = true;
+    let (lo, hi) = s.mesh.bounds();
+    parallel.parallel_scale = (hi - lo).length() * 0.5;
+    // Eye inside the mesh's box, looking at the body.
+    let mut inside = camera.clone();
+    inside.position = lo + (hi - lo) * DVec3::new(0.15, 0.3, 0.6);
+    inside.view_angle = 90.0;
+    for (what, camera) in [
+        ("forebody cam_fb", &camera),
+        ("forebody cam_fb orthographic", &parallel),
+        ("forebody eye in the box", &inside),
+    ] {
+        for size in SIZES {
+            let out = check(&g, &s, camera, size, what);
+            assert!(out.entries > 0, "{what}");
+        }
+    }
+}
+
+/// CPU-timed around submit and poll, minus the empty-submit cost of the stage's two
+/// waits (the count submission's readback, then the fill); the selection runs before
+/// and is not timed.
+#[test]
+fn forebody_raster_stage_timing() {
+    let g = gpu();
+    let (s, camera) = forebody(&g);
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let empty = median(
+        (0..9)
+            .map(|_| {
+                let t = Instant::now();
+                let encoder = g.ctx.device.create_command_encoder(&Default::default());
+                g.ctx.submit_and_wait(encoder).expect("empty submit");
+                t.elapsed().as_secs_f64()
+            })
+            .collect(),
+    );
+    for size in [256u32, 512] {
+        let cam = CameraUniform::new(&camera, size, size, s.arrays.origin);
+        let mut entries = Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, size, size)
+            .expect("raster buffers");
+        s.visible.run(&g.ctx, &cam).expect("selection");
+        let total = entries.run(&g.ctx, &cam).expect("warm-up");
+        let stage = median(
+            (0..5)
+                .map(|_| {
+                    let t = Instant::now();
+                    entries.run(&g.ctx, &cam).expect("raster");
+                    t.elapsed().as_secs_f64()
+                })
+                .collect(),
+        );
+        // Pass 1 alone (count and scan), to split the stage.
+        let count = median(
+            (0..5)
+                .map(|_| {
+                    let t = Instant::now();
+                    let mut encoder = g.ctx.device.create_command_encoder(&Default::default());
+                    entries.encode_count(&mut encoder);
+                    g.ctx.submit_and_wait(encoder).expect("count");
+                    t.elapsed().as_secs_f64()
+                })
+                .collect(),
+        );
+        let fill = median(
+            (0..5)
+                .map(|_| {
+                    let t = Instant::now();
+                    let mut encoder = g.ctx.device.create_command_encoder(&Default::default());
+                    entries.encode_fill(&mut encoder);
+                    g.ctx.submit_and_wait(encoder).expect("fill");
+                    t.elapsed().as_secs_f64()
+                })
+                .collect(),
+        );
+        println!(
+            "forebody raster {size}x{size} on {}: {:.3} ms per stage (median of 5; {:.3} ms \
+             less 2 empty submits of {:.3} ms), {total} entries; count + scan {:.3} ms, \
+             fill + sort {:.3} ms (each less one empty submit)",
+            g.ctx.info.name,
+            (stage - 2.0 * empty) * 1e3,
+            stage * 1e3,
+            empty * 1e3,
+            (count - empty) * 1e3,
+            (fill - empty) * 1e3
+        );
+    }
+}

@@ -1,0 +1,307 @@
+//! The GPU march (shaders/march.wgsl, `exact`, termination off) against its CPU twin and
+//! the f64 reference, over entry lists built by the twin's raster and uploaded (so this
+//! test is independent of the GPU raster): a Kuhn grid seen along an axis (rays along
+//! edges and through vertices), the shared cube and the forebody. Counters must equal
+//! the twin's, and no ray may hit the step cap. Prints march times (not asserted).
+
+use glam::DVec3;
+use std::path::Path;
+use tetcast::camera::Camera;
+use tetcast::film::{assert_images_close, compare, Image};
+use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::march::{GpuEntryLists, GpuTf, MarchCounters, MarchPass, MarchSettings};
+use tetcast::gpu::twin::{Integrator, TwinOptions, TwinScene, TwinStats};
+use tetcast::gpu::GpuMesh;
+use tetcast::mesh::generate::{generate, GridParams, MeshKind};
+use tetcast::mesh::TetMesh;
+use tetcast::reference::{RenderOptions, Scene};
+use tetcast::topology::Topology;
+use tetcast::transfer::{load_transfer_function, TfContext, TransferFunction};
+
+/// The GPU issue's accuracy target for `exact`, termination off, against the reference.
+const MIN_PSNR_DB: f64 = 60.0;
+const MAX_ABS: f64 = 2e-3;
+/// GPU against its twin: the same f32 arithmetic but for exp/log ulps and FMA.
+const TWIN_PSNR_DB: f64 = 100.0;
+const TWIN_MAX_ABS: f64 = 1e-4;
+
+const OFF: TwinOptions = TwinOptions {
+    integrator: Integrator::Exact,
+    termination: 1.0,
+};
+
+fn context() -> GpuContext {
+    ensure_runtime_dir();
+    GpuContext::new(None).unwrap_or_else(|e| panic!("no GPU context: {e}"))
+}
+
+struct Shared {
+    mesh: TetMesh,
+    topology: Topology,
+    field: Vec<f64>,
+    tf: TransferFunction,
+    camera: Camera,
+}
+
+fn load_shared(mesh_file: &str, camera_file: &str, tf_file: &str) -> Shared {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
+    let mesh = tetcast::mesh::load_mesh(&data.join(mesh_file)).expect("shared mesh");
+    let topology = Topology::build(&mesh);
+    let field = mesh.default_field().expect("a field");
+    let ctx = TfContext {
+        field_range: mesh.field_range(field),
+        range: None,
+        unit_distance: 1.0,
+    };
+    let tf = load_transfer_function(&data.join(tf_file), &ctx)
+        .expect("shared tf")
+        .tf;
+    let (camera, _) = Camera::from_json_file(data.join(camera_file)).expect("shared camera");
+    Shared {
+        field: field.values.clone(),
+        mesh,
+        topology,
+        tf,
+        camera,
+    }
+}
+
+/// Steep τ with breakpoints inside the radial field's range (as tests/gpu_twin.rs).
+fn steep_tf() -> TransferFunction {
+    TransferFunction {
+        color: vec![
+            (-0.2, [1.0, 0.0, 0.0]),
+            (0.3, [0.0, 1.0, 0.0]),
+            (0.7, [0.0, 0.0, 1.0]),
+            (1.2, [1.0, 1.0, 1.0]),
+        ],
+        tau: vec![(-0.2, 0.5), (0.1, 3.0), (0.5, 0.2), (0.9, 6.0), (1.2, 1.0)],
+    }
+}
+
+/// Orthographic along `forward` at the unit box's middle, shifted 1/256 across: at 64²
+/// every pixel centre lies on a vertex or edge of the 8³ Kuhn grid seen end-on, and the
+/// silhouette stays out of the image (tests/gpu_twin.rs `axis_camera`).
+fn axis_camera(forward: DVec3, up: DVec3) -> Camera {
+    let across = DVec3::ONE - forward.abs();
+    let centre = DVec3::splat(0.5) + across / 256.0;
+    Camera {
+        parallel: true,
+        parallel_scale: 0.25,
+        ..Camera::new(centre - forward * 3.0, centre, up)
+    }
+}
+
+/// One scene on the device and on the host.
+struct GpuScene {
+    twin: TwinScene,
+    mesh: GpuMesh,
+    tf: GpuTf,
+}
+
+impl GpuScene {
+    fn new(ctx: &GpuContext, s: &Shared) -> Self {
+        let twin = TwinScene::new(&s.mesh, &s.topology, &s.field, &s.tf);
+        let mesh = GpuMesh::from_arrays(ctx, &twin.arrays).expect("fits the device");
+        let tf = GpuTf::new(ctx, &twin.tf);
+        Self { twin, mesh, tf }
+    }
+}
+
+struct Marched {
+    gpu: Image,
+    counters: MarchCounters,
+    twin: Image,
+    stats: TwinStats,
+}
+
+/// The GPU march and the twin's on the twin's entry lists (the GPU march runs twice: a
+/// warm-up that compiles the pipeline, then the one read back).
+fn march(
+    ctx: &GpuContext,
+    scene: &GpuScene,
+    camera: &Camera,
+    size: u32,
+    opts: TwinOptions,
+) -> Marched {
+    let frame = scene.twin.prepare(camera, size, size);
+    let lists = GpuEntryLists::upload(ctx, &frame.entries);
+    let pass = MarchPass::new(ctx, size, size).expect("march pass");
+    let dt = match opts.integrator {
+        Integrator::Exact => 0.0,
+        Integrator::Fixed { dt_scale } => scene.twin.base_dt * dt_scale,
+    };
+    let settings = MarchSettings {
+        integrator: opts.integrator,
+        dt,
+        termination: opts.termination,
+        step_cap: scene.twin.step_cap,
+    };
+    pass.set_frame(ctx, &frame.camera, &scene.tf, frame.eye, &settings);
+    // Warm-up (pipeline compile on first dispatch).
+    pass.run(ctx, &scene.mesh, &scene.tf, &lists)
+        .expect("march");
+    pass.run(ctx, &scene.mesh, &scene.tf, &lists)
+        .expect("march");
+    let gpu = pass.read_image(ctx).expect("image");
+    let counters = pass.read_counters(ctx).expect("counters");
+    let (twin, stats) = scene.twin.march(&frame, &opts);
+    Marched {
+        gpu,
+        counters,
+        twin,
+        stats,
+    }
+}
+
+/// GPU vs twin (≥ 100 dB), GPU vs reference (the target), counters vs twin.
+fn check(name: &str, ctx: &GpuContext, s: &Shared, camera: &Camera, size: u32) {
+    let scene = GpuScene::new(ctx, s);
+    let m = march(ctx, &scene, camera, size, OFF);
+    let reference = Scene::new(&s.mesh, &s.topology, &s.field, &s.tf)
+        .render(camera, &RenderOptions::new(size, size), &|| {})
+        .0;
+    eprintln!(
+        "{name}: GPU vs twin {}; GPU vs reference {}; twin vs reference {}",
+        compare(&m.gpu, &m.twin).unwrap(),
+        compare(&m.gpu, &reference).unwrap(),
+        compare(&m.twin, &reference).unwrap()
+    );
+    eprintln!("{name}: GPU {:?}; twin {:?}", m.counters, m.stats);
+    assert_images_close(
+        &format!("{name}-vs-twin"),
+        &m.gpu,
+        &m.twin,
+        TWIN_PSNR_DB,
+        TWIN_MAX_ABS,
+    );
+    assert_images_close(
+        &format!("{name}-vs-reference"),
+        &m.gpu,
+        &reference,
+        MIN_PSNR_DB,
+        MAX_ABS,
+    );
+    let c = m.counters;
+    assert_eq!(c.step_cap_hits, 0, "{name}: step cap hit");
+    assert_eq!(
+        (c.rays, c.starts),
+        (m.stats.rays, m.stats.entries),
+        "{name}"
+    );
+    // Decisions at exact ties are the same bits; elsewhere rounding may differ by an ulp.
+    let tolerance = m.stats.tet_steps / 10_000 + 2;
+    assert!(
+        c.tet_steps.abs_diff(m.stats.tet_steps) <= tolerance,
+        "{name}: GPU {c:?} vs twin {:?}",
+        m.stats
+    );
+}
+
+#[test]
+fn kuhn_grid_seen_along_an_axis_matches_twin_and_reference() {
+    let ctx = context();
+    let (forward, up) = (DVec3::NEG_Z, DVec3::Y);
+    let mesh = generate(&GridParams::new(MeshKind::Kuhn, [8, 8, 8])).expect("grid");
+    let topology = Topology::build(&mesh);
+    let field = mesh.field("radial").expect("radial").values.clone();
+    let s = Shared {
+        mesh,
+        topology,
+        field,
+        tf: steep_tf(),
+        camera: axis_camera(forward, up),
+    };
+    check("gpu-march-kuhn-axis", &ctx, &s, &s.camera, 64);
+}
+
+#[test]
+fn shared_cube_matches_twin_and_reference() {
+    let ctx = context();
+    let s = load_shared("cube.vtu", "cam_cube.json", "tf_cube.json");
+    check("gpu-march-cube", &ctx, &s, &s.camera, 96);
+}
+
+#[test]
+fn forebody_matches_twin_and_reference() {
+    let ctx = context();
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    check("gpu-march-forebody", &ctx, &s, &s.camera, 96);
+}
+
+/// GPU vs twin only, for what the views above leave out: the eye inside the mesh (every
+/// ray also starts in the eye's tet), `near` cutting the mesh, early termination (at
+/// 0.2, which its rays reach) and the `Fixed` integrator; the eye-inside view also
+/// against the reference.
+#[test]
+fn eye_inside_near_cut_termination_and_fixed_match_the_twin() {
+    let ctx = context();
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let scene = GpuScene::new(&ctx, &s);
+    let inside = Camera {
+        view_angle: 60.0,
+        ..Camera::new(
+            DVec3::new(-2.0, -1.5, 1.0),
+            DVec3::new(0.75, 0.0, 0.0),
+            DVec3::Z,
+        )
+    };
+    let near = Camera {
+        clipping_range: (4.5, f64::INFINITY),
+        ..s.camera.clone()
+    };
+    // The forebody's view never reaches 0.995; a low threshold makes rays stop.
+    let on = TwinOptions {
+        termination: 0.2,
+        ..OFF
+    };
+    let fixed = TwinOptions {
+        integrator: Integrator::Fixed { dt_scale: 1.0 },
+        ..OFF
+    };
+    let views = [
+        ("eye-inside", &inside, OFF),
+        ("near-cut", &near, OFF),
+        ("termination", &s.camera, on),
+        ("fixed", &s.camera, fixed),
+    ];
+    for (name, camera, opts) in views {
+        let name = format!("gpu-march-forebody-{name}");
+        let m = march(&ctx, &scene, camera, 64, opts);
+        eprintln!(
+            "{name}: GPU vs twin {}; GPU {:?}; twin {:?}",
+            compare(&m.gpu, &m.twin).unwrap(),
+            m.counters,
+            m.stats
+        );
+        assert_images_close(&name, &m.gpu, &m.twin, TWIN_PSNR_DB, TWIN_MAX_ABS);
+        assert_eq!(m.counters.step_cap_hits, 0, "{name}");
+        assert_eq!(
+            (m.counters.rays, m.counters.starts),
+            (m.stats.rays, m.stats.entries),
+            "{name}"
+        );
+        let tolerance = m.stats.tet_steps / 10_000 + 2;
+        assert!(
+            m.counters.tet_steps.abs_diff(m.stats.tet_steps) <= tolerance,
+            "{name}"
+        );
+        if name.ends_with("eye-inside") {
+            assert!(m.counters.rays == 64 * 64 && m.counters.starts >= m.counters.rays);
+            let reference = Scene::new(&s.mesh, &s.topology, &s.field, &s.tf)
+                .render(camera, &RenderOptions::new(64, 64), &|| {})
+                .0;
+            eprintln!(
+                "{name}: GPU vs reference {}",
+                compare(&m.gpu, &reference).unwrap()
+            );
+            assert_images_close(
+                &format!("{name}-vs-reference"),
+                &m.gpu,
+                &reference,
+                MIN_PSNR_DB,
+                MAX_ABS,
+            );
+        }
+    }
+}
