@@ -1,5 +1,5 @@
 //! `tetcast render`: load, choose field, transfer function and camera, render (repeated
-//! when asked), write the image and the stats.
+//! when asked) on the CPU reference or the GPU, write the image and the stats.
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
@@ -8,9 +8,12 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use tetcast::camera::{parse_orbit, Camera, DEFAULT_ORBIT};
-use tetcast::film::{render_metadata, write_exr, write_npy, write_png, PngOptions};
+use tetcast::film::{render_metadata, write_exr, write_npy, write_png, Image, PngOptions};
+use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
+use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
 use tetcast::reference::{RenderOptions, Scene};
-use tetcast::stats::{median, RenderStatsJson, StageSeconds};
+use tetcast::stats::{median, AdapterStats, RenderStatsJson, StageSeconds};
 use tetcast::topology::Topology;
 use tetcast::transfer::{
     default_unit_distance, load_transfer_function, parse_range, preset, TfContext, DEFAULT_PRESET,
@@ -22,6 +25,16 @@ use super::load_with_progress;
 pub enum Backend {
     /// The exact f64 reference renderer on the CPU (all cores).
     Cpu,
+    /// WGSL compute on wgpu (Vulkan): a hardware adapter when there is one, else lavapipe.
+    Gpu,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum IntegratorArg {
+    /// Per-tet segments, TF pieces split at breakpoints, exact optical depth.
+    Exact,
+    /// The paper's fixed Δt lattice (GPU only), scaled by --dt-scale.
+    Fixed,
 }
 
 #[derive(Debug, Args)]
@@ -57,8 +70,22 @@ pub struct RenderArgs {
     /// or .npy (float32 [H, W, 4] premultiplied).
     #[arg(short, long, default_value = "out.png")]
     pub output: PathBuf,
+    /// Renderer (cpu stays the default while the GPU march is slower than the reference
+    /// on lavapipe).
     #[arg(long, value_enum, default_value = "cpu")]
     pub backend: Backend,
+    /// GPU: the adapter whose name contains NAME (else $WGPU_ADAPTER_NAME, else the best).
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// Print the GPU adapter in use.
+    #[arg(short, long)]
+    pub verbose: bool,
+    /// Ray integration: exact (both backends) or fixed (GPU only).
+    #[arg(long, value_enum, default_value = "exact")]
+    pub integrator: IntegratorArg,
+    /// fixed: multiply the paper's Δt by K.
+    #[arg(long, value_name = "K")]
+    pub dt_scale: Option<f64>,
     /// Render the frame N times after one warm-up; times are medians.
     #[arg(long)]
     pub repeat: Option<usize>,
@@ -71,9 +98,19 @@ pub struct RenderArgs {
     /// PNG with straight alpha instead of compositing over the background.
     #[arg(long)]
     pub transparent: bool,
-    /// Early ray termination at this opacity (1 = off, the reference's default).
-    #[arg(long, default_value = "1")]
-    pub termination: f64,
+    /// Early ray termination at this opacity; 1 = off. Default: 0.995 on the GPU, 1 (off)
+    /// on the CPU reference.
+    #[arg(long, value_name = "A")]
+    pub termination: Option<f64>,
+}
+
+/// What the stats report of a frame, from either backend.
+struct FrameCounts {
+    pixels: u64,
+    rays: u64,
+    entries: u64,
+    tet_steps: u64,
+    step_cap_hits: u64,
 }
 
 pub fn run(args: &RenderArgs) -> Result<()> {
@@ -84,9 +121,27 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             args.output.display()
         );
     }
-    if !(args.termination > 0.0 && args.termination <= 1.0) {
-        bail!("--termination {} must be in (0, 1]", args.termination);
+    let termination = args.termination.unwrap_or(match args.backend {
+        Backend::Gpu => DEFAULT_TERMINATION as f64,
+        Backend::Cpu => 1.0,
+    });
+    if !(termination > 0.0 && termination <= 1.0) {
+        bail!("--termination {termination} must be in (0, 1]");
     }
+    if args.backend == Backend::Cpu && args.integrator != IntegratorArg::Exact {
+        bail!("--backend cpu supports only --integrator exact");
+    }
+    let integrator = match (args.integrator, args.dt_scale) {
+        (IntegratorArg::Exact, Some(_)) => bail!("--dt-scale applies to --integrator fixed"),
+        (IntegratorArg::Exact, None) => Integrator::Exact,
+        (IntegratorArg::Fixed, k) => {
+            let k = k.unwrap_or(1.0);
+            if !(k > 0.0 && k.is_finite()) {
+                bail!("--dt-scale {k} must be positive");
+            }
+            Integrator::Fixed { dt_scale: k as f32 }
+        }
+    };
     let (width, height) = args.size;
     let (mesh, load_seconds) = load_with_progress(&args.mesh)?;
 
@@ -142,49 +197,56 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         }
     };
 
-    // View-independent preprocessing, once: topology and the renderer's scene.
-    let start = Instant::now();
-    let topology = Topology::build(&mesh);
-    let scene = Scene::new(&mesh, &topology, &field.values, &loaded_tf.tf);
-    let prep_seconds = start.elapsed().as_secs_f64();
-
     let repeat = args.repeat.unwrap_or(1).max(1);
     let frames = if args.repeat.is_some() { repeat + 1 } else { 1 };
-    let options = RenderOptions {
-        width,
-        height,
-        termination: (args.termination < 1.0).then_some(args.termination),
+    let rendered = match args.backend {
+        Backend::Cpu => render_cpu(
+            &mesh,
+            &field.values,
+            &loaded_tf.tf,
+            &camera,
+            (width, height),
+            termination,
+            frames,
+        )?,
+        Backend::Gpu => render_gpu(
+            args,
+            &mesh,
+            &field.values,
+            &loaded_tf.tf,
+            &camera,
+            GpuRenderOptions {
+                integrator,
+                termination: termination as f32,
+            },
+            frames,
+        )?,
     };
-    let rows_done = AtomicU64::new(0);
-    let bar = ProgressBar::new(height as u64 * frames as u64).with_style(
-        ProgressStyle::with_template("{spinner} rendering [{bar:30}] {percent}% {elapsed}")
-            .expect("valid template")
-            .progress_chars("=> "),
-    );
-    bar.enable_steady_tick(Duration::from_millis(100));
-    let mut frame_seconds = Vec::new();
-    let mut march_seconds = Vec::new();
-    let mut last = None;
-    for frame in 0..frames {
-        let start = Instant::now();
-        let (image, stats) = scene.render(&camera, &options, &|| {
-            let done = rows_done.fetch_add(1, Ordering::Relaxed) + 1;
-            bar.set_position(done);
-        });
-        let seconds = start.elapsed().as_secs_f64();
-        // With --repeat, the first frame is a warm-up and is not timed.
-        if frames == 1 || frame > 0 {
-            frame_seconds.push(seconds);
-            march_seconds.push(stats.march_seconds);
-        }
-        last = Some((image, stats));
-    }
-    bar.finish_and_clear();
-    let (image, stats) = last.expect("at least one frame");
-    let frame = median(&frame_seconds).unwrap_or(0.0);
+    let Rendered {
+        image,
+        counts: stats,
+        mut seconds,
+        adapter,
+    } = rendered;
+    seconds.load = Some(load_seconds);
+    let frame = seconds.frame.unwrap_or(0.0);
 
-    let integrator = "exact (f64 reference: per-tet segments split at TF breakpoints)";
-    let metadata = render_metadata(&camera, &loaded_tf.metadata().to_string(), integrator);
+    let integrator_name = match integrator {
+        Integrator::Exact => "exact".to_string(),
+        Integrator::Fixed { dt_scale } => format!("fixed (dt-scale {dt_scale})"),
+    };
+    let integrator_text = match (args.backend, integrator) {
+        (Backend::Cpu, _) => {
+            "exact (f64 reference: per-tet segments split at TF breakpoints)".to_string()
+        }
+        (Backend::Gpu, Integrator::Exact) => {
+            "exact (GPU f32: per-tet segments split at TF breakpoints)".to_string()
+        }
+        (Backend::Gpu, Integrator::Fixed { dt_scale }) => {
+            format!("fixed (GPU f32: paper's dt x {dt_scale}, one global lattice, trapezoid rule)")
+        }
+    };
+    let metadata = render_metadata(&camera, &loaded_tf.metadata().to_string(), &integrator_text);
     match ext.as_str() {
         "png" => write_png(
             &args.output,
@@ -214,32 +276,182 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     if let Some(path) = &args.stats {
         let json = RenderStatsJson {
             version: env!("CARGO_PKG_VERSION"),
-            backend: "cpu",
-            adapter: None,
+            backend: match args.backend {
+                Backend::Cpu => "cpu",
+                Backend::Gpu => "gpu",
+            },
+            adapter,
             mesh: args.mesh.display().to_string(),
             field: field.name.clone(),
             size: [width, height],
-            integrator: "exact".into(),
-            termination: args.termination,
+            integrator: integrator_name,
+            termination,
             repeat,
-            seconds: StageSeconds {
-                load: Some(load_seconds),
-                view_indep_prep: Some(prep_seconds),
-                march: median(&march_seconds),
-                frame: Some(frame),
-                ..StageSeconds::default()
-            },
+            seconds,
             pixels: stats.pixels,
             rays: stats.rays,
             entries: stats.entries,
             tet_steps: stats.tet_steps,
             step_cap_hits: stats.step_cap_hits,
-            entry_retries: None,
+            entry_retries: (args.backend == Backend::Gpu).then_some(0),
         };
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+/// One backend's last frame and its medians.
+struct Rendered {
+    image: Image,
+    counts: FrameCounts,
+    /// Everything but `load`.
+    seconds: StageSeconds,
+    adapter: Option<AdapterStats>,
+}
+
+/// The f64 reference: topology and scene once, then `frames` frames (the first a
+/// warm-up when there are several).
+fn render_cpu(
+    mesh: &tetcast::mesh::TetMesh,
+    field: &[f64],
+    tf: &tetcast::transfer::TransferFunction,
+    camera: &Camera,
+    (width, height): (u32, u32),
+    termination: f64,
+    frames: usize,
+) -> Result<Rendered> {
+    // View-independent preprocessing, once: topology and the renderer's scene.
+    let start = Instant::now();
+    let topology = Topology::build(mesh);
+    let scene = Scene::new(mesh, &topology, field, tf);
+    let prep_seconds = start.elapsed().as_secs_f64();
+
+    let options = RenderOptions {
+        width,
+        height,
+        termination: (termination < 1.0).then_some(termination),
+    };
+    let rows_done = AtomicU64::new(0);
+    let bar = ProgressBar::new(height as u64 * frames as u64).with_style(
+        ProgressStyle::with_template("{spinner} rendering [{bar:30}] {percent}% {elapsed}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.enable_steady_tick(Duration::from_millis(100));
+    let mut frame_seconds = Vec::new();
+    let mut march_seconds = Vec::new();
+    let mut last = None;
+    for frame in 0..frames {
+        let start = Instant::now();
+        let (image, stats) = scene.render(camera, &options, &|| {
+            let done = rows_done.fetch_add(1, Ordering::Relaxed) + 1;
+            bar.set_position(done);
+        });
+        let seconds = start.elapsed().as_secs_f64();
+        // With --repeat, the first frame is a warm-up and is not timed.
+        if frames == 1 || frame > 0 {
+            frame_seconds.push(seconds);
+            march_seconds.push(stats.march_seconds);
+        }
+        last = Some((image, stats));
+    }
+    bar.finish_and_clear();
+    let (image, stats) = last.expect("at least one frame");
+    Ok(Rendered {
+        image,
+        counts: FrameCounts {
+            pixels: stats.pixels,
+            rays: stats.rays,
+            entries: stats.entries,
+            tet_steps: stats.tet_steps,
+            step_cap_hits: stats.step_cap_hits,
+        },
+        seconds: StageSeconds {
+            view_indep_prep: Some(prep_seconds),
+            march: median(&march_seconds),
+            frame: median(&frame_seconds),
+            ..StageSeconds::default()
+        },
+        adapter: None,
+    })
+}
+
+/// The GPU: device, topology, upload once; `frames` plain frames (the first a warm-up
+/// when there are several) give `frame`; as many instrumented frames give the stages.
+#[allow(clippy::too_many_arguments)]
+fn render_gpu(
+    args: &RenderArgs,
+    mesh: &tetcast::mesh::TetMesh,
+    field: &[f64],
+    tf: &tetcast::transfer::TransferFunction,
+    camera: &Camera,
+    options: GpuRenderOptions,
+    frames: usize,
+) -> Result<Rendered> {
+    let (width, height) = args.size;
+    ensure_runtime_dir();
+    let ctx = GpuContext::new(args.adapter.as_deref())?;
+    if args.verbose {
+        eprintln!("adapter: {}", ctx.describe());
+    }
+    let adapter = AdapterStats {
+        name: ctx.info.name.clone(),
+        backend: format!("{:?}", ctx.info.backend),
+    };
+    let start = Instant::now();
+    let topology = Topology::build(mesh);
+    let prep_seconds = start.elapsed().as_secs_f64();
+    let start = Instant::now();
+    let mut renderer = GpuRenderer::new(ctx, mesh, &topology, field, tf)?;
+    renderer.prepare(width, height)?;
+    let upload_seconds = start.elapsed().as_secs_f64();
+
+    let mut frame_seconds = Vec::new();
+    let mut last = None;
+    for frame in 0..frames {
+        let (image, stats) = renderer.render(camera, width, height, &options)?;
+        if frames == 1 || frame > 0 {
+            frame_seconds.push(stats.seconds.frame);
+        }
+        last = Some((image, stats));
+    }
+    let (image, stats) = last.expect("at least one frame");
+    // The stages, from frames that wait after each (only when someone reads them).
+    let mut stages: [Vec<f64>; 4] = Default::default();
+    if args.stats.is_some() {
+        for _ in 0..frames.saturating_sub(1).max(1) {
+            let (_, s) = renderer.render_instrumented(camera, width, height, &options)?;
+            let s = s.seconds;
+            for (list, v) in stages
+                .iter_mut()
+                .zip([s.visible_faces, s.raster, s.march, s.readback])
+            {
+                list.extend(v);
+            }
+        }
+    }
+    Ok(Rendered {
+        image,
+        counts: FrameCounts {
+            pixels: stats.pixels,
+            rays: stats.rays,
+            entries: stats.entries,
+            tet_steps: stats.tet_steps,
+            step_cap_hits: stats.step_cap_hits,
+        },
+        seconds: StageSeconds {
+            view_indep_prep: Some(prep_seconds),
+            upload: Some(upload_seconds),
+            visible_faces: median(&stages[0]),
+            raster: median(&stages[1]),
+            march: median(&stages[2]),
+            readback: median(&stages[3]),
+            frame: median(&frame_seconds),
+            ..StageSeconds::default()
+        },
+        adapter: Some(adapter),
+    })
 }
 
 fn extension(path: &Path) -> String {

@@ -145,7 +145,8 @@ impl Entries {
         let pixel_params_buffer =
             ctx.uniform_buffer("raster pixel params", bytemuck::bytes_of(&pixel_params));
         let counts = ctx.storage_buffer_zeroed("entry counts", pixel_bytes);
-        let offsets = ctx.storage_buffer_zeroed("entry offsets", pixel_bytes);
+        // W·H + 1 words: the total is copied to the end, the march's layout.
+        let offsets = ctx.storage_buffer_zeroed("entry offsets", pixel_bytes + 4);
         let cursors = ctx.storage_buffer_zeroed("entry cursors", pixel_bytes);
         let block_sums =
             ctx.storage_buffer_zeroed("entry block sums", pixel_params.block_count as u64 * 4);
@@ -289,6 +290,10 @@ impl Entries {
         pass.set_pipeline(&self.pipelines.offsets);
         pass.set_bind_group(0, &self.offsets_group, &[]);
         pass.dispatch_workgroups(px, py, 1);
+        drop(pass);
+        // offsets[W·H] = total, so the march reads pixel p's list as offsets[p .. p + 1].
+        let end = self.width as u64 * self.height as u64 * 4;
+        encoder.copy_buffer_to_buffer(&self.total, 0, &self.offsets, end, 4);
     }
 
     /// Records pass 2 (fill and sort) into `encoder`; the entry buffer must already hold
@@ -322,9 +327,7 @@ impl Entries {
             });
         self.encode_count(&mut encoder);
         ctx.queue.submit([encoder.finish()]);
-        // The readback waits for the count submission.
-        let total = ctx.read_u32s("entry total", &self.total, 1)?[0];
-        self.grow(ctx, total as u64)?;
+        let total = self.read_total(ctx)?;
         let mut encoder = ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -332,6 +335,15 @@ impl Entries {
             });
         self.encode_fill(&mut encoder);
         ctx.submit_and_wait(encoder)?;
+        Ok(total)
+    }
+
+    /// After a submitted [`Entries::encode_count`]: reads the 4-byte total (waiting for
+    /// the count) and grows the entry buffer to hold it, so [`Entries::encode_fill`] can
+    /// follow. Returns the total.
+    pub fn read_total(&mut self, ctx: &GpuContext) -> Result<u32, EntriesError> {
+        let total = ctx.read_u32s("entry total", &self.total, 1)?[0];
+        self.grow(ctx, total as u64)?;
         self.last_total = total;
         Ok(total)
     }
@@ -383,7 +395,7 @@ impl Entries {
         &self.counts
     }
 
-    /// `[p]`: where pixel `p`'s entries start.
+    /// `[p]`: where pixel `p`'s entries start; `[W·H]`: the total (`W·H + 1` words).
     pub fn offsets(&self) -> &wgpu::Buffer {
         &self.offsets
     }

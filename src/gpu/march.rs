@@ -29,7 +29,8 @@ pub struct MarchCounters {
     pub rays: u64,
 }
 
-const COUNTERS: usize = 5;
+/// How many u32 counters the march sums.
+pub const COUNTERS: usize = 5;
 
 /// Settings of one march.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -233,6 +234,21 @@ impl MarchPass {
             .map(|d| if d >= f32::MAX { f32::INFINITY } else { d })
             .collect();
         Ok(image)
+    }
+
+    /// Premultiplied RGBA, one `vec4<f32>` per pixel.
+    pub fn rgba(&self) -> &wgpu::Buffer {
+        &self.rgba
+    }
+
+    /// Depth, one f32 per pixel (`f32::MAX` where nothing was integrated).
+    pub fn depth(&self) -> &wgpu::Buffer {
+        &self.depth
+    }
+
+    /// The counters ([`MarchCounters`]' order), u32 each.
+    pub fn counters(&self) -> &wgpu::Buffer {
+        &self.counters
     }
 
     /// The last march's counters.

@@ -8,6 +8,7 @@ pub mod entries;
 pub mod layout;
 pub mod march;
 pub mod mesh_buffers;
+pub mod renderer;
 pub mod shaders;
 pub mod twin;
 pub mod visible_faces;

@@ -1,0 +1,391 @@
+//! The whole GPU frame: upload once (view-independent), then per frame visible faces →
+//! entry count and scan → the one 4-byte total readback → fill and sort → march → one
+//! readback of the image (RGBA, depth and the march's counters in one staging buffer).
+//! The raster's buffers feed the march's bind group directly; nothing else crosses to
+//! the host. [`GpuRenderer::render`] submits everything after the total at once (the way
+//! a user's frame runs); [`GpuRenderer::render_instrumented`] waits after each stage so
+//! each can be timed on the CPU (lavapipe's timestamps do not time compute work).
+
+use crate::camera::Camera;
+use crate::film::Image;
+use crate::gpu::device::{GpuContext, GpuError};
+use crate::gpu::entries::{Entries, EntriesError, EntriesPipelines};
+use crate::gpu::layout::CameraUniform;
+use crate::gpu::march::{GpuEntryLists, GpuTf, MarchCounters, MarchPass, MarchSettings, COUNTERS};
+use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays, MeshBuffersError};
+use crate::gpu::twin::entries::{locate_eye, EyeStart};
+use crate::gpu::twin::integrate::TfTable;
+use crate::gpu::twin::{base_dt, step_cap, v3, Integrator, DEFAULT_TERMINATION};
+use crate::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
+use crate::mesh::TetMesh;
+use crate::topology::Topology;
+use crate::transfer::TransferFunction;
+use std::sync::mpsc;
+use std::time::Instant;
+
+/// Why a GPU frame (or the renderer) could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum GpuRenderError {
+    #[error(transparent)]
+    Gpu(#[from] GpuError),
+    #[error(transparent)]
+    Mesh(#[from] MeshBuffersError),
+    #[error(transparent)]
+    Entries(#[from] EntriesError),
+}
+
+/// Settings of one GPU frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GpuRenderOptions {
+    pub integrator: Integrator,
+    /// Stop a ray once A reaches this; 1 (or more) turns termination off.
+    pub termination: f32,
+}
+
+impl Default for GpuRenderOptions {
+    fn default() -> Self {
+        Self {
+            integrator: Integrator::Exact,
+            termination: DEFAULT_TERMINATION,
+        }
+    }
+}
+
+/// Wall-clock seconds of one frame's stages. The instrumented variant fills the four
+/// stages (each minus the fixed cost of one empty submit and wait); the plain one only
+/// `frame`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GpuStageSeconds {
+    pub visible_faces: Option<f64>,
+    /// Count, scan, total readback, fill and sort.
+    pub raster: Option<f64>,
+    pub march: Option<f64>,
+    pub readback: Option<f64>,
+    /// The whole frame: camera write through the image on the host (eye location too).
+    pub frame: f64,
+}
+
+/// Counts and times of one GPU frame.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct GpuFrameStats {
+    pub pixels: u64,
+    /// Pixels with at least one start.
+    pub rays: u64,
+    /// Entries in the lists (the raster's total).
+    pub entries: u64,
+    /// Entries marched plus eye starts (fewer than `entries` when rays terminate early).
+    pub starts: u64,
+    pub tet_steps: u64,
+    pub step_cap_hits: u64,
+    pub fallback_steps: u64,
+    /// Entry-list overflows that forced a retry: always 0, the lists are counted first.
+    pub entry_retries: u64,
+    /// Whether the eye was found inside the mesh (perspective only).
+    pub eye_inside: bool,
+    pub seconds: GpuStageSeconds,
+}
+
+/// Buffers of one image size: the raster's, the march's and the readback staging.
+struct SizedFrame {
+    width: u32,
+    height: u32,
+    entries: Entries,
+    march: MarchPass,
+    staging: wgpu::Buffer,
+}
+
+/// A mesh, field and transfer function on one device, ready to render any camera.
+pub struct GpuRenderer {
+    ctx: GpuContext,
+    /// Kept on the host for the eye's point location.
+    arrays: MeshArrays,
+    mesh: GpuMesh,
+    tf: GpuTf,
+    base_dt: f32,
+    step_cap: u32,
+    entries_pipelines: EntriesPipelines,
+    visible: VisibleFaces,
+    frame: Option<SizedFrame>,
+    /// Seconds of one empty submit and wait, subtracted from each instrumented stage.
+    submit_overhead: f64,
+}
+
+impl GpuRenderer {
+    /// Builds the mesh arrays, checks them against the device's bindings, uploads them
+    /// with the transfer function and compiles the pipelines (view-independent, once).
+    pub fn new(
+        ctx: GpuContext,
+        mesh: &TetMesh,
+        topology: &Topology,
+        field: &[f64],
+        tf: &TransferFunction,
+    ) -> Result<Self, GpuRenderError> {
+        let arrays = MeshArrays::new(mesh, topology, field)?;
+        let gpu_mesh = GpuMesh::from_arrays(&ctx, &arrays)?;
+        let gpu_tf = GpuTf::new(&ctx, &TfTable::new(tf));
+        let visible_pipelines = VisibleFacesPipelines::new(&ctx)?;
+        let visible = VisibleFaces::new(&ctx, &visible_pipelines, &gpu_mesh)?;
+        let entries_pipelines = EntriesPipelines::new(&ctx)?;
+        let submit_overhead = measure_submit_overhead(&ctx)?;
+        Ok(Self {
+            ctx,
+            arrays,
+            mesh: gpu_mesh,
+            tf: gpu_tf,
+            base_dt: base_dt(mesh),
+            step_cap: step_cap(mesh.tets.len()),
+            entries_pipelines,
+            visible,
+            frame: None,
+            submit_overhead,
+        })
+    }
+
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+
+    /// Gives the device back (e.g. for the next mesh).
+    pub fn into_context(self) -> GpuContext {
+        self.ctx
+    }
+
+    /// The paper's Δt before `dt_scale` (world units).
+    pub fn base_dt(&self) -> f32 {
+        self.base_dt
+    }
+
+    /// Makes the buffers and the march pipeline of `width` × `height` images now (a
+    /// render of a new size does it itself).
+    pub fn prepare(&mut self, width: u32, height: u32) -> Result<(), GpuRenderError> {
+        if self
+            .frame
+            .as_ref()
+            .is_some_and(|f| (f.width, f.height) == (width, height))
+        {
+            return Ok(());
+        }
+        let ctx = &self.ctx;
+        let entries = Entries::new(
+            ctx,
+            &self.entries_pipelines,
+            &self.mesh,
+            &self.visible,
+            width,
+            height,
+        )?;
+        let march = MarchPass::new(ctx, width, height)?;
+        let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("frame readback"),
+            size: readback_bytes(width, height),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        self.frame = Some(SizedFrame {
+            width,
+            height,
+            entries,
+            march,
+            staging,
+        });
+        Ok(())
+    }
+
+    /// One frame, everything after the entry total in one submission.
+    pub fn render(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+    ) -> Result<(Image, GpuFrameStats), GpuRenderError> {
+        self.render_with(camera, width, height, options, false)
+    }
+
+    /// One frame that waits after each stage and times it (`seconds.frame` is then the
+    /// synchronised total, slower than [`GpuRenderer::render`]'s).
+    pub fn render_instrumented(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+    ) -> Result<(Image, GpuFrameStats), GpuRenderError> {
+        self.render_with(camera, width, height, options, true)
+    }
+
+    fn render_with(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        instrument: bool,
+    ) -> Result<(Image, GpuFrameStats), GpuRenderError> {
+        self.prepare(width, height)?;
+        let start = Instant::now();
+        let uniform = CameraUniform::new(camera, width, height, self.mesh.origin);
+        // Brute force over every tet (twin::entries::locate_eye), once per frame; a BVH
+        // comes later.
+        let eye: Option<EyeStart> = if uniform.is_orthographic() {
+            None
+        } else {
+            locate_eye(&self.arrays, v3(uniform.origin))
+        };
+        let settings = MarchSettings {
+            integrator: options.integrator,
+            dt: match options.integrator {
+                Integrator::Exact => 0.0,
+                Integrator::Fixed { dt_scale } => self.base_dt * dt_scale,
+            },
+            termination: options.termination,
+            step_cap: self.step_cap,
+        };
+        let ctx = &self.ctx;
+        let frame = self.frame.as_mut().expect("prepared above");
+        self.visible.write_camera(ctx, &uniform);
+        frame.entries.write_camera(ctx, &uniform);
+        frame
+            .march
+            .set_frame(ctx, &uniform, &self.tf, eye, &settings);
+        let overhead = self.submit_overhead;
+        let mut seconds = GpuStageSeconds::default();
+        let mut stage_start = Instant::now();
+        let lap = |slot: &mut Option<f64>, t: &mut Instant| {
+            *slot = Some((t.elapsed().as_secs_f64() - overhead).max(0.0));
+            *t = Instant::now();
+        };
+        let encoder = |label| {
+            ctx.device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
+        };
+
+        // Visible faces, then the count and scan.
+        let mut enc = encoder("visible faces");
+        self.visible.encode(&mut enc);
+        if instrument {
+            ctx.submit_and_wait(enc)?;
+            lap(&mut seconds.visible_faces, &mut stage_start);
+            enc = encoder("entry count");
+        }
+        frame.entries.encode_count(&mut enc);
+        ctx.queue.submit([enc.finish()]);
+        // The one 4-byte readback besides the image: the entry buffer must fit the total.
+        let total = frame.entries.read_total(ctx)?;
+
+        // Fill, sort, march and the copy into the staging buffer.
+        let mut enc = encoder("frame");
+        frame.entries.encode_fill(&mut enc);
+        if instrument {
+            ctx.submit_and_wait(enc)?;
+            lap(&mut seconds.raster, &mut stage_start);
+            enc = encoder("march");
+        }
+        let lists = GpuEntryLists {
+            offsets: frame.entries.offsets().clone(),
+            entries: frame.entries.entries().clone(),
+            width,
+            height,
+        };
+        frame
+            .march
+            .encode(ctx, &mut enc, &self.mesh, &self.tf, &lists);
+        if instrument {
+            ctx.submit_and_wait(enc)?;
+            lap(&mut seconds.march, &mut stage_start);
+            enc = encoder("readback");
+        }
+        let pixels = width as u64 * height as u64;
+        let (rgba_bytes, depth_bytes) = (pixels * 16, pixels * 4);
+        enc.copy_buffer_to_buffer(frame.march.rgba(), 0, &frame.staging, 0, rgba_bytes);
+        enc.copy_buffer_to_buffer(
+            frame.march.depth(),
+            0,
+            &frame.staging,
+            rgba_bytes,
+            depth_bytes,
+        );
+        enc.copy_buffer_to_buffer(
+            frame.march.counters(),
+            0,
+            &frame.staging,
+            rgba_bytes + depth_bytes,
+            COUNTERS as u64 * 4,
+        );
+        let (sender, receiver) = mpsc::channel();
+        enc.map_buffer_on_submit(&frame.staging, wgpu::MapMode::Read, .., move |result| {
+            let _ = sender.send(result);
+        });
+        ctx.submit_and_wait(enc)?;
+        let readback_error = |message: String| GpuError::Readback {
+            label: "frame".into(),
+            message,
+        };
+        receiver
+            .recv()
+            .map_err(|_| readback_error("the map callback never ran".into()))?
+            .map_err(|e| readback_error(e.to_string()))?;
+        let (image, counters) = {
+            let view = frame
+                .staging
+                .get_mapped_range(..)
+                .map_err(|e| readback_error(e.to_string()))?;
+            let (rgba, rest) = view.split_at(rgba_bytes as usize);
+            let (depth, counters) = rest.split_at(depth_bytes as usize);
+            let mut image = Image::new(width, height);
+            image.rgba = bytemuck::pod_collect_to_vec(rgba);
+            image.depth = bytemuck::pod_collect_to_vec::<u8, f32>(depth)
+                .into_iter()
+                .map(|d| if d >= f32::MAX { f32::INFINITY } else { d })
+                .collect();
+            let c: Vec<u32> = bytemuck::pod_collect_to_vec(&counters[..COUNTERS * 4]);
+            let counters = MarchCounters {
+                tet_steps: c[0] as u64,
+                step_cap_hits: c[1] as u64,
+                fallback_steps: c[2] as u64,
+                starts: c[3] as u64,
+                rays: c[4] as u64,
+            };
+            (image, counters)
+        };
+        frame.staging.unmap();
+        if instrument {
+            lap(&mut seconds.readback, &mut stage_start);
+        }
+        seconds.frame = start.elapsed().as_secs_f64();
+        let stats = GpuFrameStats {
+            pixels,
+            rays: counters.rays,
+            entries: total as u64,
+            starts: counters.starts,
+            tet_steps: counters.tet_steps,
+            step_cap_hits: counters.step_cap_hits,
+            fallback_steps: counters.fallback_steps,
+            entry_retries: 0,
+            eye_inside: eye.is_some(),
+            seconds,
+        };
+        Ok((image, stats))
+    }
+}
+
+/// RGBA (16 B), depth (4 B) per pixel, then the counters.
+fn readback_bytes(width: u32, height: u32) -> u64 {
+    width as u64 * height as u64 * 20 + COUNTERS as u64 * 4
+}
+
+/// The median of 5 empty submit-and-waits: the fixed cost each instrumented stage pays.
+fn measure_submit_overhead(ctx: &GpuContext) -> Result<f64, GpuError> {
+    let mut times = Vec::with_capacity(5);
+    for _ in 0..5 {
+        let start = Instant::now();
+        let enc = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("empty"),
+            });
+        ctx.submit_and_wait(enc)?;
+        times.push(start.elapsed().as_secs_f64());
+    }
+    Ok(crate::stats::median(&times).unwrap_or(0.0))
+}

@@ -1,0 +1,352 @@
+//! The whole GPU frame (`GpuRenderer`: visible faces → GPU raster → march → one readback)
+//! against the f64 reference (`exact`, termination off, the 60 dB / 2e-3): the
+//! shared cube and forebody, a Kuhn grid seen along an axis, the eye inside the forebody's
+//! mesh; constant-τ watertightness on an oblique Kuhn grid; determinism; and
+//! `tetcast render --backend gpu --stats` end to end against `--backend cpu`.
+
+use glam::DVec3;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use tetcast::camera::Camera;
+use tetcast::film::{assert_images_close, compare, compare_files, Image};
+use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::renderer::{GpuFrameStats, GpuRenderOptions, GpuRenderer};
+use tetcast::gpu::twin::{Integrator, TwinScene};
+use tetcast::mesh::generate::{generate, GridParams, MeshKind};
+use tetcast::mesh::TetMesh;
+use tetcast::reference::{RenderOptions, Scene};
+use tetcast::topology::Topology;
+use tetcast::transfer::{load_transfer_function, TfContext, TransferFunction};
+
+const MIN_PSNR_DB: f64 = 60.0;
+const MAX_ABS: f64 = 2e-3;
+
+const OFF: GpuRenderOptions = GpuRenderOptions {
+    integrator: Integrator::Exact,
+    termination: 1.0,
+};
+
+fn context() -> GpuContext {
+    ensure_runtime_dir();
+    GpuContext::new(None).unwrap_or_else(|e| panic!("no GPU context: {e}"))
+}
+
+struct Shared {
+    mesh: TetMesh,
+    topology: Topology,
+    field: Vec<f64>,
+    tf: TransferFunction,
+    camera: Camera,
+}
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data")
+}
+
+fn load_shared(mesh_file: &str, camera_file: &str, tf_file: &str) -> Shared {
+    let data = data();
+    let mesh = tetcast::mesh::load_mesh(&data.join(mesh_file)).expect("shared mesh");
+    let topology = Topology::build(&mesh);
+    let field = mesh.default_field().expect("a field");
+    let ctx = TfContext {
+        field_range: mesh.field_range(field),
+        range: None,
+        unit_distance: 1.0,
+    };
+    let tf = load_transfer_function(&data.join(tf_file), &ctx)
+        .expect("shared tf")
+        .tf;
+    let (camera, _) = Camera::from_json_file(data.join(camera_file)).expect("shared camera");
+    Shared {
+        field: field.values.clone(),
+        mesh,
+        topology,
+        tf,
+        camera,
+    }
+}
+
+fn kuhn(n: usize, tf: TransferFunction, camera: Camera) -> Shared {
+    let mesh = generate(&GridParams::new(MeshKind::Kuhn, [n, n, n])).expect("grid");
+    let topology = Topology::build(&mesh);
+    let field = mesh.field("radial").expect("radial").values.clone();
+    Shared {
+        mesh,
+        topology,
+        field,
+        tf,
+        camera,
+    }
+}
+
+/// Steep τ with breakpoints inside the radial field's range (as tests/gpu_twin.rs).
+fn steep_tf() -> TransferFunction {
+    TransferFunction {
+        color: vec![
+            (-0.2, [1.0, 0.0, 0.0]),
+            (0.3, [0.0, 1.0, 0.0]),
+            (0.7, [0.0, 0.0, 1.0]),
+            (1.2, [1.0, 1.0, 1.0]),
+        ],
+        tau: vec![(-0.2, 0.5), (0.1, 3.0), (0.5, 0.2), (0.9, 6.0), (1.2, 1.0)],
+    }
+}
+
+fn constant_tf(tau: f64) -> TransferFunction {
+    TransferFunction {
+        color: vec![(-10.0, [1.0; 3]), (10.0, [1.0; 3])],
+        tau: vec![(-10.0, tau), (10.0, tau)],
+    }
+}
+
+/// Orthographic along `forward` at the unit box's middle, shifted 1/256 across: at 64²
+/// every pixel centre lies on a vertex or edge of the 8³ Kuhn grid seen end-on, and the
+/// silhouette stays out of the image (tests/gpu_twin.rs `axis_camera`).
+fn axis_camera(forward: DVec3, up: DVec3) -> Camera {
+    let across = DVec3::ONE - forward.abs();
+    let centre = DVec3::splat(0.5) + across / 256.0;
+    Camera {
+        parallel: true,
+        parallel_scale: 0.25,
+        ..Camera::new(centre - forward * 3.0, centre, up)
+    }
+}
+
+/// One GPU frame of `s` from `camera` (after a warm-up frame that compiles the pipelines).
+fn gpu_frame(
+    ctx: GpuContext,
+    s: &Shared,
+    camera: &Camera,
+    size: u32,
+) -> (Image, GpuFrameStats, GpuContext) {
+    let mut renderer =
+        GpuRenderer::new(ctx, &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    renderer.render(camera, size, size, &OFF).expect("warm-up");
+    let (image, stats) = renderer.render(camera, size, size, &OFF).expect("frame");
+    (image, stats, renderer.into_context())
+}
+
+fn reference(s: &Shared, camera: &Camera, size: u32) -> Image {
+    Scene::new(&s.mesh, &s.topology, &s.field, &s.tf)
+        .render(camera, &RenderOptions::new(size, size), &|| {})
+        .0
+}
+
+/// The whole GPU frame vs the reference; returns the frame's stats.
+fn check(name: &str, ctx: GpuContext, s: &Shared, camera: &Camera, size: u32) -> GpuFrameStats {
+    let (gpu, stats, _) = gpu_frame(ctx, s, camera, size);
+    let reference = reference(s, camera, size);
+    eprintln!(
+        "{name}: GPU frame vs reference {}; {stats:?}",
+        compare(&gpu, &reference).unwrap()
+    );
+    assert_images_close(name, &gpu, &reference, MIN_PSNR_DB, MAX_ABS);
+    assert_eq!(stats.step_cap_hits, 0, "{name}: step cap hit");
+    assert_eq!(stats.entry_retries, 0, "{name}");
+    assert!(stats.rays > 0 && stats.tet_steps > 0, "{name}: {stats:?}");
+    stats
+}
+
+#[test]
+fn cube_frame_matches_reference() {
+    let s = load_shared("cube.vtu", "cam_cube.json", "tf_cube.json");
+    check("gpu-render-cube", context(), &s, &s.camera, 96);
+}
+
+#[test]
+fn forebody_frame_matches_reference() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    check("gpu-render-forebody", context(), &s, &s.camera, 96);
+}
+
+#[test]
+fn kuhn_grid_along_an_axis_matches_reference() {
+    let s = kuhn(8, steep_tf(), axis_camera(DVec3::NEG_Z, DVec3::Y));
+    let stats = check("gpu-render-kuhn-axis", context(), &s, &s.camera, 64);
+    // The silhouette is outside the image: every pixel enters the grid once.
+    assert_eq!((stats.rays, stats.entries), (64 * 64, 64 * 64));
+}
+
+#[test]
+fn eye_inside_the_forebody_mesh_matches_reference() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    // Far from the body, in the mesh around it (tests/gpu_march.rs's eye-inside view).
+    let inside = Camera {
+        view_angle: 60.0,
+        ..Camera::new(
+            DVec3::new(-2.0, -1.5, 1.0),
+            DVec3::new(0.75, 0.0, 0.0),
+            DVec3::Z,
+        )
+    };
+    let twin = TwinScene::new(&s.mesh, &s.topology, &s.field, &s.tf);
+    assert!(
+        twin.prepare(&inside, 8, 8).eye.is_some(),
+        "the eye is in the mesh"
+    );
+    let stats = check("gpu-render-forebody-eye-inside", context(), &s, &inside, 64);
+    assert!(stats.eye_inside);
+    // Every ray starts at the eye.
+    assert_eq!(stats.rays, 64 * 64);
+    assert!(stats.starts >= stats.rays);
+}
+
+/// The interval of a ray inside the box `[lo, hi]` (slab test), clipped to t ≥ t_near.
+fn slab(origin: DVec3, dir: DVec3, lo: DVec3, hi: DVec3, t_near: f64) -> f64 {
+    let (mut t0, mut t1) = (t_near, f64::INFINITY);
+    for a in 0..3 {
+        if dir[a] == 0.0 {
+            if origin[a] < lo[a] || origin[a] > hi[a] {
+                return 0.0;
+            }
+            continue;
+        }
+        let (u, v) = ((lo[a] - origin[a]) / dir[a], (hi[a] - origin[a]) / dir[a]);
+        t0 = t0.max(u.min(v));
+        t1 = t1.min(u.max(v));
+    }
+    (t1 - t0).max(0.0)
+}
+
+#[test]
+fn constant_tau_on_an_oblique_kuhn_grid_is_watertight() {
+    let tau = 2.0;
+    let oblique = Camera::new(
+        DVec3::new(2.3, -1.6, 1.9),
+        DVec3::new(0.5, 0.45, 0.55),
+        DVec3::Z,
+    );
+    let oblique_ortho = Camera {
+        parallel: true,
+        parallel_scale: 0.9,
+        ..oblique.clone()
+    };
+    let mut ctx = Some(context());
+    for (name, camera) in [("perspective", oblique), ("orthographic", oblique_ortho)] {
+        let size = 80;
+        let s = kuhn(5, constant_tf(tau), camera.clone());
+        let (image, stats, back) = gpu_frame(ctx.take().expect("context"), &s, &camera, size);
+        ctx = Some(back);
+        // A convex box: each covered pixel enters exactly once (no double hit, no crack).
+        assert_eq!(stats.entries, stats.rays, "{name}: {stats:?}");
+        let rays = camera.rays(size, size);
+        let mut covered = 0;
+        let mut worst = 0.0f64;
+        for j in 0..size {
+            for i in 0..size {
+                let ray = rays.ray(i, j);
+                let chord = slab(ray.origin, ray.dir, DVec3::ZERO, DVec3::ONE, ray.t_near);
+                let want = -(-tau * chord).exp_m1();
+                let got = image.rgba[image.index(i, j)][3] as f64;
+                worst = worst.max((got - want).abs());
+                assert!(
+                    (got - want).abs() <= 2e-5,
+                    "{name}: pixel ({i}, {j}): alpha {got} vs 1 − exp(−τL) = {want}"
+                );
+                covered += (chord > 1e-4) as usize;
+            }
+        }
+        eprintln!("watertight-{name}: {covered} covered pixels, worst |ΔA| {worst:.2e}");
+        assert!(covered > (size * size / 8) as usize, "{name}: in view");
+    }
+}
+
+#[test]
+fn two_frames_are_identical() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    let opts = GpuRenderOptions::default();
+    let (a, sa) = renderer.render(&s.camera, 96, 96, &opts).expect("frame");
+    let (b, sb) = renderer.render(&s.camera, 96, 96, &opts).expect("frame");
+    // The instrumented variant renders the same image too.
+    let (c, _) = renderer
+        .render_instrumented(&s.camera, 96, 96, &opts)
+        .expect("frame");
+    assert_eq!(a.rgba, b.rgba);
+    assert_eq!(a.depth, b.depth);
+    assert_eq!(a.rgba, c.rgba);
+    assert_eq!(
+        (sa.rays, sa.entries, sa.tet_steps),
+        (sb.rays, sb.entries, sb.tet_steps)
+    );
+}
+
+#[test]
+fn cli_gpu_backend_writes_stats_and_matches_cpu() {
+    let dir = std::env::temp_dir().join(format!("tetcast-gpu-render-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = data();
+    let run = |backend: &str, out: &Path, stats: &Path| {
+        let output = Command::new(env!("CARGO_BIN_EXE_tetcast"))
+            .arg("render")
+            .arg(data.join("forebody.vtu"))
+            .arg("--camera")
+            .arg(data.join("cam_fb.json"))
+            .arg("--tf")
+            .arg(data.join("tf_fb.json"))
+            .args([
+                "--size",
+                "64x48",
+                "--termination",
+                "1",
+                "--backend",
+                backend,
+            ])
+            .args(["--repeat", "2", "-v", "--stats"])
+            .arg(stats)
+            .arg("-o")
+            .arg(out)
+            .output()
+            .expect("tetcast runs");
+        assert!(
+            output.status.success(),
+            "{backend}: {}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        output
+    };
+    let (gpu_exr, cpu_exr) = (dir.join("gpu.exr"), dir.join("cpu.exr"));
+    let (gpu_json, cpu_json) = (dir.join("gpu.json"), dir.join("cpu.json"));
+    let out = run("gpu", &gpu_exr, &gpu_json);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("adapter:"));
+    run("cpu", &cpu_exr, &cpu_json);
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&gpu_json).unwrap()).unwrap();
+    assert_eq!(stats["backend"], "gpu");
+    assert!(stats["adapter"]["name"]
+        .as_str()
+        .is_some_and(|n| !n.is_empty()));
+    assert!(stats["adapter"]["backend"].is_string());
+    for key in [
+        "load",
+        "view_indep_prep",
+        "upload",
+        "visible_faces",
+        "raster",
+        "march",
+        "readback",
+        "frame",
+    ] {
+        assert!(
+            stats["seconds"][key].as_f64().is_some(),
+            "seconds.{key}: {stats}"
+        );
+    }
+    assert_eq!(stats["entry_retries"], 0);
+    assert_eq!(stats["step_cap_hits"], 0);
+    assert!(stats["tet_steps"].as_u64().unwrap() > 0);
+    let diff = compare_files(&gpu_exr, &cpu_exr).unwrap();
+    eprintln!("cli gpu vs cpu: {diff}");
+    assert!(diff.psnr_db >= MIN_PSNR_DB, "{diff}");
+    // The cpu backend takes no fixed integrator.
+    let bad = Command::new(env!("CARGO_BIN_EXE_tetcast"))
+        .arg("render")
+        .arg(data.join("cube.vtu"))
+        .args(["--integrator", "fixed", "-o"])
+        .arg(dir.join("bad.png"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let _ = std::fs::remove_dir_all(&dir);
+}
