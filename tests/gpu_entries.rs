@@ -6,12 +6,13 @@
 //! across that edge). Also: exactly placed centres on a Kuhn grid's axis view are covered
 //! exactly once, runs are bitwise identical, and the stage is timed on the forebody.
 
+mod support;
+
 use glam::DVec3;
 use std::collections::HashMap;
-use std::path::Path;
 use std::time::Instant;
 use tetcast::camera::Camera;
-use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::entries::{Entries, EntriesPipelines};
 use tetcast::gpu::layout::CameraUniform;
 use tetcast::gpu::twin::entries::{project, rasterize, EntryLists};
@@ -20,6 +21,8 @@ use tetcast::gpu::{GpuMesh, MeshArrays};
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
 use tetcast::mesh::TetMesh;
 use tetcast::topology::Topology;
+
+use support::{context, data_dir};
 
 /// How close (px) to a projected edge a centre may be decided differently.
 const EDGE_PX: f64 = 1e-3;
@@ -40,8 +43,7 @@ struct Gpu {
 }
 
 fn gpu() -> Gpu {
-    ensure_runtime_dir();
-    let ctx = GpuContext::new(None).unwrap_or_else(|e| panic!("no GPU context: {e}"));
+    let ctx = context();
     let visible = VisibleFacesPipelines::new(&ctx).expect("selection pipelines");
     let entries = EntriesPipelines::new(&ctx).expect("raster pipelines");
     Gpu {
@@ -408,7 +410,7 @@ fn faces_behind_a_perspective_eye_match_the_twin() {
 }
 
 fn forebody(g: &Gpu) -> (Scene, Camera) {
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
+    let data = data_dir();
     let mesh = tetcast::mesh::load_mesh(&data.join("forebody.vtu")).expect("forebody");
     let (camera, _) = Camera::from_json_file(data.join("cam_fb.json")).expect("camera");
     (scene(g, mesh), camera)

@@ -4,19 +4,19 @@
 //! edges and through vertices), the shared cube and the forebody. Counters must equal
 //! the twin's, and no ray may hit the step cap. Prints march times (not asserted).
 
+mod support;
+
 use glam::DVec3;
-use std::path::Path;
 use tetcast::camera::Camera;
 use tetcast::film::{assert_images_close, compare, Image};
-use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::march::{GpuEntryLists, GpuTf, MarchCounters, MarchPass, MarchSettings};
 use tetcast::gpu::twin::{Integrator, TwinOptions, TwinScene, TwinStats};
 use tetcast::gpu::GpuMesh;
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
-use tetcast::mesh::TetMesh;
-use tetcast::reference::{RenderOptions, Scene};
 use tetcast::topology::Topology;
-use tetcast::transfer::{load_transfer_function, TfContext, TransferFunction};
+
+use support::{axis_camera, context, load_shared, reference, steep_tf, Shared};
 
 /// The GPU issue's accuracy target for `exact`, termination off, against the reference.
 const MIN_PSNR_DB: f64 = 60.0;
@@ -29,68 +29,6 @@ const OFF: TwinOptions = TwinOptions {
     integrator: Integrator::Exact,
     termination: 1.0,
 };
-
-fn context() -> GpuContext {
-    ensure_runtime_dir();
-    GpuContext::new(None).unwrap_or_else(|e| panic!("no GPU context: {e}"))
-}
-
-struct Shared {
-    mesh: TetMesh,
-    topology: Topology,
-    field: Vec<f64>,
-    tf: TransferFunction,
-    camera: Camera,
-}
-
-fn load_shared(mesh_file: &str, camera_file: &str, tf_file: &str) -> Shared {
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
-    let mesh = tetcast::mesh::load_mesh(&data.join(mesh_file)).expect("shared mesh");
-    let topology = Topology::build(&mesh);
-    let field = mesh.default_field().expect("a field");
-    let ctx = TfContext {
-        field_range: mesh.field_range(field),
-        range: None,
-        unit_distance: 1.0,
-    };
-    let tf = load_transfer_function(&data.join(tf_file), &ctx)
-        .expect("shared tf")
-        .tf;
-    let (camera, _) = Camera::from_json_file(data.join(camera_file)).expect("shared camera");
-    Shared {
-        field: field.values.clone(),
-        mesh,
-        topology,
-        tf,
-        camera,
-    }
-}
-
-/// Steep τ with breakpoints inside the radial field's range (as tests/gpu_twin.rs).
-fn steep_tf() -> TransferFunction {
-    TransferFunction {
-        color: vec![
-            (-0.2, [1.0, 0.0, 0.0]),
-            (0.3, [0.0, 1.0, 0.0]),
-            (0.7, [0.0, 0.0, 1.0]),
-            (1.2, [1.0, 1.0, 1.0]),
-        ],
-        tau: vec![(-0.2, 0.5), (0.1, 3.0), (0.5, 0.2), (0.9, 6.0), (1.2, 1.0)],
-    }
-}
-
-/// Orthographic along `forward` at the unit box's middle, shifted 1/256 across: at 64²
-/// every pixel centre lies on a vertex or edge of the 8³ Kuhn grid seen end-on, and the
-/// silhouette stays out of the image (tests/gpu_twin.rs `axis_camera`).
-fn axis_camera(forward: DVec3, up: DVec3) -> Camera {
-    let across = DVec3::ONE - forward.abs();
-    let centre = DVec3::splat(0.5) + across / 256.0;
-    Camera {
-        parallel: true,
-        parallel_scale: 0.25,
-        ..Camera::new(centre - forward * 3.0, centre, up)
-    }
-}
 
 /// One scene on the device and on the host.
 struct GpuScene {
@@ -158,9 +96,7 @@ fn march(
 fn check(name: &str, ctx: &GpuContext, s: &Shared, camera: &Camera, size: u32) {
     let scene = GpuScene::new(ctx, s);
     let m = march(ctx, &scene, camera, size, OFF);
-    let reference = Scene::new(&s.mesh, &s.topology, &s.field, &s.tf)
-        .render(camera, &RenderOptions::new(size, size), &|| {})
-        .0;
+    let reference = reference(s, camera, size);
     eprintln!(
         "{name}: GPU vs twin {}; GPU vs reference {}; twin vs reference {}",
         compare(&m.gpu, &m.twin).unwrap(),
@@ -288,9 +224,7 @@ fn eye_inside_near_cut_termination_and_fixed_match_the_twin() {
         );
         if name.ends_with("eye-inside") {
             assert!(m.counters.rays == 64 * 64 && m.counters.starts >= m.counters.rays);
-            let reference = Scene::new(&s.mesh, &s.topology, &s.field, &s.tf)
-                .render(camera, &RenderOptions::new(64, 64), &|| {})
-                .0;
+            let reference = reference(&s, camera, 64);
             eprintln!(
                 "{name}: GPU vs reference {}",
                 compare(&m.gpu, &reference).unwrap()

@@ -4,19 +4,22 @@
 //! mesh; constant-τ watertightness on an oblique Kuhn grid; determinism; and
 //! `tetcast render --backend gpu --stats` end to end against `--backend cpu`.
 
+mod support;
+
 use glam::DVec3;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use tetcast::camera::Camera;
 use tetcast::film::{assert_images_close, compare, compare_files, Image};
-use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::renderer::{GpuFrameStats, GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::{Integrator, TwinScene};
-use tetcast::mesh::generate::{generate, GridParams, MeshKind};
-use tetcast::mesh::TetMesh;
-use tetcast::reference::{RenderOptions, Scene};
-use tetcast::topology::Topology;
-use tetcast::transfer::{load_transfer_function, TfContext, TransferFunction};
+use tetcast::mesh::generate::MeshKind;
+
+use support::{
+    axis_camera, constant_tf, context, data_dir, grid_shared, load_shared, reference, slab,
+    steep_tf, Shared,
+};
 
 const MIN_PSNR_DB: f64 = 60.0;
 const MAX_ABS: f64 = 2e-3;
@@ -25,92 +28,6 @@ const OFF: GpuRenderOptions = GpuRenderOptions {
     integrator: Integrator::Exact,
     termination: 1.0,
 };
-
-fn context() -> GpuContext {
-    ensure_runtime_dir();
-    GpuContext::new(None).unwrap_or_else(|e| panic!("no GPU context: {e}"))
-}
-
-struct Shared {
-    mesh: TetMesh,
-    topology: Topology,
-    field: Vec<f64>,
-    tf: TransferFunction,
-    camera: Camera,
-}
-
-fn data() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("data")
-}
-
-fn load_shared(mesh_file: &str, camera_file: &str, tf_file: &str) -> Shared {
-    let data = data();
-    let mesh = tetcast::mesh::load_mesh(&data.join(mesh_file)).expect("shared mesh");
-    let topology = Topology::build(&mesh);
-    let field = mesh.default_field().expect("a field");
-    let ctx = TfContext {
-        field_range: mesh.field_range(field),
-        range: None,
-        unit_distance: 1.0,
-    };
-    let tf = load_transfer_function(&data.join(tf_file), &ctx)
-        .expect("shared tf")
-        .tf;
-    let (camera, _) = Camera::from_json_file(data.join(camera_file)).expect("shared camera");
-    Shared {
-        field: field.values.clone(),
-        mesh,
-        topology,
-        tf,
-        camera,
-    }
-}
-
-fn kuhn(n: usize, tf: TransferFunction, camera: Camera) -> Shared {
-    let mesh = generate(&GridParams::new(MeshKind::Kuhn, [n, n, n])).expect("grid");
-    let topology = Topology::build(&mesh);
-    let field = mesh.field("radial").expect("radial").values.clone();
-    Shared {
-        mesh,
-        topology,
-        field,
-        tf,
-        camera,
-    }
-}
-
-/// Steep τ with breakpoints inside the radial field's range (as tests/gpu_twin.rs).
-fn steep_tf() -> TransferFunction {
-    TransferFunction {
-        color: vec![
-            (-0.2, [1.0, 0.0, 0.0]),
-            (0.3, [0.0, 1.0, 0.0]),
-            (0.7, [0.0, 0.0, 1.0]),
-            (1.2, [1.0, 1.0, 1.0]),
-        ],
-        tau: vec![(-0.2, 0.5), (0.1, 3.0), (0.5, 0.2), (0.9, 6.0), (1.2, 1.0)],
-    }
-}
-
-fn constant_tf(tau: f64) -> TransferFunction {
-    TransferFunction {
-        color: vec![(-10.0, [1.0; 3]), (10.0, [1.0; 3])],
-        tau: vec![(-10.0, tau), (10.0, tau)],
-    }
-}
-
-/// Orthographic along `forward` at the unit box's middle, shifted 1/256 across: at 64²
-/// every pixel centre lies on a vertex or edge of the 8³ Kuhn grid seen end-on, and the
-/// silhouette stays out of the image (tests/gpu_twin.rs `axis_camera`).
-fn axis_camera(forward: DVec3, up: DVec3) -> Camera {
-    let across = DVec3::ONE - forward.abs();
-    let centre = DVec3::splat(0.5) + across / 256.0;
-    Camera {
-        parallel: true,
-        parallel_scale: 0.25,
-        ..Camera::new(centre - forward * 3.0, centre, up)
-    }
-}
 
 /// One GPU frame of `s` from `camera` (after a warm-up frame that compiles the pipelines).
 fn gpu_frame(
@@ -124,12 +41,6 @@ fn gpu_frame(
     renderer.render(camera, size, size, &OFF).expect("warm-up");
     let (image, stats) = renderer.render(camera, size, size, &OFF).expect("frame");
     (image, stats, renderer.into_context())
-}
-
-fn reference(s: &Shared, camera: &Camera, size: u32) -> Image {
-    Scene::new(&s.mesh, &s.topology, &s.field, &s.tf)
-        .render(camera, &RenderOptions::new(size, size), &|| {})
-        .0
 }
 
 /// The whole GPU frame vs the reference; returns the frame's stats.
@@ -161,7 +72,12 @@ fn forebody_frame_matches_reference() {
 
 #[test]
 fn kuhn_grid_along_an_axis_matches_reference() {
-    let s = kuhn(8, steep_tf(), axis_camera(DVec3::NEG_Z, DVec3::Y));
+    let s = grid_shared(
+        MeshKind::Kuhn,
+        8,
+        steep_tf(),
+        axis_camera(DVec3::NEG_Z, DVec3::Y),
+    );
     let stats = check("gpu-render-kuhn-axis", context(), &s, &s.camera, 64);
     // The silhouette is outside the image: every pixel enters the grid once.
     assert_eq!((stats.rays, stats.entries), (64 * 64, 64 * 64));
@@ -191,23 +107,6 @@ fn eye_inside_the_forebody_mesh_matches_reference() {
     assert!(stats.starts >= stats.rays);
 }
 
-/// The interval of a ray inside the box `[lo, hi]` (slab test), clipped to t ≥ t_near.
-fn slab(origin: DVec3, dir: DVec3, lo: DVec3, hi: DVec3, t_near: f64) -> f64 {
-    let (mut t0, mut t1) = (t_near, f64::INFINITY);
-    for a in 0..3 {
-        if dir[a] == 0.0 {
-            if origin[a] < lo[a] || origin[a] > hi[a] {
-                return 0.0;
-            }
-            continue;
-        }
-        let (u, v) = ((lo[a] - origin[a]) / dir[a], (hi[a] - origin[a]) / dir[a]);
-        t0 = t0.max(u.min(v));
-        t1 = t1.min(u.max(v));
-    }
-    (t1 - t0).max(0.0)
-}
-
 #[test]
 fn constant_tau_on_an_oblique_kuhn_grid_is_watertight() {
     let tau = 2.0;
@@ -224,7 +123,7 @@ fn constant_tau_on_an_oblique_kuhn_grid_is_watertight() {
     let mut ctx = Some(context());
     for (name, camera) in [("perspective", oblique), ("orthographic", oblique_ortho)] {
         let size = 80;
-        let s = kuhn(5, constant_tf(tau), camera.clone());
+        let s = grid_shared(MeshKind::Kuhn, 5, constant_tf(tau), camera.clone());
         let (image, stats, back) = gpu_frame(ctx.take().expect("context"), &s, &camera, size);
         ctx = Some(back);
         // A convex box: each covered pixel enters exactly once (no double hit, no crack).
@@ -276,7 +175,7 @@ fn two_frames_are_identical() {
 fn cli_gpu_backend_writes_stats_and_matches_cpu() {
     let dir = std::env::temp_dir().join(format!("tetcast-gpu-render-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let data = data();
+    let data = data_dir();
     let run = |backend: &str, out: &Path, stats: &Path| {
         let output = Command::new(env!("CARGO_BIN_EXE_tetcast"))
             .arg("render")

@@ -5,17 +5,19 @@
 //! entry lists against an f64 ray–triangle test, `Fixed` converging to `Exact`, early
 //! ray termination. Images are judged by the one tolerance helper.
 
+mod support;
+
 use glam::DVec3;
-use std::path::Path;
 use std::sync::OnceLock;
 use tetcast::camera::Camera;
 use tetcast::film::{assert_images_close, compare, Image};
 use tetcast::gpu::twin::{render_twin, Integrator, TwinOptions, TwinScene, TwinStats};
-use tetcast::mesh::generate::{generate, GridParams, MeshKind};
-use tetcast::mesh::TetMesh;
-use tetcast::reference::{RenderOptions, Scene};
-use tetcast::topology::Topology;
-use tetcast::transfer::{load_transfer_function, TfContext, TransferFunction};
+use tetcast::mesh::generate::MeshKind;
+use tetcast::transfer::TransferFunction;
+
+use support::{
+    axis_camera, constant_tf, grid_shared, load_shared, reference, slab, steep_tf, Shared,
+};
 
 /// The GPU issue's accuracy target for `exact`, termination off, against the reference.
 const MIN_PSNR_DB: f64 = 60.0;
@@ -26,37 +28,6 @@ const OFF: TwinOptions = TwinOptions {
     termination: 1.0,
 };
 
-struct Shared {
-    mesh: TetMesh,
-    topology: Topology,
-    field: Vec<f64>,
-    tf: TransferFunction,
-    camera: Camera,
-}
-
-fn load_shared(mesh_file: &str, camera_file: &str, tf_file: &str) -> Shared {
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
-    let mesh = tetcast::mesh::load_mesh(&data.join(mesh_file)).expect("shared mesh");
-    let topology = Topology::build(&mesh);
-    let field = mesh.default_field().expect("a field");
-    let ctx = TfContext {
-        field_range: mesh.field_range(field),
-        range: None,
-        unit_distance: 1.0,
-    };
-    let tf = load_transfer_function(&data.join(tf_file), &ctx)
-        .expect("shared tf")
-        .tf;
-    let (camera, _) = Camera::from_json_file(data.join(camera_file)).expect("shared camera");
-    Shared {
-        field: field.values.clone(),
-        mesh,
-        topology,
-        tf,
-        camera,
-    }
-}
-
 fn cube() -> &'static Shared {
     static CUBE: OnceLock<Shared> = OnceLock::new();
     CUBE.get_or_init(|| load_shared("cube.vtu", "cam_cube.json", "tf_cube.json"))
@@ -65,13 +36,6 @@ fn cube() -> &'static Shared {
 fn forebody() -> &'static Shared {
     static FOREBODY: OnceLock<Shared> = OnceLock::new();
     FOREBODY.get_or_init(|| load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json"))
-}
-
-fn reference(s: &Shared, camera: &Camera, size: u32) -> Image {
-    let scene = Scene::new(&s.mesh, &s.topology, &s.field, &s.tf);
-    scene
-        .render(camera, &RenderOptions::new(size, size), &|| {})
-        .0
 }
 
 fn twin(s: &Shared, camera: &Camera, size: u32, opts: &TwinOptions) -> (Image, TwinStats) {
@@ -99,60 +63,6 @@ fn check_against_reference(name: &str, s: &Shared, camera: &Camera, size: u32) -
     assert_images_close(name, &actual, &expected, MIN_PSNR_DB, MAX_ABS);
     assert_eq!(stats.step_cap_hits, 0, "{name}: step cap hit");
     stats
-}
-
-fn grid(kind: MeshKind, n: usize) -> (TetMesh, Topology) {
-    let mesh = generate(&GridParams::new(kind, [n, n, n])).expect("grid");
-    let topology = Topology::build(&mesh);
-    (mesh, topology)
-}
-
-fn grid_shared(kind: MeshKind, n: usize, tf: TransferFunction, camera: Camera) -> Shared {
-    let (mesh, topology) = grid(kind, n);
-    let field = mesh.field("radial").expect("radial").values.clone();
-    Shared {
-        mesh,
-        topology,
-        field,
-        tf,
-        camera,
-    }
-}
-
-/// Steep τ with breakpoints inside the radial field's range.
-fn steep_tf() -> TransferFunction {
-    TransferFunction {
-        color: vec![
-            (-0.2, [1.0, 0.0, 0.0]),
-            (0.3, [0.0, 1.0, 0.0]),
-            (0.7, [0.0, 0.0, 1.0]),
-            (1.2, [1.0, 1.0, 1.0]),
-        ],
-        tau: vec![(-0.2, 0.5), (0.1, 3.0), (0.5, 0.2), (0.9, 6.0), (1.2, 1.0)],
-    }
-}
-
-fn constant_tf(tau: f64) -> TransferFunction {
-    TransferFunction {
-        color: vec![(-10.0, [1.0; 3]), (10.0, [1.0; 3])],
-        tau: vec![(-10.0, tau), (10.0, tau)],
-    }
-}
-
-/// An orthographic camera looking along the axis `forward` at the middle of the unit box,
-/// parallel scale 1/4, shifted by 1/256 across: a 64 × 64 image then has its pixel
-/// centres exactly on multiples of 1/128 from 1/4 to 3/4 − 1/128, so on every vertex
-/// and edge of an 8³ Kuhn grid seen end-on, with the box's silhouette outside the image
-/// (a centre exactly on a silhouette is a ray in a boundary face, which either side may
-/// take).
-fn axis_camera(forward: DVec3, up: DVec3) -> Camera {
-    let across = DVec3::ONE - forward.abs();
-    let centre = DVec3::splat(0.5) + across / 256.0;
-    Camera {
-        parallel: true,
-        parallel_scale: 0.25,
-        ..Camera::new(centre - forward * 3.0, centre, up)
-    }
 }
 
 const AXES: [(DVec3, DVec3); 3] = [
@@ -223,23 +133,6 @@ fn forebody_through_the_cavity_with_a_near_cut_and_from_inside_matches_the_refer
     );
     let stats = check_against_reference("twin-forebody-eye-inside", s, &inside, 64);
     assert!(stats.rays == 64 * 64 && stats.entries >= stats.rays);
-}
-
-/// The interval of a ray inside the box `[lo, hi]` (slab test), clipped to t ≥ t_near.
-fn slab(origin: DVec3, dir: DVec3, lo: DVec3, hi: DVec3, t_near: f64) -> f64 {
-    let (mut t0, mut t1) = (t_near, f64::INFINITY);
-    for a in 0..3 {
-        if dir[a] == 0.0 {
-            if origin[a] < lo[a] || origin[a] > hi[a] {
-                return 0.0;
-            }
-            continue;
-        }
-        let (u, v) = ((lo[a] - origin[a]) / dir[a], (hi[a] - origin[a]) / dir[a]);
-        t0 = t0.max(u.min(v));
-        t1 = t1.min(u.max(v));
-    }
-    (t1 - t0).max(0.0)
 }
 
 #[test]

@@ -2,11 +2,12 @@
 //! band of src/gpu/visible_faces.rs) and the twin against an f64 evaluation of the
 //! original planes and camera; plus analytic counts on box meshes viewed along axes.
 
+mod support;
+
 use glam::DVec3;
-use std::path::Path;
 use std::time::Instant;
 use tetcast::camera::Camera;
-use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::layout::CameraUniform;
 use tetcast::gpu::visible_faces::{
     cpu_flags, cpu_visible_faces, is_edge_on, VisibleFaces, VisibleFacesPipelines, EDGE_ON_EPS,
@@ -16,6 +17,8 @@ use tetcast::mesh::generate::{generate, GridParams, MeshKind};
 use tetcast::mesh::{Field, FieldKind, FieldSource, MeshReport, TetMesh};
 use tetcast::topology::Topology;
 
+use support::{context, data_dir};
+
 const SIZE: (u32, u32) = (64, 48);
 
 struct Scene {
@@ -23,11 +26,6 @@ struct Scene {
     topology: Topology,
     arrays: MeshArrays,
     visible: VisibleFaces,
-}
-
-fn context() -> GpuContext {
-    ensure_runtime_dir();
-    GpuContext::new(None).unwrap_or_else(|e| panic!("no GPU context: {e}"))
 }
 
 fn scene(ctx: &GpuContext, pipelines: &VisibleFacesPipelines, mesh: TetMesh) -> Scene {
@@ -248,7 +246,7 @@ fn generated_meshes_match_the_twin_from_orbits() {
 
 #[test]
 fn forebody_matches_the_twin_and_times_the_pass() {
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
+    let data = data_dir();
     let mesh = tetcast::mesh::load_mesh(&data.join("forebody.vtu")).expect("forebody");
     let (camera, _) = Camera::from_json_file(data.join("cam_fb.json")).expect("camera");
     let ctx = context();
