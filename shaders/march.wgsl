@@ -28,6 +28,13 @@
 /// tet steps, step-cap hits, fallback steps, starts, rays with a start.
 @group(0) @binding(12) var<storage, read_write> counters: array<atomic<u32>, 5>;
 
+/// The integrator this pipeline is built for: MARCH_EXACT or MARCH_FIXED, or
+/// MARCH_ANY_INTEGRATOR for `params.integrator`'s. src/gpu/march.rs rewrites this line
+/// per pipeline, so that only one integrator's code is compiled in (llvmpipe runs both
+/// sides of a branch, uniform or not).
+const MARCH_PIPELINE_INTEGRATOR: u32 = 2u;
+const MARCH_ANY_INTEGRATOR: u32 = 2u;
+
 const NO_LOCAL_FACE: u32 = 4u;
 /// topology FACE_VERTICES, entry (f, k) in bits 2(3f + k) .. 2(3f + k) + 2.
 const FACE_VERTICES_PACKED: u32 = 0x634b39u;
@@ -82,6 +89,10 @@ fn tf_at(s: f32) -> vec4<f32> {
     return a + w * (b - a);
 }
 
+// llvmpipe runs both sides of every branch under a lane mask, so each integrator below
+// is one loop with a single call site of its piece: the pieces, in order, are those of
+// integrate.rs, the loop only runs one piece per trip.
+
 /// Exact: [t0, t1] with s running linearly s0 → s1, split at the TF breakpoints.
 fn exact_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, s1: f32) {
     let length = t1 - t0;
@@ -91,29 +102,36 @@ fn exact_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, 
     let ds = s1 - s0;
     var f_prev = 0.0;
     var q_prev = tf_at(s0);
+    let q_end = tf_at(s1);
     let n = params.tf_count;
-    if ds > 0.0 {
-        var k = tf_partition(s0, false);
-        while k < n && tf_s(k) < s1 {
-            let f = clamp((tf_s(k) - s0) / ds, 0.0, 1.0);
-            let q = tf[k];
-            march_piece(acc, length * (f - f_prev), q_prev, q);
-            f_prev = f;
-            q_prev = q;
-            k++;
-        }
-    } else if ds < 0.0 {
-        var k = tf_partition(s0, true);
-        while k > 0u && tf_s(k - 1u) > s1 {
+    let rising = ds > 0.0;
+    let falling = ds < 0.0;
+    // Rising: the breakpoints k, k + 1, … below s1; falling: k − 1, k − 2, … above it.
+    var k = tf_partition(s0, falling);
+    loop {
+        var f = 1.0;
+        var q = q_end;
+        var last = true;
+        if rising && k < n && tf_s(k) < s1 {
+            last = false;
+        } else if falling && k > 0u && tf_s(k - 1u) > s1 {
             k--;
-            let f = clamp((tf_s(k) - s0) / ds, 0.0, 1.0);
-            let q = tf[k];
-            march_piece(acc, length * (f - f_prev), q_prev, q);
-            f_prev = f;
-            q_prev = q;
+            last = false;
         }
+        if !last {
+            f = clamp((tf_s(k) - s0) / ds, 0.0, 1.0);
+            q = tf[k];
+            if rising {
+                k++;
+            }
+        }
+        march_piece(acc, length * (f - f_prev), q_prev, q);
+        if last {
+            break;
+        }
+        f_prev = f;
+        q_prev = q;
     }
-    march_piece(acc, length * (1.0 - f_prev), q_prev, tf_at(s1));
 }
 
 /// Fixed: samples at the ends, at the lattice points k·dt inside, the midpoint when none.
@@ -129,25 +147,31 @@ fn fixed_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, 
     if k * dt <= t0 {
         k = k + 1.0;
     }
-    if k * dt >= t1 {
-        let mid = 0.5 * (t0 + t1);
-        let q = tf_at(s0 + (s1 - s0) * ((mid - t0) / length));
-        march_trapezoid(acc, mid - t0, q_prev, q);
-        t_prev = mid;
-        q_prev = q;
-    }
-    while k * dt < t1 {
-        let t = k * dt;
-        let q = tf_at(s0 + (s1 - s0) * ((t - t0) / length));
+    // The midpoint first when no lattice point lies inside.
+    var mid = k * dt >= t1;
+    loop {
+        var t = t1;
+        let last = !mid && !(k * dt < t1);
+        if mid {
+            t = 0.5 * (t0 + t1);
+        } else if !last {
+            t = k * dt;
+            k = k + 1.0;
+        }
+        mid = false;
+        let q = tf_at(select(s0 + (s1 - s0) * ((t - t0) / length), s1, last));
         march_trapezoid(acc, t - t_prev, q_prev, q);
+        if last {
+            break;
+        }
         t_prev = t;
         q_prev = q;
-        k = k + 1.0;
     }
-    march_trapezoid(acc, t1 - t_prev, q_prev, tf_at(s1));
 }
 
 // ---- the ray and its decision line (twin/mod.rs pixel_ray, plucker.rs) ----
+// No function-local arrays indexed at run time below: llvmpipe lowers those to scratch
+// memory; fields and switches keep everything in registers, with the same arithmetic.
 
 struct Ray {
     origin: vec3<f32>,
@@ -155,9 +179,15 @@ struct Ray {
     t_near: f32,
     t_far: f32,
     moment: vec3<f32>,
-    /// (w, v) of the four tie-break orders.
-    tie_w: array<vec3<f32>, 4>,
-    tie_v: array<vec3<f32>, 4>,
+    /// (w, v) of the four tie-break orders, in order.
+    tie_w0: vec3<f32>,
+    tie_v0: vec3<f32>,
+    tie_w1: vec3<f32>,
+    tie_v1: vec3<f32>,
+    tie_w2: vec3<f32>,
+    tie_v2: vec3<f32>,
+    tie_w3: vec3<f32>,
+    tie_v3: vec3<f32>,
 }
 
 fn pixel_ray(i: u32, j: u32) -> Ray {
@@ -175,8 +205,14 @@ fn pixel_ray(i: u32, j: u32) -> Ray {
         ray.dir = f;
         ray.t_near = camera.near;
         ray.t_far = camera.far;
-        ray.tie_w = array<vec3<f32>, 4>(zero, zero, u, zero);
-        ray.tie_v = array<vec3<f32>, 4>(cross3(r, f), -cross3(u, f), cross3(o, u), cross3(r, u));
+        ray.tie_w0 = zero;
+        ray.tie_w1 = zero;
+        ray.tie_w2 = u;
+        ray.tie_w3 = zero;
+        ray.tie_v0 = cross3(r, f);
+        ray.tie_v1 = -cross3(u, f);
+        ray.tie_v2 = cross3(o, u);
+        ray.tie_v3 = cross3(r, u);
     } else {
         let tan = camera.tan_half;
         let d0 = f + r * (x * tan * camera.aspect) + u * (y * tan);
@@ -187,32 +223,46 @@ fn pixel_ray(i: u32, j: u32) -> Ray {
         ray.dir = d;
         ray.t_near = camera.near / cos;
         ray.t_far = camera.far / cos;
-        ray.tie_w = array<vec3<f32>, 4>(r, -u, zero, zero);
-        ray.tie_v = array<vec3<f32>, 4>(cross3(o, r), -cross3(o, u), cross3(u, d), cross3(u, r));
+        ray.tie_w0 = r;
+        ray.tie_w1 = -u;
+        ray.tie_w2 = zero;
+        ray.tie_w3 = zero;
+        ray.tie_v0 = cross3(o, r);
+        ray.tie_v1 = -cross3(o, u);
+        ray.tie_v2 = cross3(u, d);
+        ray.tie_v3 = cross3(u, r);
     }
     ray.moment = cross3(ray.origin, ray.dir);
     return ray;
 }
 
-/// The side of the ray against the edge a → b (a the smaller id): value and decided sign.
-fn edge_side(
-    ray: ptr<function, Ray>,
-    a: vec3<f32>,
-    b: vec3<f32>,
-    value: ptr<function, f32>,
-) -> bool {
+/// The side value of the ray against the edge a → b (a the smaller id); its sign
+/// decides unless 0, then edge_tie does.
+fn edge_value(ray: ptr<function, Ray>, a: vec3<f32>, b: vec3<f32>) -> f32 {
     let ab = cross3(a, b);
     let e = b - a;
-    let v = dot3((*ray).dir, ab) + dot3((*ray).moment, e);
-    *value = v;
-    if v != 0.0 {
-        return v > 0.0;
+    return dot3((*ray).dir, ab) + dot3((*ray).moment, e);
+}
+
+/// The decided sign of an edge a → b (a the smaller id) whose side value is 0.
+fn edge_tie(ray: ptr<function, Ray>, a: vec3<f32>, b: vec3<f32>) -> bool {
+    let ab = cross3(a, b);
+    let e = b - a;
+    let t0 = dot3((*ray).tie_w0, ab) + dot3((*ray).tie_v0, e);
+    if t0 != 0.0 {
+        return t0 > 0.0;
     }
-    for (var k = 0u; k < 4u; k++) {
-        let term = dot3((*ray).tie_w[k], ab) + dot3((*ray).tie_v[k], e);
-        if term != 0.0 {
-            return term > 0.0;
-        }
+    let t1 = dot3((*ray).tie_w1, ab) + dot3((*ray).tie_v1, e);
+    if t1 != 0.0 {
+        return t1 > 0.0;
+    }
+    let t2 = dot3((*ray).tie_w2, ab) + dot3((*ray).tie_v2, e);
+    if t2 != 0.0 {
+        return t2 > 0.0;
+    }
+    let t3 = dot3((*ray).tie_w3, ab) + dot3((*ray).tie_v3, e);
+    if t3 != 0.0 {
+        return t3 > 0.0;
     }
     return true;
 }
@@ -221,54 +271,96 @@ fn edge_side(
 
 struct TetView {
     ids: vec4<u32>,
-    p: array<vec3<f32>, 4>,
-    /// Side values of the six edges in EDGES order, canonical direction i < j (local).
-    value: array<f32, 6>,
+    p0: vec3<f32>,
+    p1: vec3<f32>,
+    p2: vec3<f32>,
+    p3: vec3<f32>,
+    /// Side values of the six edges in EDGES order, canonical direction i < j (local):
+    /// (0,1) (0,2) (0,3) in xyz of `va`, (1,2) (1,3) (2,3) in xyz of `vb`.
+    va: vec3<f32>,
+    vb: vec3<f32>,
     /// Bit k: edge k (i → j, local i < j) has the line on its positive side.
     positive: u32,
+}
+
+/// The side value of local edge i → j (i < j, global ids ia, ib): evaluated along the
+/// smaller id first as the twin does, then turned to i → j.
+/// Whether positive in `pos` as the value's sign says (the tie-break orders aside).
+fn directed_value(
+    ray: ptr<function, Ray>,
+    ia: u32,
+    ib: u32,
+    pa: vec3<f32>,
+    pb: vec3<f32>,
+    pos: ptr<function, bool>,
+) -> f32 {
+    let forward = ia < ib;
+    let v = edge_value(ray, select(pb, pa, forward), select(pa, pb, forward));
+    *pos = select(!(v > 0.0), v > 0.0, forward);
+    return select(-v, v, forward);
+}
+
+fn select_point(view: ptr<function, TetView>, i: u32) -> vec3<f32> {
+    return select(select(select((*view).p0, (*view).p1, i == 1u), (*view).p2, i == 2u), (*view).p3, i == 3u);
 }
 
 fn tet_view(ray: ptr<function, Ray>, tet: u32) -> TetView {
     var view: TetView;
     let ids = tets[tet];
     view.ids = ids;
-    for (var k = 0u; k < 4u; k++) {
-        view.p[k] = points[ids[k]].xyz;
-    }
+    let p0 = points[ids.x].xyz;
+    let p1 = points[ids.y].xyz;
+    let p2 = points[ids.z].xyz;
+    let p3 = points[ids.w].xyz;
+    view.p0 = p0;
+    view.p1 = p1;
+    view.p2 = p2;
+    view.p3 = p3;
     // EDGES of march.rs: local pairs (0,1) (0,2) (0,3) (1,2) (1,3) (2,3).
-    var ei = array<u32, 6>(0u, 0u, 0u, 1u, 1u, 2u);
-    var ej = array<u32, 6>(1u, 2u, 3u, 2u, 3u, 3u);
-    view.positive = 0u;
-    for (var k = 0u; k < 6u; k++) {
-        let i = ei[k];
-        let j = ej[k];
-        var v: f32;
-        var pos: bool;
-        if ids[i] < ids[j] {
-            pos = edge_side(ray, view.p[i], view.p[j], &v);
-        } else {
-            pos = !edge_side(ray, view.p[j], view.p[i], &v);
-            v = -v;
-        }
-        view.value[k] = v;
-        view.positive |= select(0u, 1u << k, pos);
+    var q0: bool;
+    var q1: bool;
+    var q2: bool;
+    var q3: bool;
+    var q4: bool;
+    var q5: bool;
+    let va = vec3<f32>(
+        directed_value(ray, ids.x, ids.y, p0, p1, &q0),
+        directed_value(ray, ids.x, ids.z, p0, p2, &q1),
+        directed_value(ray, ids.x, ids.w, p0, p3, &q2),
+    );
+    let vb = vec3<f32>(
+        directed_value(ray, ids.y, ids.z, p1, p2, &q3),
+        directed_value(ray, ids.y, ids.w, p1, p3, &q4),
+        directed_value(ray, ids.z, ids.w, p2, p3, &q5),
+    );
+    view.va = va;
+    view.vb = vb;
+    var positive = select(0u, 1u, q0) | select(0u, 2u, q1) | select(0u, 4u, q2)
+        | select(0u, 8u, q3) | select(0u, 16u, q4) | select(0u, 32u, q5);
+    let za = va == vec3<f32>(0.0);
+    let zb = vb == vec3<f32>(0.0);
+    var zeros = select(0u, 1u, za.x) | select(0u, 2u, za.y) | select(0u, 4u, za.z)
+        | select(0u, 8u, zb.x) | select(0u, 16u, zb.y) | select(0u, 32u, zb.z);
+    // Value 0: the tie-break orders decide, one edge per trip (rare).
+    while zeros != 0u {
+        let k = firstTrailingBit(zeros);
+        zeros &= zeros - 1u;
+        let i = select(select(0u, 1u, k >= 3u), 2u, k == 5u);
+        let j = select(select(select(1u, 2u, k == 1u || k == 3u), 3u, k == 2u || k == 4u), 3u, k == 5u);
+        let ia = ids[i];
+        let ib = ids[j];
+        let a = select_point(&view, i);
+        let b = select_point(&view, j);
+        let forward = ia < ib;
+        let p = edge_tie(ray, select(b, a, forward), select(a, b, forward));
+        positive = (positive & ~(1u << k)) | select(0u, 1u << k, select(!p, p, forward));
     }
+    view.positive = positive;
     return view;
 }
 
-/// The directed side of local edge i → j: its value, and whether positive in `pos`.
-fn side(view: ptr<function, TetView>, i: u32, j: u32, pos: ptr<function, bool>) -> f32 {
-    // The index of the pair {i, j} in EDGES (march.rs EDGE_OF).
-    let lo = min(i, j);
-    let k = lo + max(i, j) - 1u + select(0u, 1u, lo > 0u);
-    let p = (((*view).positive >> k) & 1u) == 1u;
-    let v = (*view).value[k];
-    if i < j {
-        *pos = p;
-        return v;
-    }
-    *pos = !p;
-    return -v;
+fn positive_bit(view: ptr<function, TetView>, k: u32) -> bool {
+    return (((*view).positive >> k) & 1u) == 1u;
 }
 
 /// topology FACE_VERTICES: local vertices of local face f, outward.
@@ -278,37 +370,72 @@ fn face_vertex(f: u32, k: u32) -> u32 {
 }
 
 /// The sides of face f's edges v0→v1, v1→v2, v2→v0 in xyz; all positive in w (1 or 0).
+/// Face f's vertices are FACE_VERTICES[f]; an edge against EDGES order is negated.
 fn face_sides(view: ptr<function, TetView>, f: u32) -> vec4<f32> {
-    let a = face_vertex(f, 0u);
-    let b = face_vertex(f, 1u);
-    let c = face_vertex(f, 2u);
-    var p0: bool;
-    var p1: bool;
-    var p2: bool;
-    let s01 = side(view, a, b, &p0);
-    let s12 = side(view, b, c, &p1);
-    let s20 = side(view, c, a, &p2);
-    return vec4<f32>(s01, s12, s20, select(0.0, 1.0, p0 && p1 && p2));
+    let va = (*view).va;
+    let vb = (*view).vb;
+    var s: vec3<f32>;
+    var all: bool;
+    switch f {
+        case 0u: {
+            // (1,2,3): 1→2, 2→3, 3→1.
+            s = vec3<f32>(vb.x, vb.z, -vb.y);
+            all = positive_bit(view, 3u) && positive_bit(view, 5u) && !positive_bit(view, 4u);
+        }
+        case 1u: {
+            // (0,3,2): 0→3, 3→2, 2→0.
+            s = vec3<f32>(va.z, -vb.z, -va.y);
+            all = positive_bit(view, 2u) && !positive_bit(view, 5u) && !positive_bit(view, 1u);
+        }
+        case 2u: {
+            // (0,1,3): 0→1, 1→3, 3→0.
+            s = vec3<f32>(va.x, vb.y, -va.z);
+            all = positive_bit(view, 0u) && positive_bit(view, 4u) && !positive_bit(view, 2u);
+        }
+        default: {
+            // (0,2,1): 0→2, 2→1, 1→0.
+            s = vec3<f32>(va.y, -vb.x, -va.x);
+            all = positive_bit(view, 1u) && !positive_bit(view, 3u) && !positive_bit(view, 0u);
+        }
+    }
+    return vec4<f32>(s, select(0.0, 1.0, all));
+}
+
+/// One candidate face of exit_face: true when f is all positive.
+fn exit_candidate(
+    view: ptr<function, TetView>,
+    f: u32,
+    best: ptr<function, u32>,
+    best_worst: ptr<function, f32>,
+) -> bool {
+    let s = face_sides(view, f);
+    if s.w == 1.0 {
+        return true;
+    }
+    let worst = min(min(s.x, s.y), s.z);
+    if worst > *best_worst || *best == NO_LOCAL_FACE {
+        *best = f;
+        *best_worst = worst;
+    }
+    return false;
 }
 
 /// The exit face (never `entry`); `fallback` set when no face is all positive.
 fn exit_face(view: ptr<function, TetView>, entry: u32, fallback: ptr<function, bool>) -> u32 {
     var best = NO_LOCAL_FACE;
     var best_worst = -MARCH_F32_MAX;
-    for (var f = 0u; f < 4u; f++) {
-        if f == entry {
-            continue;
-        }
-        let s = face_sides(view, f);
-        if s.w == 1.0 {
-            *fallback = false;
-            return f;
-        }
-        let worst = min(min(s.x, s.y), s.z);
-        if worst > best_worst || best == NO_LOCAL_FACE {
-            best = f;
-            best_worst = worst;
-        }
+    *fallback = false;
+    if entry != 0u && exit_candidate(view, 0u, &best, &best_worst) {
+        return 0u;
+    }
+    if entry != 1u && exit_candidate(view, 1u, &best, &best_worst) {
+        return 1u;
+    }
+    if entry != 2u && exit_candidate(view, 2u, &best, &best_worst) {
+        return 2u;
+    }
+    if entry != 3u && exit_candidate(view, 3u, &best, &best_worst) {
+        return 3u;
     }
     *fallback = true;
     return best;
@@ -318,29 +445,77 @@ fn exit_face(view: ptr<function, TetView>, entry: u32, fallback: ptr<function, b
 fn crossing(view: ptr<function, TetView>, ray: ptr<function, Ray>, f: u32, sign: f32) -> vec3<f32> {
     let s = face_sides(view, f);
     // The weight of a vertex is the side of the edge opposite it.
-    let w = array<f32, 3>(max(s.y * sign, 0.0), max(s.z * sign, 0.0), max(s.x * sign, 0.0));
-    let sum = w[0] + w[1] + w[2];
+    let w0 = max(s.y * sign, 0.0);
+    let w1 = max(s.z * sign, 0.0);
+    let w2 = max(s.x * sign, 0.0);
+    let sum = w0 + w1 + w2;
     if !(sum > 0.0) {
         return vec3<f32>(0.0, 0.0, 0.0);
     }
+    // Face f's vertices FACE_VERTICES[f] (face_vertex).
+    let ids = (*view).ids;
+    var a: vec3<f32>;
+    var b: vec3<f32>;
+    var c: vec3<f32>;
+    var ia: u32;
+    var ib: u32;
+    var ic: u32;
+    switch f {
+        case 0u: {
+            a = (*view).p1;
+            b = (*view).p2;
+            c = (*view).p3;
+            ia = ids.y;
+            ib = ids.z;
+            ic = ids.w;
+        }
+        case 1u: {
+            a = (*view).p0;
+            b = (*view).p3;
+            c = (*view).p2;
+            ia = ids.x;
+            ib = ids.w;
+            ic = ids.z;
+        }
+        case 2u: {
+            a = (*view).p0;
+            b = (*view).p1;
+            c = (*view).p3;
+            ia = ids.x;
+            ib = ids.y;
+            ic = ids.w;
+        }
+        default: {
+            a = (*view).p0;
+            b = (*view).p2;
+            c = (*view).p1;
+            ia = ids.x;
+            ib = ids.z;
+            ic = ids.y;
+        }
+    }
+    let o = (*ray).origin;
+    let d = (*ray).dir;
     var t = 0.0;
     var sc = 0.0;
-    for (var k = 0u; k < 3u; k++) {
-        let v = face_vertex(f, k);
-        t = t + w[k] * dot3((*view).p[v] - (*ray).origin, (*ray).dir);
-        sc = sc + w[k] * scalars[(*view).ids[v]];
-    }
+    t = t + w0 * dot3(a - o, d);
+    sc = sc + w0 * scalars[ia];
+    t = t + w1 * dot3(b - o, d);
+    sc = sc + w1 * scalars[ib];
+    t = t + w2 * dot3(c - o, d);
+    sc = sc + w2 * scalars[ic];
     return vec3<f32>(t / sum, sc / sum, 1.0);
 }
 
 fn face_towards(tet: u32, previous: u32) -> u32 {
     let n = neighbors[tet];
-    for (var f = 0u; f < 4u; f++) {
-        if n[f] == previous {
-            return f;
-        }
-    }
-    return NO_LOCAL_FACE;
+    // The first f with n[f] == previous.
+    var f = NO_LOCAL_FACE;
+    f = select(f, 3u, n.w == previous);
+    f = select(f, 2u, n.z == previous);
+    f = select(f, 1u, n.y == previous);
+    f = select(f, 0u, n.x == previous);
+    return f;
 }
 
 // ---- one pixel (march.rs PixelState, march_stretch, march_pixel) ----
@@ -374,7 +549,12 @@ fn segment(px: ptr<function, Pixel>, ray: ptr<function, Ray>, t0: f32, t1: f32, 
     }
     // A whole variable to point at (WGSL passes no pointers into structs).
     var acc = (*px).acc;
-    if params.integrator == MARCH_FIXED {
+    let fixed_dt = select(
+        params.integrator,
+        MARCH_PIPELINE_INTEGRATOR,
+        MARCH_PIPELINE_INTEGRATOR != MARCH_ANY_INTEGRATOR,
+    ) == MARCH_FIXED;
+    if fixed_dt {
         fixed_segment(&acc, a, b, sa, sb);
     } else {
         exact_segment(&acc, a, b, sa, sb);

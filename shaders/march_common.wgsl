@@ -43,15 +43,15 @@ struct MarchComposite {
 
 /// e^x − 1 without cancellation near 0 (Kahan: only exp and log).
 fn march_expm1(x: f32) -> f32 {
-    let u = exp(x);
-    if u == 1.0 {
-        return x;
-    }
+    return march_expm1_from(x, exp(x));
+}
+
+/// march_expm1(x) given u = exp(x), without branches (lanes stay together).
+fn march_expm1_from(x: f32, u: f32) -> f32 {
     let um1 = u - 1.0;
-    if um1 == -1.0 || u > MARCH_F32_MAX {
-        return um1;
-    }
-    return um1 * x / log(u);
+    var r = um1 * x / log(u);
+    r = select(r, um1, um1 == -1.0 || u > MARCH_F32_MAX);
+    return select(r, x, u == 1.0);
 }
 
 fn march_add(acc: ptr<function, MarchComposite>, emission: vec3<f32>, depth: f32) {
@@ -66,16 +66,39 @@ fn march_alpha(acc: MarchComposite) -> f32 {
 /// B = ∫₀¹ (e^{−D(x)} − e^{−D(1)}) dx (see integrate.rs `emission_ramp`).
 fn march_ramp_integrand(x: f32, a: f32, b: f32, t_end: f32) -> f32 {
     let u = (1.0 - x) * (a * (1.0 - x) + b * (1.0 + x)) * 0.5;
-    if u < 1.0 {
-        return t_end * march_expm1(u);
-    }
-    return exp(-(x * (a * (2.0 - x) + b * x) * 0.5)) - t_end;
+    // One exp for both branches: e^u below 1, e^{−D(x)} otherwise.
+    let near = u < 1.0;
+    let e = exp(select(-(x * (a * (2.0 - x) + b * x) * 0.5), u, near));
+    return select(e - t_end, t_end * march_expm1_from(u, e), near);
+}
+
+// 8-point Gauss–Legendre on [−1, 1]: positive nodes and weights.
+const MARCH_GL_NODE0: f32 = 0.18343464;
+const MARCH_GL_NODE1: f32 = 0.5255324;
+const MARCH_GL_NODE2: f32 = 0.7966665;
+const MARCH_GL_NODE3: f32 = 0.9602899;
+const MARCH_GL_WEIGHT0: f32 = 0.36268378;
+const MARCH_GL_WEIGHT1: f32 = 0.31370665;
+const MARCH_GL_WEIGHT2: f32 = 0.22238103;
+const MARCH_GL_WEIGHT3: f32 = 0.10122854;
+
+/// panel + w · (integrand(mid − x) + integrand(mid + x)), x = node · half.
+fn march_gl_pair(
+    panel: f32,
+    node: f32,
+    w: f32,
+    mid: f32,
+    half: f32,
+    a: f32,
+    b: f32,
+    t_end: f32,
+) -> f32 {
+    let x = node * half;
+    return panel + w * (march_ramp_integrand(mid - x, a, b, t_end)
+        + march_ramp_integrand(mid + x, a, b, t_end));
 }
 
 fn march_emission_ramp(a: f32, b: f32) -> f32 {
-    // 8-point Gauss–Legendre on [−1, 1]: positive nodes and weights.
-    let nodes = array<f32, 4>(0.18343464, 0.5255324, 0.7966665, 0.9602899);
-    let weights = array<f32, 4>(0.36268378, 0.31370665, 0.22238103, 0.10122854);
     let depth = 0.5 * (a + b);
     let t_end = exp(-depth);
     var x_end = 1.0;
@@ -91,13 +114,12 @@ fn march_emission_ramp(a: f32, b: f32) -> f32 {
     var sum = 0.0;
     for (var p = 0u; p < panels; p++) {
         let mid = f32(2u * p + 1u) * half;
+        // The four node pairs in order, written out (no table indexed at run time).
         var panel = 0.0;
-        for (var k = 0u; k < 4u; k++) {
-            let x = nodes[k] * half;
-            let w = weights[k];
-            panel = panel + w * (march_ramp_integrand(mid - x, a, b, t_end)
-                + march_ramp_integrand(mid + x, a, b, t_end));
-        }
+        panel = march_gl_pair(panel, MARCH_GL_NODE0, MARCH_GL_WEIGHT0, mid, half, a, b, t_end);
+        panel = march_gl_pair(panel, MARCH_GL_NODE1, MARCH_GL_WEIGHT1, mid, half, a, b, t_end);
+        panel = march_gl_pair(panel, MARCH_GL_NODE2, MARCH_GL_WEIGHT2, mid, half, a, b, t_end);
+        panel = march_gl_pair(panel, MARCH_GL_NODE3, MARCH_GL_WEIGHT3, mid, half, a, b, t_end);
         sum = sum + panel * half;
     }
     return sum;

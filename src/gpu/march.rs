@@ -9,13 +9,33 @@ use crate::film::Image;
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::{CameraUniform, MarchParamsGpu, MARCH_EXACT, MARCH_FIXED, WORKGROUP_SIZE};
 use crate::gpu::mesh_buffers::GpuMesh;
+use crate::gpu::shaders;
 use crate::gpu::twin::entries::{EntryLists, EyeStart};
 use crate::gpu::twin::integrate::TfTable;
 use crate::gpu::twin::Integrator;
 use crate::topology::NO_NEIGHBOR;
+use std::sync::atomic::{AtomicU32, Ordering};
 
 /// The shader file of the march.
 pub const SHADER: &str = "march.wgsl";
+
+/// The line of [`SHADER`] naming the integrator its pipeline is built for (any).
+const PIPELINE_INTEGRATOR_LINE: &str = "const MARCH_PIPELINE_INTEGRATOR: u32 = 2u;";
+
+/// The march pipeline with only `integrator`'s code (MARCH_EXACT or MARCH_FIXED):
+/// llvmpipe executes both sides of every branch, so the other integrator would cost.
+fn pipeline_for(ctx: &GpuContext, integrator: u32) -> Result<wgpu::ComputePipeline, GpuError> {
+    let source = shaders::resolve(SHADER)?;
+    assert!(
+        source.contains(PIPELINE_INTEGRATOR_LINE),
+        "{SHADER} lacks its pipeline integrator line"
+    );
+    let source = source.replace(
+        PIPELINE_INTEGRATOR_LINE,
+        &format!("const MARCH_PIPELINE_INTEGRATOR: u32 = {integrator}u;"),
+    );
+    ctx.compute_pipeline_from_source(SHADER, &source)
+}
 
 /// Counters of one march, as the shader sums them.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -93,7 +113,10 @@ impl GpuEntryLists {
 
 /// The march pipeline and one image's output and uniforms.
 pub struct MarchPass {
-    pipeline: wgpu::ComputePipeline,
+    /// Indexed by MARCH_EXACT and MARCH_FIXED.
+    pipelines: [wgpu::ComputePipeline; 2],
+    /// The integrator of the last `set_frame`, which picks the pipeline.
+    integrator: AtomicU32,
     camera: wgpu::Buffer,
     params: wgpu::Buffer,
     rgba: wgpu::Buffer,
@@ -107,13 +130,17 @@ pub struct MarchPass {
 impl MarchPass {
     /// The pipeline and buffers for `width` × `height` images.
     pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Result<Self, GpuError> {
-        let pipeline = ctx.compute_pipeline(SHADER)?;
+        let pipelines = [
+            pipeline_for(ctx, MARCH_EXACT)?,
+            pipeline_for(ctx, MARCH_FIXED)?,
+        ];
         let pixels = width as u64 * height as u64;
         let grid = ctx.dispatch_grid("march", pixels.div_ceil(WORKGROUP_SIZE as u64))?;
         let zero_camera = bytemuck::Zeroable::zeroed();
         let zero_params: MarchParamsGpu = bytemuck::Zeroable::zeroed();
         Ok(Self {
-            pipeline,
+            pipelines,
+            integrator: AtomicU32::new(MARCH_EXACT),
             camera: ctx.uniform_buffer(
                 "march camera",
                 bytemuck::bytes_of::<CameraUniform>(&zero_camera),
@@ -156,6 +183,7 @@ impl MarchPass {
             dt,
             workgroups_x: self.grid[0],
         };
+        self.integrator.store(integrator, Ordering::Relaxed);
         ctx.queue
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(camera));
         ctx.queue
@@ -176,9 +204,10 @@ impl MarchPass {
             (self.width, self.height),
             "entry lists size vs march pass size"
         );
+        let pipeline = &self.pipelines[self.integrator.load(Ordering::Relaxed) as usize];
         let bind_group = ctx.bind_group(
             "march",
-            &self.pipeline,
+            pipeline,
             &[
                 &self.camera,
                 &self.params,
@@ -200,7 +229,7 @@ impl MarchPass {
             label: Some("march"),
             timestamp_writes: None,
         });
-        pass.set_pipeline(&self.pipeline);
+        pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &bind_group, &[]);
         pass.dispatch_workgroups(self.grid[0], self.grid[1], 1);
     }
