@@ -280,6 +280,8 @@ fn render_writes_png_exr_and_stats_that_reproduce_the_frame() {
         "viridis",
         "--camera",
         camera.to_str().unwrap(),
+        "--backend",
+        "cpu",
         "--size",
         "48x32",
         "-o",
@@ -364,4 +366,39 @@ fn presets_lists_the_default() {
             .any(|l| l.starts_with("cool-warm") && l.contains("(default)")),
         "{out}"
     );
+}
+
+#[test]
+fn gpu_is_the_default_backend_with_termination_on() {
+    let mesh = scratch("default-backend.vtu");
+    let (ok, _, err) = tetcast(&[
+        "generate",
+        "cavity",
+        "--cells",
+        "3",
+        "-o",
+        mesh.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let stats = scratch("default-backend.json");
+    let out = scratch("default-backend.exr");
+    let (ok, _, err) = tetcast(&[
+        "render",
+        mesh.to_str().unwrap(),
+        "--size",
+        "24x16",
+        "-o",
+        out.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let s: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(s["backend"], "gpu");
+    // The GPU holds the threshold in f32.
+    assert!(
+        (s["termination"].as_f64().unwrap() - 0.995).abs() < 1e-6,
+        "{s}"
+    );
+    assert!(s["adapter"]["name"].is_string(), "{s}");
 }

@@ -242,7 +242,7 @@ fn cli_gpu_backend_writes_stats_and_matches_cpu() {
     let bad = Command::new(env!("CARGO_BIN_EXE_tetcast"))
         .arg("render")
         .arg(data.join("cube.vtu"))
-        .args(["--integrator", "fixed", "-o"])
+        .args(["--backend", "cpu", "--integrator", "fixed", "-o"])
         .arg(dir.join("bad.png"))
         .output()
         .unwrap();

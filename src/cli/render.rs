@@ -70,9 +70,9 @@ pub struct RenderArgs {
     /// or .npy (float32 [H, W, 4] premultiplied).
     #[arg(short, long, default_value = "out.png")]
     pub output: PathBuf,
-    /// Renderer (cpu stays the default while the GPU march is slower than the reference
-    /// on lavapipe).
-    #[arg(long, value_enum, default_value = "cpu")]
+    /// Renderer: gpu (the default; lavapipe where there is no hardware adapter) or the
+    /// exact f64 reference on the CPU.
+    #[arg(long, value_enum, default_value = "gpu")]
     pub backend: Backend,
     /// GPU: the adapter whose name contains NAME (else $WGPU_ADAPTER_NAME, else the best).
     #[arg(long, value_name = "NAME")]
@@ -391,7 +391,10 @@ fn render_gpu(
 ) -> Result<Rendered> {
     let (width, height) = args.size;
     ensure_runtime_dir();
-    let ctx = GpuContext::new(args.adapter.as_deref())?;
+    let ctx = GpuContext::new(args.adapter.as_deref()).context(
+        "no usable Vulkan adapter (install Mesa's lavapipe: apt-get install mesa-vulkan-drivers; \
+         or render on the CPU with --backend cpu)",
+    )?;
     if args.verbose {
         eprintln!("adapter: {}", ctx.describe());
     }
