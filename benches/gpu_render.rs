@@ -5,24 +5,21 @@
 //! Names the adapter first, so figures from different adapters are never mixed.
 //! Prints, asserts nothing. Run: `cargo bench --bench gpu_render`.
 
-use std::path::Path;
+mod support;
+
 use std::time::Instant;
-use tetcast::camera::Camera;
 use tetcast::film::compare;
 use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
-use tetcast::mesh::load_mesh;
 use tetcast::reference::{RenderOptions, Scene};
 use tetcast::stats::median;
 use tetcast::topology::Topology;
-use tetcast::transfer::{load_transfer_function, TfContext};
 
 const RUNS: usize = 5;
 
 fn main() {
     ensure_runtime_dir();
-    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
     let mut ctx = Some(GpuContext::new(None).expect("a GPU adapter"));
     println!("adapter: {}", ctx.as_ref().expect("context").describe());
     println!(
@@ -51,38 +48,20 @@ fn main() {
             DEFAULT_TERMINATION,
         ),
     ];
-    for (mesh_file, camera_file, tf_file) in [
-        ("cube.vtu", "cam_cube.json", "tf_cube.json"),
-        ("forebody.vtu", "cam_fb.json", "tf_fb.json"),
-    ] {
-        let mesh = load_mesh(&data.join(mesh_file)).expect("demo mesh loads");
-        let field = mesh.default_field().expect("a field");
-        let (camera, _) = Camera::from_json_file(data.join(camera_file)).expect("camera");
-        let tf_ctx = TfContext {
-            field_range: mesh.field_range(field),
-            range: None,
-            unit_distance: 1.0,
-        };
-        let tf = load_transfer_function(&data.join(tf_file), &tf_ctx)
-            .expect("transfer function")
-            .tf;
-        let topology = Topology::build(&mesh);
-        let scene = Scene::new(&mesh, &topology, &field.values, &tf);
-        let mut renderer = GpuRenderer::new(
-            ctx.take().expect("context"),
-            &mesh,
-            &topology,
-            &field.values,
-            &tf,
-        )
-        .expect("renderer");
+    for demo in support::demo_scenes() {
+        let (mesh, field, tf, camera) = (&demo.mesh, &demo.field, &demo.tf, &demo.camera);
+        let topology = Topology::build(mesh);
+        let scene = Scene::new(mesh, &topology, field, tf);
+        let mut renderer =
+            GpuRenderer::new(ctx.take().expect("context"), mesh, &topology, field, tf)
+                .expect("renderer");
         for size in [256u32, 512] {
             let opts = RenderOptions::new(size, size);
-            let (reference, _) = scene.render(&camera, &opts, &|| {});
+            let (reference, _) = scene.render(camera, &opts, &|| {});
             let mut ref_seconds = Vec::new();
             for _ in 0..RUNS {
                 let start = Instant::now();
-                std::hint::black_box(scene.render(&camera, &opts, &|| {}));
+                std::hint::black_box(scene.render(camera, &opts, &|| {}));
                 ref_seconds.push(start.elapsed().as_secs_f64());
             }
             let ref_ms = median(&ref_seconds).unwrap_or(f64::NAN) * 1e3;
@@ -91,11 +70,11 @@ fn main() {
                     integrator,
                     termination,
                 };
-                renderer.render(&camera, size, size, &o).expect("warm-up");
+                renderer.render(camera, size, size, &o).expect("warm-up");
                 let mut seconds = Vec::new();
                 let mut last = None;
                 for _ in 0..RUNS {
-                    let (image, stats) = renderer.render(&camera, size, size, &o).expect("frame");
+                    let (image, stats) = renderer.render(camera, size, size, &o).expect("frame");
                     seconds.push(stats.seconds.frame);
                     last = Some((image, stats));
                 }
@@ -104,7 +83,7 @@ fn main() {
                 let psnr = compare(&image, &reference).expect("same size").psnr_db;
                 println!(
                     "{:<9} {:>5} {:<14} {:>6} {:>9.1} {:>9.3} {:>9.2} {:>10} {:>8.1} {:>9.1}",
-                    mesh_file.trim_end_matches(".vtu"),
+                    demo.name,
                     size,
                     name,
                     if termination >= 1.0 {

@@ -24,6 +24,21 @@ fn scratch(name: &str) -> PathBuf {
     dir.join(name)
 }
 
+/// `tetcast generate KIND --cells CELLS` into the scratch folder as NAME.
+fn generated(kind: &str, cells: &str, name: &str) -> PathBuf {
+    let path = scratch(name);
+    let (ok, _, err) = tetcast(&[
+        "generate",
+        kind,
+        "--cells",
+        cells,
+        "-o",
+        path.to_str().unwrap(),
+    ]);
+    assert!(ok, "generate {kind}: {err}");
+    path
+}
+
 fn info_json(path: &Path) -> Value {
     let (ok, out, err) = tetcast(&["info", "--json", path.to_str().expect("utf-8 path")]);
     assert!(ok, "info {} failed: {err}", path.display());
@@ -40,16 +55,7 @@ fn generated_meshes_report_their_counts_and_boundary_shape() {
         ("hexgrid", "3,2,2", 6 * 12, 2),
     ];
     for (kind, cells, tets, euler) in cases {
-        let path = scratch(&format!("{kind}.vtu"));
-        let (ok, _, err) = tetcast(&[
-            "generate",
-            kind,
-            "--cells",
-            cells,
-            "-o",
-            path.to_str().unwrap(),
-        ]);
-        assert!(ok, "generate {kind}: {err}");
+        let path = generated(kind, cells, &format!("{kind}.vtu"));
         let info = info_json(&path);
         assert_eq!(info["tets"], tets, "{kind}");
         assert_eq!(
@@ -77,16 +83,7 @@ fn generated_meshes_report_their_counts_and_boundary_shape() {
 
 #[test]
 fn text_report_names_fields_and_checks() {
-    let path = scratch("kuhn-text.vtu");
-    let (ok, _, err) = tetcast(&[
-        "generate",
-        "kuhn",
-        "--cells",
-        "2",
-        "-o",
-        path.to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
+    let path = generated("kuhn", "2", "kuhn-text.vtu");
     let (ok, out, err) = tetcast(&["info", path.to_str().unwrap()]);
     assert!(ok, "{err}");
     for needle in [
@@ -201,16 +198,7 @@ fn shared_meshes_and_twins_match_their_recorded_facts() {
 
 #[test]
 fn render_writes_png_exr_and_stats_that_reproduce_the_frame() {
-    let mesh = scratch("render-kuhn.vtu");
-    let (ok, _, err) = tetcast(&[
-        "generate",
-        "kuhn",
-        "--cells",
-        "4",
-        "-o",
-        mesh.to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
+    let mesh = generated("kuhn", "4", "render-kuhn.vtu");
     let png = scratch("render.png");
     let exr = scratch("render.exr");
     let stats = scratch("render-stats.json");
@@ -301,16 +289,7 @@ fn render_writes_png_exr_and_stats_that_reproduce_the_frame() {
 
 #[test]
 fn render_refuses_bad_arguments_with_clear_errors() {
-    let mesh = scratch("render-bad.vtu");
-    let (ok, _, err) = tetcast(&[
-        "generate",
-        "kuhn",
-        "--cells",
-        "2",
-        "-o",
-        mesh.to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
+    let mesh = generated("kuhn", "2", "render-bad.vtu");
     let m = mesh.to_str().unwrap();
     let (ok, _, err) = tetcast(&[
         "render",
@@ -370,16 +349,7 @@ fn presets_lists_the_default() {
 
 #[test]
 fn gpu_is_the_default_backend_with_termination_on() {
-    let mesh = scratch("default-backend.vtu");
-    let (ok, _, err) = tetcast(&[
-        "generate",
-        "cavity",
-        "--cells",
-        "3",
-        "-o",
-        mesh.to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
+    let mesh = generated("cavity", "3", "default-backend.vtu");
     let stats = scratch("default-backend.json");
     let out = scratch("default-backend.exr");
     let (ok, _, err) = tetcast(&[

@@ -16,7 +16,9 @@ use tetcast::gpu::GpuMesh;
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
 use tetcast::topology::Topology;
 
-use support::{axis_camera, context, load_shared, reference, steep_tf, Shared};
+use support::{
+    axis_camera, context, forebody_eye_inside, load_shared, reference, steep_tf, Shared,
+};
 
 /// The GPU issue's accuracy target for `exact`, termination off, against the reference.
 const MIN_PSNR_DB: f64 = 60.0;
@@ -174,14 +176,7 @@ fn eye_inside_near_cut_termination_and_fixed_match_the_twin() {
     let ctx = context();
     let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
     let scene = GpuScene::new(&ctx, &s);
-    let inside = Camera {
-        view_angle: 60.0,
-        ..Camera::new(
-            DVec3::new(-2.0, -1.5, 1.0),
-            DVec3::new(0.75, 0.0, 0.0),
-            DVec3::Z,
-        )
-    };
+    let inside = forebody_eye_inside();
     let near = Camera {
         clipping_range: (4.5, f64::INFINITY),
         ..s.camera.clone()

@@ -17,8 +17,8 @@ use tetcast::gpu::twin::{Integrator, TwinScene};
 use tetcast::mesh::generate::MeshKind;
 
 use support::{
-    axis_camera, constant_tf, context, data_dir, grid_shared, load_shared, reference, slab,
-    steep_tf, Shared,
+    axis_camera, constant_tf, context, data_dir, forebody_eye_inside, grid_shared, load_shared,
+    reference, slab, steep_tf, Shared,
 };
 
 const MIN_PSNR_DB: f64 = 60.0;
@@ -87,14 +87,7 @@ fn kuhn_grid_along_an_axis_matches_reference() {
 fn eye_inside_the_forebody_mesh_matches_reference() {
     let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
     // Far from the body, in the mesh around it (tests/gpu_march.rs's eye-inside view).
-    let inside = Camera {
-        view_angle: 60.0,
-        ..Camera::new(
-            DVec3::new(-2.0, -1.5, 1.0),
-            DVec3::new(0.75, 0.0, 0.0),
-            DVec3::Z,
-        )
-    };
+    let inside = forebody_eye_inside();
     let twin = TwinScene::new(&s.mesh, &s.topology, &s.field, &s.tf);
     assert!(
         twin.prepare(&inside, 8, 8).eye.is_some(),

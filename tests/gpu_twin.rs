@@ -16,7 +16,8 @@ use tetcast::mesh::generate::MeshKind;
 use tetcast::transfer::TransferFunction;
 
 use support::{
-    axis_camera, constant_tf, grid_shared, load_shared, reference, slab, steep_tf, Shared,
+    axis_camera, constant_tf, forebody_eye_inside, grid_shared, load_shared, reference, slab,
+    steep_tf, Shared,
 };
 
 /// The GPU issue's accuracy target for `exact`, termination off, against the reference.
@@ -118,14 +119,7 @@ fn forebody_through_the_cavity_with_a_near_cut_and_from_inside_matches_the_refer
     };
     check_against_reference("twin-forebody-near-cut", s, &near, 64);
     // The eye inside the mesh: every ray starts in the eye's tet as well.
-    let inside = Camera {
-        view_angle: 60.0,
-        ..Camera::new(
-            DVec3::new(-2.0, -1.5, 1.0),
-            DVec3::new(0.75, 0.0, 0.0),
-            DVec3::Z,
-        )
-    };
+    let inside = forebody_eye_inside();
     let scene = TwinScene::new(&s.mesh, &s.topology, &s.field, &s.tf);
     assert!(
         scene.prepare(&inside, 8, 8).eye.is_some(),

@@ -134,3 +134,16 @@ pub fn slab(origin: DVec3, dir: DVec3, lo: DVec3, hi: DVec3, t_near: f64) -> f64
     }
     (t1 - t0).max(0.0)
 }
+
+/// A perspective eye inside the forebody's mesh, far from the body (every ray starts in
+/// the eye's tet as well as at its entries).
+pub fn forebody_eye_inside() -> Camera {
+    Camera {
+        view_angle: 60.0,
+        ..Camera::new(
+            DVec3::new(-2.0, -1.5, 1.0),
+            DVec3::new(0.75, 0.0, 0.0),
+            DVec3::Z,
+        )
+    }
+}
