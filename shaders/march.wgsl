@@ -93,42 +93,112 @@ fn tf_at(s: f32) -> vec4<f32> {
 // is one loop with a single call site of its piece: the pieces, in order, are those of
 // integrate.rs, the loop only runs one piece per trip.
 
-/// Exact: [t0, t1] with s running linearly s0 → s1, split at the TF breakpoints.
-fn exact_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, s1: f32) {
-    let length = t1 - t0;
-    if !(length > 0.0) {
-        return;
-    }
-    let ds = s1 - s0;
-    var f_prev = 0.0;
-    var q_prev = tf_at(s0);
-    let q_end = tf_at(s1);
+/// Where a ray is in the TF (integrate.rs TfCursor): k = the number of breakpoints
+/// below s, strictly; the breakpoints around s, s_lo = s[k − 1] < s ≤ s_hi = s[k]
+/// (±F32_MAX past the ends), and the TF there (both the end value past an end).
+struct TfCursor {
+    k: u32,
+    s_lo: f32,
+    s_hi: f32,
+    q_lo: vec4<f32>,
+    q_hi: vec4<f32>,
+}
+
+/// The cursor at s: a binary search, once per stretch.
+fn tf_cursor(s: f32) -> TfCursor {
     let n = params.tf_count;
+    var lo = 0u;
+    var hi = n;
+    while lo < hi {
+        let mid = (lo + hi) / 2u;
+        if tf_s(mid) < s {
+            lo = mid + 1u;
+        } else {
+            hi = mid;
+        }
+    }
+    var c: TfCursor;
+    c.k = lo;
+    let below = max(lo, 1u) - 1u;
+    let above = min(lo, n - 1u);
+    c.s_lo = select(-MARCH_F32_MAX, tf_s(below), lo > 0u);
+    c.s_hi = select(MARCH_F32_MAX, tf_s(above), lo < n);
+    c.q_lo = tf[below];
+    c.q_hi = tf[above];
+    return c;
+}
+
+/// The TF at s inside the cursor's interval (tf_at(s) exactly, no load).
+fn tf_cursor_value(c: TfCursor, s: f32) -> vec4<f32> {
+    let w = (s - c.s_lo) / (c.s_hi - c.s_lo);
+    return select(c.q_lo + w * (c.q_hi - c.q_lo), c.q_hi, c.k == 0u || s == c.s_hi);
+}
+
+/// Exact: the tet segment [t0, t1] with s running linearly s0 → s1 (the cursor at s0
+/// on entry, at s1 on return), split where s crosses a breakpoint; of each piece only
+/// its part in [a, b] is integrated. The cursor walks every segment, integrated or
+/// not, so the next tet starts from it without a search; one load per breakpoint.
+fn exact_segment(
+    acc: ptr<function, MarchComposite>,
+    cursor: ptr<function, TfCursor>,
+    t0: f32,
+    t1: f32,
+    s0: f32,
+    s1: f32,
+    a: f32,
+    b: f32,
+) {
+    let n = params.tf_count;
+    let length = t1 - t0;
+    let ds = s1 - s0;
     let rising = ds > 0.0;
     let falling = ds < 0.0;
-    // Rising: the breakpoints k, k + 1, … below s1; falling: k − 1, k − 2, … above it.
-    var k = tf_partition(s0, falling);
+    // [a, b] as fractions of [t0, t1], exact at unclipped ends.
+    let fa = select((a - t0) / length, 0.0, a == t0);
+    let fb = select((b - t0) / length, 1.0, b == t1);
+    let live = b > a && length > 0.0;
+    var f_prev = 0.0;
+    var q_prev = tf_cursor_value(*cursor, s0);
     loop {
-        var f = 1.0;
-        var q = q_end;
-        var last = true;
-        if rising && k < n && tf_s(k) < s1 {
-            last = false;
-        } else if falling && k > 0u && tf_s(k - 1u) > s1 {
-            k--;
-            last = false;
+        var c = *cursor;
+        // The next breakpoint in (s0, s1) rising, in [s1, s0) falling (so that the
+        // cursor ends with s_lo < s1 ≤ s_hi).
+        let up = rising && c.k < n && c.s_hi < s1;
+        let down = falling && c.k > 0u && c.s_lo >= s1;
+        let last = !(up || down);
+        let s_cross = select(c.s_lo, c.s_hi, up);
+        let f = select(clamp((s_cross - s0) / ds, 0.0, 1.0), 1.0, last);
+        let q = select(select(c.q_lo, c.q_hi, up), tf_cursor_value(c, s1), last);
+        // This piece's part in [a, b].
+        let lo = max(f_prev, fa);
+        let hi = min(f, fb);
+        if live && hi > lo {
+            let span = f - f_prev;
+            let q_lo = select(q_prev + (q - q_prev) * ((lo - f_prev) / span), q_prev, lo == f_prev);
+            let q_hi = select(q_prev + (q - q_prev) * ((hi - f_prev) / span), q, hi == f);
+            march_piece(acc, length * (hi - lo), q_lo, q_hi);
         }
-        if !last {
-            f = clamp((tf_s(k) - s0) / ds, 0.0, 1.0);
-            q = tf[k];
-            if rising {
-                k++;
-            }
-        }
-        march_piece(acc, length * (f - f_prev), q_prev, q);
         if last {
             break;
         }
+        // Past the breakpoint: the interval beyond it, one load.
+        let k = select(c.k - 1u, c.k + 1u, up);
+        let next = select(max(k, 1u) - 1u, min(k, n - 1u), up);
+        let s_next = tf_s(next);
+        let q_next = tf[next];
+        c.k = k;
+        if up {
+            c.s_lo = c.s_hi;
+            c.q_lo = c.q_hi;
+            c.s_hi = select(MARCH_F32_MAX, s_next, k < n);
+            c.q_hi = q_next;
+        } else {
+            c.s_hi = c.s_lo;
+            c.q_hi = c.q_lo;
+            c.s_lo = select(-MARCH_F32_MAX, s_next, k > 0u);
+            c.q_lo = q_next;
+        }
+        *cursor = c;
         f_prev = f;
         q_prev = q;
     }
@@ -529,25 +599,19 @@ struct Pixel {
     steps: u32,
     fallback_steps: u32,
     cap_hit: bool,
+    /// The TF cursor at the field where the ray is (exact only).
+    cursor: TfCursor,
 }
 
 fn segment(px: ptr<function, Pixel>, ray: ptr<function, Ray>, t0: f32, t1: f32, s0: f32, s1: f32) {
     let a = max(t0, (*px).t_done);
     let b = min(t1, (*ray).t_far);
-    if !(b > a) {
-        return;
-    }
-    var sa = s0;
-    var sb = s0;
-    if t1 > t0 {
-        sa = s0 + (s1 - s0) * ((a - t0) / (t1 - t0));
-        sb = s0 + (s1 - s0) * ((b - t0) / (t1 - t0));
-    }
-    if !(*px).has_depth {
+    let live = b > a;
+    if live && !(*px).has_depth {
         (*px).has_depth = true;
         (*px).depth = a;
     }
-    // A whole variable to point at (WGSL passes no pointers into structs).
+    // Whole variables to point at (WGSL passes no pointers into structs).
     var acc = (*px).acc;
     let fixed_dt = select(
         params.integrator,
@@ -555,13 +619,26 @@ fn segment(px: ptr<function, Pixel>, ray: ptr<function, Ray>, t0: f32, t1: f32, 
         MARCH_PIPELINE_INTEGRATOR != MARCH_ANY_INTEGRATOR,
     ) == MARCH_FIXED;
     if fixed_dt {
-        fixed_segment(&acc, a, b, sa, sb);
+        if live {
+            var sa = s0;
+            var sb = s0;
+            if t1 > t0 {
+                // Unclipped ends keep their s exactly.
+                sa = select(s0 + (s1 - s0) * ((a - t0) / (t1 - t0)), s0, a == t0);
+                sb = select(s0 + (s1 - s0) * ((b - t0) / (t1 - t0)), s1, b == t1);
+            }
+            fixed_segment(&acc, a, b, sa, sb);
+        }
     } else {
-        exact_segment(&acc, a, b, sa, sb);
+        var cursor = (*px).cursor;
+        exact_segment(&acc, &cursor, t0, t1, s0, s1, a, b);
+        (*px).cursor = cursor;
     }
     (*px).acc = acc;
-    (*px).t_done = b;
-    if march_alpha((*px).acc) >= params.termination {
+    if live {
+        (*px).t_done = b;
+    }
+    if (*px).acc.depth >= params.termination_depth {
         (*px).done = true;
     }
 }
@@ -578,6 +655,9 @@ fn march_stretch(
     var entry = start_entry;
     var t = start_t;
     var s = start_s;
+    if MARCH_PIPELINE_INTEGRATOR != MARCH_FIXED {
+        (*px).cursor = tf_cursor(s);
+    }
     loop {
         if (*px).steps >= params.step_cap {
             (*px).cap_hit = true;
@@ -625,7 +705,7 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
     let j = pixel / camera.width;
     var ray = pixel_ray(i, j);
     var px: Pixel;
-    px.acc = MarchComposite(vec3<f32>(0.0), 0.0);
+    px.acc = MarchComposite(vec3<f32>(0.0), 0.0, 1.0);
     px.t_done = ray.t_near;
     px.depth = MARCH_F32_MAX;
     px.has_depth = false;

@@ -17,8 +17,9 @@ const MARCH_DEPTH_CUTOFF: f32 = 16.0;
 
 /// The march's settings. Keep in sync with src/gpu/layout.rs `MarchParamsGpu`.
 struct MarchParams {
-    /// Stop a ray once its opacity reaches this; ≥ 1 never stops.
-    termination: f32,
+    /// Stop a ray once its optical depth reaches this (−ln(1 − termination); F32_MAX
+    /// never stops).
+    termination_depth: f32,
     /// Most tet steps per ray, all starts together.
     step_cap: u32,
     /// Breakpoints of the TF table (`tf` holds 2 × tf_count vec4s).
@@ -39,6 +40,8 @@ struct MarchParams {
 struct MarchComposite {
     rgb: vec3<f32>,
     depth: f32,
+    /// e^{−depth}, kept as a product (one exp per piece, shared with its absorption).
+    transmittance: f32,
 }
 
 /// e^x − 1 without cancellation near 0 (Kahan: only exp and log).
@@ -54,9 +57,11 @@ fn march_expm1_from(x: f32, u: f32) -> f32 {
     return select(r, x, u == 1.0);
 }
 
-fn march_add(acc: ptr<function, MarchComposite>, emission: vec3<f32>, depth: f32) {
-    (*acc).rgb = (*acc).rgb + emission * exp(-(*acc).depth);
+/// Adds a piece's emission behind what is in front; `t_piece` = e^{−depth}.
+fn march_add(acc: ptr<function, MarchComposite>, emission: vec3<f32>, depth: f32, t_piece: f32) {
+    (*acc).rgb = (*acc).rgb + emission * (*acc).transmittance;
     (*acc).depth = (*acc).depth + depth;
+    (*acc).transmittance = (*acc).transmittance * t_piece;
 }
 
 fn march_alpha(acc: MarchComposite) -> f32 {
@@ -98,9 +103,9 @@ fn march_gl_pair(
         + march_ramp_integrand(mid + x, a, b, t_end));
 }
 
-fn march_emission_ramp(a: f32, b: f32) -> f32 {
+/// B by Gauss–Legendre panels, t_end = e^{−D(1)}; no panel when `skip`.
+fn march_emission_ramp(a: f32, b: f32, t_end: f32, skip: bool) -> f32 {
     let depth = 0.5 * (a + b);
-    let t_end = exp(-depth);
     var x_end = 1.0;
     var covered = depth;
     if depth > MARCH_DEPTH_CUTOFF {
@@ -109,7 +114,7 @@ fn march_emission_ramp(a: f32, b: f32) -> f32 {
         x_end = min(2.0 * MARCH_DEPTH_CUTOFF / (a + sqrt(disc)), 1.0);
         covered = MARCH_DEPTH_CUTOFF;
     }
-    let panels = u32(max(ceil(covered / MARCH_MAX_DEPTH_PER_PANEL), 1.0));
+    let panels = select(u32(max(ceil(covered / MARCH_MAX_DEPTH_PER_PANEL), 1.0)), 0u, skip);
     let half = 0.5 * x_end / f32(panels);
     var sum = 0.0;
     for (var p = 0u; p < panels; p++) {
@@ -125,7 +130,36 @@ fn march_emission_ramp(a: f32, b: f32) -> f32 {
     return sum;
 }
 
+/// Pieces of optical depth up to this take the series below (relative error ≤ 7e-7,
+/// see integrate.rs `THIN_DEPTH`), the rest Gauss–Legendre.
+const MARCH_THIN_DEPTH: f32 = 0.25;
+
+/// 1 − e^{−D} for D ≤ MARCH_THIN_DEPTH: its Taylor series to D⁷ (no cancellation).
+fn march_thin_absorbed(d: f32) -> f32 {
+    return d * (1.0 - d / 2.0 * (1.0 - d / 3.0 * (1.0 - d / 4.0 * (1.0 - d / 5.0
+        * (1.0 - d / 6.0 * (1.0 - d / 7.0))))));
+}
+
+/// B / e^{−D(1)} = ∫₀¹ expm1(u(y)) dy, u(y) = b y + c y², c = (a − b)/2 (y = 1 − x is
+/// the distance to the piece's end), from expm1's series to u⁵ integrated term by term:
+/// Σ_m Σ_j C(m, j) b^{m−j} c^j / (m! (m + j + 1)), grouped by powers of c.
+fn march_thin_ramp(a: f32, b: f32) -> f32 {
+    let c = 0.5 * (a - b);
+    let p0 = b * (0.5 + b * (0.16666667 + b * (0.041666668 + b * (0.008333334 + b * 0.0013888889))));
+    let p1 = 0.33333334 + b * (0.25 + b * (0.1 + b * (0.027777778 + b * 0.005952381)));
+    let p2 = 0.1 + b * (0.083333336 + b * (0.035714287 + b * 0.010416667));
+    let p3 = 0.023809524 + b * (0.020833334 + b * 0.009259259);
+    let p4 = 0.0046296297 + b * 0.004166667;
+    let p5 = 0.0007575758;
+    return p0 + c * (p1 + c * (p2 + c * (p3 + c * (p4 + c * p5))));
+}
+
 /// One piece on which colour and τ are linear: adds its emission and optical depth.
+/// Cut into sub-pieces of depth at most MARCH_THIN_DEPTH (each still linear), each by
+/// the series: one exp per sub-piece, and one trip for the thin pieces that nearly all
+/// are (llvmpipe runs every loop's first trip and both sides of every `if`, so a
+/// separate thick path would cost every piece). Past depth MARCH_DEPTH_CUTOFF only the
+/// depth is added.
 fn march_piece(acc: ptr<function, MarchComposite>, length: f32, q0: vec4<f32>, q1: vec4<f32>) {
     let a = q0.w * length;
     let b = q1.w * length;
@@ -134,9 +168,40 @@ fn march_piece(acc: ptr<function, MarchComposite>, length: f32, q0: vec4<f32>, q
     if !(depth > 0.0) {
         return;
     }
-    let absorbed = -march_expm1(-depth);
-    let emission = q0.xyz * absorbed + (q1.xyz - q0.xyz) * march_emission_ramp(a, b);
-    march_add(acc, emission, depth);
+    var x_end = 1.0;
+    if depth > MARCH_DEPTH_CUTOFF {
+        // Where D(x) reaches the cutoff: the stable root of the quadratic.
+        let disc = max(a * a + 2.0 * (b - a) * MARCH_DEPTH_CUTOFF, 0.0);
+        x_end = min(2.0 * MARCH_DEPTH_CUTOFF / (a + sqrt(disc)), 1.0);
+    }
+    // A sub-piece's depth is at most max(a, b) times its share of x.
+    let n = max(ceil(max(a, b) * x_end / MARCH_THIN_DEPTH), 1.0);
+    let dx = x_end / n;
+    var x0 = 0.0;
+    var a0 = a;
+    var q_from = q0;
+    var covered = 0.0;
+    for (var k = 1.0; k <= n; k = k + 1.0) {
+        let x1 = select(k * dx, x_end, k == n);
+        let a1 = a + (b - a) * x1;
+        let q_to = select(q0 + (q1 - q0) * x1, q1, x1 == 1.0);
+        let w = x1 - x0;
+        let sa = a0 * w;
+        let sb = a1 * w;
+        let d = 0.5 * (sa + sb);
+        let t_piece = exp(-d);
+        let emission = q_from.xyz * march_thin_absorbed(d)
+            + (q_to.xyz - q_from.xyz) * (t_piece * march_thin_ramp(sa, sb));
+        march_add(acc, emission, d, t_piece);
+        covered = covered + d;
+        x0 = x1;
+        a0 = a1;
+        q_from = q_to;
+    }
+    if x_end < 1.0 {
+        let rest = max(depth - covered, 0.0);
+        march_add(acc, vec3<f32>(0.0), rest, exp(-rest));
+    }
 }
 
 /// One trapezoid step of MARCH_FIXED between samples qa and qb, h apart.
@@ -147,5 +212,6 @@ fn march_trapezoid(acc: ptr<function, MarchComposite>, h: f32, qa: vec4<f32>, qb
         return;
     }
     let colour = (qa.xyz * qa.w + qb.xyz * qb.w) / tau_sum;
-    march_add(acc, colour * -march_expm1(-depth), depth);
+    let t_piece = exp(-depth);
+    march_add(acc, colour * -march_expm1_from(-depth, t_piece), depth, t_piece);
 }

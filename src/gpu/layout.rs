@@ -133,8 +133,9 @@ pub const MARCH_FIXED: u32 = 1;
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
 pub struct MarchParamsGpu {
-    /// Stop a ray once its opacity reaches this; ≥ 1 never stops.
-    pub termination: f32,
+    /// Stop a ray once its optical depth reaches this
+    /// ([`crate::gpu::twin::integrate::termination_depth`]; f32::MAX never stops).
+    pub termination_depth: f32,
     pub step_cap: u32,
     /// Breakpoints in the TF table buffer.
     pub tf_count: u32,
@@ -155,6 +156,9 @@ pub struct MarchParamsGpu {
 pub struct MarchCompositeGpu {
     pub rgb: [f32; 3],
     pub depth: f32,
+    pub transmittance: f32,
+    /// WGSL rounds the struct up to vec3's 16-byte alignment.
+    pub _pad: [f32; 3],
 }
 
 /// One WGSL struct and its Rust mirror, for the layout test: the struct's name in
@@ -207,7 +211,7 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
             "MarchParams",
             MarchParamsGpu,
             [
-                termination,
+                termination_depth,
                 step_cap,
                 tf_count,
                 eye_tet,
@@ -217,7 +221,11 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
                 workgroups_x
             ]
         ),
-        mirrored!("MarchComposite", MarchCompositeGpu, [rgb, depth]),
+        mirrored!(
+            "MarchComposite",
+            MarchCompositeGpu,
+            [rgb, depth, transmittance]
+        ),
     ]
 }
 

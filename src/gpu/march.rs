@@ -11,7 +11,7 @@ use crate::gpu::layout::{CameraUniform, MarchParamsGpu, MARCH_EXACT, MARCH_FIXED
 use crate::gpu::mesh_buffers::GpuMesh;
 use crate::gpu::shaders;
 use crate::gpu::twin::entries::{EntryLists, EyeStart};
-use crate::gpu::twin::integrate::TfTable;
+use crate::gpu::twin::integrate::{termination_depth, TfTable};
 use crate::gpu::twin::Integrator;
 use crate::topology::NO_NEIGHBOR;
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -174,7 +174,7 @@ impl MarchPass {
             Integrator::Fixed { .. } => (MARCH_FIXED, settings.dt),
         };
         let params = MarchParamsGpu {
-            termination: settings.termination,
+            termination_depth: termination_depth(settings.termination),
             step_cap: settings.step_cap,
             tf_count: tf.count,
             eye_tet: eye.map_or(NO_NEIGHBOR, |e| e.tet),

@@ -1,5 +1,6 @@
-//! The two integrators of one ray–tet segment, in f32 as the march shader will have them:
-//! `Exact` (transfer-function pieces, exact optical depth, Gauss–Legendre emission) and
+//! The two integrators of one ray–tet segment, in f32 as the march shader has them:
+//! `Exact` (transfer-function pieces, exact optical depth, series emission on thin
+//! sub-pieces) and
 //! `Fixed` (the paper's fixed Δt on one global lattice, trapezoid rule), over the
 //! transfer function as control-point arrays ([`TfTable`]). The optical model is
 //! `crate::optics`'s; this is its f32 port, not shared code.
@@ -7,16 +8,17 @@
 use crate::transfer::TransferFunction;
 use glam::Vec3;
 
-/// Optical depth per Gauss–Legendre panel: the 8-point rule's error for e^{−D x} over a
-/// panel of depth 4 is ~1e-13 relative, far below f32.
-pub const MAX_DEPTH_PER_PANEL: f32 = 4.0;
-
 /// Optical depth past which a piece's emission is neglected (e^{−16} ≈ 1e-7, f32's ulp).
 pub const DEPTH_CUTOFF: f32 = 16.0;
 
-/// 8-point Gauss–Legendre on [−1, 1]: positive nodes and their weights.
-const GL8_NODES: [f32; 4] = [0.183_434_64, 0.525_532_4, 0.796_666_5, 0.960_289_9];
-const GL8_WEIGHTS: [f32; 4] = [0.362_683_78, 0.313_706_65, 0.222_381_03, 0.101_228_54];
+/// Sub-pieces of optical depth up to this are integrated by the series of
+/// [`thin_absorbed`] and [`thin_ramp`]: relative error ≤ 7e-7 (measured against
+/// adaptive quadrature in f64), and no exp or log besides the sub-piece's transmittance.
+/// On llvmpipe, which runs every loop's first trip and both sides of every branch, this
+/// is what made the exact march fast: a separate thick path (the 8-point
+/// Gauss–Legendre rule per panel of depth 4 this replaced) cost every piece its 17
+/// exps and 9 logs.
+pub const THIN_DEPTH: f32 = 0.25;
 
 /// The transfer function as the GPU holds it for the exact scheme: the union of colour
 /// and τ breakpoints, ascending, and (r, g, b, τ) at each, evaluated in f64 and rounded.
@@ -62,6 +64,73 @@ impl TfTable {
     }
 }
 
+/// Where a ray is in the TF: `k` = the number of breakpoints below `s`, strictly; the
+/// breakpoints around it, `s_lo = s[k − 1] < s ≤ s_hi = s[k]` (±f32::MAX past the ends),
+/// and the TF there (the end value on both sides past an end). A ray's next tet starts
+/// where this one ends, so the march walks the cursor instead of searching the TF.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TfCursor {
+    pub k: usize,
+    pub s_lo: f32,
+    pub s_hi: f32,
+    pub q_lo: [f32; 4],
+    pub q_hi: [f32; 4],
+}
+
+impl TfCursor {
+    /// The cursor at `s` (a binary search; once per stretch). `tf` has a breakpoint.
+    pub fn at(tf: &TfTable, s: f32) -> Self {
+        let n = tf.s.len();
+        let k = tf.s.partition_point(|&x| x < s);
+        let (below, above) = (k.max(1) - 1, k.min(n - 1));
+        Self {
+            k,
+            s_lo: if k > 0 { tf.s[below] } else { -f32::MAX },
+            s_hi: if k < n { tf.s[above] } else { f32::MAX },
+            q_lo: tf.rgbt[below],
+            q_hi: tf.rgbt[above],
+        }
+    }
+
+    /// The TF at `s` inside the cursor's interval: [`TfTable::at`]'s value, no search.
+    pub fn value(&self, s: f32) -> [f32; 4] {
+        if self.k == 0 || s == self.s_hi {
+            return self.q_hi;
+        }
+        let w = (s - self.s_lo) / (self.s_hi - self.s_lo);
+        [0, 1, 2, 3].map(|c| self.q_lo[c] + w * (self.q_hi[c] - self.q_lo[c]))
+    }
+
+    /// Past the breakpoint above (`up`) or below: the interval beyond it.
+    fn step(&mut self, tf: &TfTable, up: bool) {
+        let n = tf.s.len();
+        if up {
+            self.k += 1;
+            let next = self.k.min(n - 1);
+            (self.s_lo, self.q_lo) = (self.s_hi, self.q_hi);
+            self.s_hi = if self.k < n { tf.s[next] } else { f32::MAX };
+            self.q_hi = tf.rgbt[next];
+        } else {
+            self.k -= 1;
+            let next = self.k.max(1) - 1;
+            (self.s_hi, self.q_hi) = (self.s_lo, self.q_lo);
+            self.s_lo = if self.k > 0 { tf.s[next] } else { -f32::MAX };
+            self.q_lo = tf.rgbt[next];
+        }
+    }
+}
+
+/// The optical depth at which a ray with early termination at opacity `termination`
+/// stops: −ln(1 − A), or f32::MAX (never) for A ≥ 1. Compared with the depth so far, so
+/// that no step pays for an exp to get A.
+pub fn termination_depth(termination: f32) -> f32 {
+    if termination >= 1.0 || termination.is_nan() {
+        f32::MAX
+    } else {
+        (-(1.0 - termination as f64).ln()).max(0.0) as f32
+    }
+}
+
 /// e^x − 1 without cancellation near 0 (Kahan's trick: only exp and log, as in WGSL).
 pub fn expm1(x: f32) -> f32 {
     let u = x.exp();
@@ -75,18 +144,32 @@ pub fn expm1(x: f32) -> f32 {
     um1 * x / u.ln()
 }
 
-/// Front-to-back compositing: premultiplied colour and the optical depth so far.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+/// Front-to-back compositing: premultiplied colour, the optical depth so far and
+/// e^{−depth}, kept as a product (one exp per piece, shared with its absorption).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Composite {
     pub rgb: Vec3,
     pub depth: f32,
+    pub transmittance: f32,
+}
+
+impl Default for Composite {
+    fn default() -> Self {
+        Self {
+            rgb: Vec3::ZERO,
+            depth: 0.0,
+            transmittance: 1.0,
+        }
+    }
 }
 
 impl Composite {
-    /// Adds a piece's emission (light leaving its front) and optical depth behind the rest.
-    pub fn add(&mut self, emission: Vec3, depth: f32) {
-        self.rgb += emission * (-self.depth).exp();
+    /// Adds a piece's emission (light leaving its front) and optical depth behind the
+    /// rest; `t_piece` = e^{−depth}.
+    pub fn add(&mut self, emission: Vec3, depth: f32, t_piece: f32) {
+        self.rgb += emission * self.transmittance;
         self.depth += depth;
+        self.transmittance *= t_piece;
     }
 
     /// A = 1 − T, without cancellation for thin media.
@@ -95,90 +178,140 @@ impl Composite {
     }
 }
 
-/// One piece of length `length` on which colour and τ are linear: its emission and
-/// optical depth (see `crate::optics` for the formulas).
-pub fn integrate_piece(length: f32, c0: Vec3, c1: Vec3, tau0: f32, tau1: f32) -> (Vec3, f32) {
-    let a = tau0 * length;
-    let b = tau1 * length;
-    let depth = 0.5 * (a + b);
-    if depth.is_nan() || depth <= 0.0 {
-        return (Vec3::ZERO, 0.0);
-    }
-    let absorbed = -expm1(-depth);
-    (c0 * absorbed + (c1 - c0) * emission_ramp(a, b), depth)
+/// 1 − e^{−d} for d ≤ [`THIN_DEPTH`]: its Taylor series to d⁷ (no cancellation).
+fn thin_absorbed(d: f32) -> f32 {
+    d * (1.0
+        - d / 2.0
+            * (1.0
+                - d / 3.0 * (1.0 - d / 4.0 * (1.0 - d / 5.0 * (1.0 - d / 6.0 * (1.0 - d / 7.0))))))
 }
 
-/// B = ∫₀¹ (e^{−D(x)} − e^{−D(1)}) dx, D(x) = x (a (1 − x/2) + b x/2): the integrand is
-/// written as T · expm1(u) with u the (nonnegative, product-form) depth to the end where
-/// u < 1, so thin pieces lose nothing to cancellation.
-fn emission_ramp(a: f32, b: f32) -> f32 {
+/// B / e^{−D(1)} for a thin piece, B = ∫₀¹ (e^{−D(x)} − e^{−D(1)}) dx the weight of the
+/// colour's slope (see `crate::optics`): with y = 1 − x the distance to the piece's end,
+/// B / e^{−D(1)} = ∫₀¹ expm1(u(y)) dy, u(y) = b y + c y², c = (a − b)/2; expm1's series
+/// to u⁵ integrated term by term is Σ_m Σ_j C(m, j) b^{m−j} c^j / (m! (m + j + 1)),
+/// here grouped by powers of c.
+fn thin_ramp(a: f32, b: f32) -> f32 {
+    let c = 0.5 * (a - b);
+    let p0 = b
+        * (0.5
+            + b * (0.166_666_67 + b * (0.041_666_668 + b * (0.008_333_334 + b * 0.001_388_888_9))));
+    let p1 = 0.333_333_34 + b * (0.25 + b * (0.1 + b * (0.027_777_778 + b * 0.005_952_381)));
+    let p2 = 0.1 + b * (0.083_333_336 + b * (0.035_714_287 + b * 0.010_416_667));
+    let p3 = 0.023_809_524 + b * (0.020_833_334 + b * 0.009_259_259);
+    let p4 = 0.004_629_629_7 + b * 0.004_166_667;
+    let p5 = 0.000_757_575_8;
+    p0 + c * (p1 + c * (p2 + c * (p3 + c * (p4 + c * p5))))
+}
+
+/// Adds one piece of length `length` on which colour and τ are linear (`q0` → `q1`,
+/// (r, g, b, τ)): cut into sub-pieces of depth at most [`THIN_DEPTH`] (each still
+/// linear) integrated by the series; past depth [`DEPTH_CUTOFF`] only the depth is
+/// added. See `crate::optics` for the formulas.
+pub fn add_piece(acc: &mut Composite, length: f32, q0: [f32; 4], q1: [f32; 4]) {
+    let a = q0[3] * length;
+    let b = q1[3] * length;
     let depth = 0.5 * (a + b);
-    let t_end = (-depth).exp();
-    let integrand = |x: f32| {
-        let u = (1.0 - x) * (a * (1.0 - x) + b * (1.0 + x)) * 0.5;
-        if u < 1.0 {
-            t_end * expm1(u)
-        } else {
-            (-(x * (a * (2.0 - x) + b * x) * 0.5)).exp() - t_end
-        }
-    };
-    let (x_end, covered) = if depth > DEPTH_CUTOFF {
+    if depth.is_nan() || depth <= 0.0 {
+        return;
+    }
+    let x_end = if depth > DEPTH_CUTOFF {
         // Where D(x) reaches the cutoff: the stable root of the quadratic.
         let disc = (a * a + 2.0 * (b - a) * DEPTH_CUTOFF).max(0.0);
-        (
-            (2.0 * DEPTH_CUTOFF / (a + disc.sqrt())).min(1.0),
-            DEPTH_CUTOFF,
-        )
+        (2.0 * DEPTH_CUTOFF / (a + disc.sqrt())).min(1.0)
     } else {
-        (1.0, depth)
+        1.0
     };
-    let panels = (covered / MAX_DEPTH_PER_PANEL).ceil().max(1.0) as u32;
-    let half = 0.5 * x_end / panels as f32;
-    let mut sum = 0.0;
-    for p in 0..panels {
-        let mid = (2 * p + 1) as f32 * half;
-        let mut panel = 0.0;
-        for k in 0..4 {
-            let (x, w) = (GL8_NODES[k] * half, GL8_WEIGHTS[k]);
-            panel += w * (integrand(mid - x) + integrand(mid + x));
-        }
-        sum += panel * half;
+    // A sub-piece's depth is at most max(a, b) times its share of x.
+    let n = (a.max(b) * x_end / THIN_DEPTH).ceil().max(1.0);
+    let dx = x_end / n;
+    let (mut x0, mut a0, mut q_from, mut covered) = (0.0f32, a, q0, 0.0f32);
+    let mut k = 1.0f32;
+    while k <= n {
+        let x1 = if k == n { x_end } else { k * dx };
+        let a1 = a + (b - a) * x1;
+        let q_to = if x1 == 1.0 {
+            q1
+        } else {
+            [0, 1, 2, 3].map(|c| q0[c] + (q1[c] - q0[c]) * x1)
+        };
+        let w = x1 - x0;
+        let (sa, sb) = (a0 * w, a1 * w);
+        let d = 0.5 * (sa + sb);
+        let t_piece = (-d).exp();
+        let emission = rgb(q_from) * thin_absorbed(d)
+            + (rgb(q_to) - rgb(q_from)) * (t_piece * thin_ramp(sa, sb));
+        acc.add(emission, d, t_piece);
+        covered += d;
+        (x0, a0, q_from) = (x1, a1, q_to);
+        k += 1.0;
     }
-    sum
+    if x_end < 1.0 {
+        let rest = (depth - covered).max(0.0);
+        acc.add(Vec3::ZERO, rest, (-rest).exp());
+    }
 }
 
 fn rgb(v: [f32; 4]) -> Vec3 {
     Vec3::new(v[0], v[1], v[2])
 }
 
-/// `Exact`: the segment `[t0, t1]` with the field running linearly from `s0` to `s1`,
-/// split where s crosses a breakpoint, each piece integrated exactly.
-pub fn exact_segment(tf: &TfTable, t0: f32, t1: f32, s0: f32, s1: f32, acc: &mut Composite) {
+/// `Exact`: the tet segment `[t0, t1]` with the field running linearly from `s0` to
+/// `s1` (`cursor` at `s0` on entry, at `s1` on return), split where s crosses a
+/// breakpoint; of each piece only its part in `[a, b]` is integrated. The cursor walks
+/// every segment, integrated or not, so the next tet starts from it.
+pub fn exact_segment(
+    tf: &TfTable,
+    cursor: &mut TfCursor,
+    (t0, t1): (f32, f32),
+    (s0, s1): (f32, f32),
+    (a, b): (f32, f32),
+    acc: &mut Composite,
+) {
+    let n = tf.s.len();
     let length = t1 - t0;
-    if length.is_nan() || length <= 0.0 {
-        return;
-    }
     let ds = s1 - s0;
-    let (mut f_prev, mut q_prev) = (0.0f32, tf.at(s0));
-    let mut piece = |f: f32, q: [f32; 4], acc: &mut Composite| {
-        let (e, d) = integrate_piece(length * (f - f_prev), rgb(q_prev), rgb(q), q_prev[3], q[3]);
-        acc.add(e, d);
+    let (rising, falling) = (ds > 0.0, ds < 0.0);
+    // [a, b] as fractions of [t0, t1], exact at unclipped ends.
+    let fa = if a == t0 { 0.0 } else { (a - t0) / length };
+    let fb = if b == t1 { 1.0 } else { (b - t0) / length };
+    let live = b > a && length > 0.0;
+    let (mut f_prev, mut q_prev) = (0.0f32, cursor.value(s0));
+    loop {
+        // The next breakpoint in (s0, s1) rising, in [s1, s0) falling (so that the
+        // cursor ends with s_lo < s1 ≤ s_hi).
+        let up = rising && cursor.k < n && cursor.s_hi < s1;
+        let down = falling && cursor.k > 0 && cursor.s_lo >= s1;
+        let last = !(up || down);
+        let (f, q) = if last {
+            (1.0, cursor.value(s1))
+        } else if up {
+            (((cursor.s_hi - s0) / ds).clamp(0.0, 1.0), cursor.q_hi)
+        } else {
+            (((cursor.s_lo - s0) / ds).clamp(0.0, 1.0), cursor.q_lo)
+        };
+        // This piece's part in [a, b].
+        let (lo, hi) = (f_prev.max(fa), f.min(fb));
+        if live && hi > lo {
+            let span = f - f_prev;
+            let at = |x: f32, end: [f32; 4], exact: bool| {
+                if exact {
+                    end
+                } else {
+                    let w = (x - f_prev) / span;
+                    [0, 1, 2, 3].map(|c| q_prev[c] + (q[c] - q_prev[c]) * w)
+                }
+            };
+            let q_lo = at(lo, q_prev, lo == f_prev);
+            let q_hi = at(hi, q, hi == f);
+            add_piece(acc, length * (hi - lo), q_lo, q_hi);
+        }
+        if last {
+            return;
+        }
+        cursor.step(tf, up);
         (f_prev, q_prev) = (f, q);
-    };
-    if ds > 0.0 {
-        let mut k = tf.s.partition_point(|&x| x <= s0);
-        while k < tf.s.len() && tf.s[k] < s1 {
-            piece(((tf.s[k] - s0) / ds).clamp(0.0, 1.0), tf.rgbt[k], acc);
-            k += 1;
-        }
-    } else if ds < 0.0 {
-        let mut k = tf.s.partition_point(|&x| x < s0);
-        while k > 0 && tf.s[k - 1] > s1 {
-            k -= 1;
-            piece(((tf.s[k] - s0) / ds).clamp(0.0, 1.0), tf.rgbt[k], acc);
-        }
     }
-    piece(1.0, tf.at(s1), acc);
 }
 
 /// One trapezoid step between samples `(t, rgbτ)`: optical depth by the trapezoid rule,
@@ -190,7 +323,8 @@ fn trapezoid(h: f32, qa: [f32; 4], qb: [f32; 4], acc: &mut Composite) {
         return;
     }
     let colour = (rgb(qa) * qa[3] + rgb(qb) * qb[3]) / tau_sum;
-    acc.add(colour * -expm1(-depth), depth);
+    let t_piece = (-depth).exp();
+    acc.add(colour * -expm1(-depth), depth, t_piece);
 }
 
 /// `Fixed`: samples at the segment's ends (face crossings, or near/far), at the lattice
@@ -250,7 +384,13 @@ mod tests {
             for (r0, r1) in [(1.0f32, 1.0f32), (0.0, 2.0), (2.0, 0.0), (1.9, 0.1)] {
                 let length = 0.37f32;
                 let scale = depth / (length * 0.5 * (r0 + r1));
-                let (e, d) = integrate_piece(length, c0, c1, r0 * scale, r1 * scale);
+                let mut acc = Composite::default();
+                let (q0, q1) = (
+                    [c0.x, c0.y, c0.z, r0 * scale],
+                    [c1.x, c1.y, c1.z, r1 * scale],
+                );
+                add_piece(&mut acc, length, q0, q1);
+                let (e, d) = (acc.rgb, acc.depth);
                 let want = optics::integrate_piece(
                     length as f64,
                     c0.as_dvec3(),
@@ -277,7 +417,15 @@ mod tests {
             ],
         };
         let mut exact = Composite::default();
-        exact_segment(&tf, 0.2, 1.4, 0.0, 1.0, &mut exact);
+        let mut cursor = TfCursor::at(&tf, 0.0);
+        exact_segment(
+            &tf,
+            &mut cursor,
+            (0.2, 1.4),
+            (0.0, 1.0),
+            (0.2, 1.4),
+            &mut exact,
+        );
         let mut errors = Vec::new();
         for dt in [0.2f32, 0.1, 0.05, 0.025] {
             let mut fixed = Composite::default();
@@ -285,5 +433,77 @@ mod tests {
             errors.push((fixed.rgb - exact.rgb).abs().max_element());
         }
         assert!(errors.windows(2).all(|w| w[1] < w[0] * 0.6), "{errors:?}");
+    }
+
+    fn table() -> TfTable {
+        TfTable {
+            s: vec![-1.0, 0.0, 0.5, 1.0, 2.5],
+            rgbt: vec![
+                [0.2, 0.3, 0.4, 0.0],
+                [1.0, 0.0, 0.0, 0.5],
+                [0.0, 1.0, 0.0, 4.0],
+                [0.0, 0.0, 1.0, 1.0],
+                [0.5, 0.5, 0.5, 2.0],
+            ],
+        }
+    }
+
+    #[test]
+    fn the_cursor_gives_the_tables_values_and_walks_to_the_searched_cursor() {
+        let tf = table();
+        let values = [
+            -3.0f32, -1.0, -0.5, 0.0, 1e-7, 0.25, 0.5, 0.75, 1.0, 2.0, 2.5, 9.0,
+        ];
+        for &s0 in &values {
+            let c = TfCursor::at(&tf, s0);
+            assert_eq!(c.value(s0), tf.at(s0), "value at {s0}");
+            for &s1 in &values {
+                let mut walked = c;
+                let mut acc = Composite::default();
+                exact_segment(&tf, &mut walked, (0.0, 1.0), (s0, s1), (0.0, 1.0), &mut acc);
+                assert_eq!(walked, TfCursor::at(&tf, s1), "walk {s0} → {s1}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_clipped_segment_integrates_only_its_part() {
+        let tf = table();
+        // [0, 2] with s −1 → 2.5; clipped to [0.5, 1.5], i.e. s from −0.125 to 1.625.
+        let mut clipped = Composite::default();
+        let mut cursor = TfCursor::at(&tf, -1.0);
+        exact_segment(
+            &tf,
+            &mut cursor,
+            (0.0, 2.0),
+            (-1.0, 2.5),
+            (0.5, 1.5),
+            &mut clipped,
+        );
+        assert_eq!(cursor, TfCursor::at(&tf, 2.5));
+        let mut part = Composite::default();
+        let mut c = TfCursor::at(&tf, -0.125);
+        exact_segment(
+            &tf,
+            &mut c,
+            (0.5, 1.5),
+            (-0.125, 1.625),
+            (0.5, 1.5),
+            &mut part,
+        );
+        assert!(
+            (clipped.rgb - part.rgb).abs().max_element() < 1e-6,
+            "{clipped:?} vs {part:?}"
+        );
+        assert!((clipped.depth - part.depth).abs() < 1e-6 * part.depth);
+        assert!(part.depth > 0.5);
+    }
+
+    #[test]
+    fn termination_depth_matches_the_opacity() {
+        assert_eq!(termination_depth(1.0), f32::MAX);
+        assert_eq!(termination_depth(0.0), 0.0);
+        let d = termination_depth(0.995);
+        assert!((-expm1(-d) - 0.995).abs() < 1e-6, "{d}");
     }
 }

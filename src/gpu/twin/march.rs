@@ -19,7 +19,9 @@
 //! the weighted means of the vertices' `(p − o) · d` and scalars.
 
 use super::entries::{Entry, EyeStart};
-use super::integrate::{exact_segment, fixed_segment, Composite, TfTable};
+use super::integrate::{
+    exact_segment, fixed_segment, termination_depth, Composite, TfCursor, TfTable,
+};
 use super::plucker::{edge_side, DecisionLine, Side};
 use super::{v3, Integrator, TwinRay};
 use crate::gpu::mesh_buffers::MeshArrays;
@@ -155,6 +157,10 @@ struct PixelState {
     t_done: f32,
     depth: f32,
     done: bool,
+    /// [`termination_depth`] of the inputs' termination.
+    stop_depth: f32,
+    /// The TF at the field where the ray is (exact only; set at each stretch's start).
+    cursor: Option<TfCursor>,
 }
 
 impl PixelState {
@@ -169,28 +175,35 @@ impl PixelState {
     ) {
         let a = t0.max(self.t_done);
         let b = t1.min(ray.t_far);
-        if b.is_nan() || b <= a {
-            return;
-        }
-        let lerp = |t: f32| {
-            if t1 > t0 {
-                s0 + (s1 - s0) * ((t - t0) / (t1 - t0))
-            } else {
-                s0
-            }
-        };
-        let (sa, sb) = (lerp(a), lerp(b));
-        if self.depth == f32::INFINITY {
+        let live = b > a;
+        if live && self.depth == f32::INFINITY {
             self.depth = a;
         }
         match inputs.integrator {
-            Integrator::Exact => exact_segment(inputs.tf, a, b, sa, sb, &mut self.acc),
-            Integrator::Fixed { .. } => {
+            Integrator::Exact => {
+                let cursor = self
+                    .cursor
+                    .get_or_insert_with(|| TfCursor::at(inputs.tf, s0));
+                exact_segment(inputs.tf, cursor, (t0, t1), (s0, s1), (a, b), &mut self.acc);
+            }
+            Integrator::Fixed { .. } if live => {
+                // Unclipped ends keep their s exactly (live: t1 > t0).
+                let lerp = |t: f32, end: f32, s_end: f32| {
+                    if t == end {
+                        s_end
+                    } else {
+                        s0 + (s1 - s0) * ((t - t0) / (t1 - t0))
+                    }
+                };
+                let (sa, sb) = (lerp(a, t0, s0), lerp(b, t1, s1));
                 fixed_segment(inputs.tf, inputs.dt, (a, b), (sa, sb), &mut self.acc)
             }
+            Integrator::Fixed { .. } => {}
         }
-        self.t_done = b;
-        if self.acc.alpha() >= inputs.termination {
+        if live {
+            self.t_done = b;
+        }
+        if self.acc.depth >= self.stop_depth {
             self.done = true;
         }
     }
@@ -210,6 +223,8 @@ fn march_stretch(
     result: &mut PixelResult,
 ) {
     let mesh = inputs.mesh;
+    // The TF is searched once per stretch, at its start.
+    state.cursor = None;
     loop {
         if result.steps >= inputs.step_cap {
             result.step_cap_hit = true;
@@ -254,6 +269,8 @@ pub fn march_pixel(
         depth: f32::INFINITY,
         // Also refuses NaN ranges.
         done: ray.t_near.is_nan() || ray.t_far.is_nan() || ray.t_near > ray.t_far,
+        stop_depth: termination_depth(inputs.termination),
+        cursor: None,
     };
     let line = ray.decision_line();
     if let Some(eye) = eye {
