@@ -11,22 +11,22 @@
 
 @group(0) @binding(0) var<uniform> camera: Camera;
 @group(0) @binding(1) var<uniform> params: MarchParams;
+/// x, y, z relative to the mesh origin; w the field (src/gpu/mesh_buffers.rs).
 @group(0) @binding(2) var<storage, read> points: array<vec4<f32>>;
-@group(0) @binding(3) var<storage, read> scalars: array<f32>;
-@group(0) @binding(4) var<storage, read> tets: array<vec4<u32>>;
-@group(0) @binding(5) var<storage, read> neighbors: array<vec4<u32>>;
-@group(0) @binding(6) var<storage, read> faces: array<ExteriorFace>;
+@group(0) @binding(3) var<storage, read> tets: array<vec4<u32>>;
+@group(0) @binding(4) var<storage, read> neighbors: array<vec4<u32>>;
+@group(0) @binding(5) var<storage, read> faces: array<ExteriorFace>;
 /// The TF table: (r, g, b, τ) at breakpoint k in [k], breakpoint k's s in [tf_count + k].x.
-@group(0) @binding(7) var<storage, read> tf: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read> tf: array<vec4<f32>>;
 /// Per pixel p, its entries are entries[offsets[p] .. offsets[p + 1]] (W·H + 1 values).
-@group(0) @binding(8) var<storage, read> offsets: array<u32>;
+@group(0) @binding(7) var<storage, read> offsets: array<u32>;
 /// (exterior face id, bitcast t), sorted by t per pixel.
-@group(0) @binding(9) var<storage, read> entries: array<vec2<u32>>;
-@group(0) @binding(10) var<storage, read_write> out_rgba: array<vec4<f32>>;
+@group(0) @binding(8) var<storage, read> entries: array<vec2<u32>>;
+@group(0) @binding(9) var<storage, read_write> out_rgba: array<vec4<f32>>;
 /// t of the first point integrated, MARCH_F32_MAX for none.
-@group(0) @binding(11) var<storage, read_write> out_depth: array<f32>;
+@group(0) @binding(10) var<storage, read_write> out_depth: array<f32>;
 /// tet steps, step-cap hits, fallback steps, starts, rays with a start.
-@group(0) @binding(12) var<storage, read_write> counters: array<atomic<u32>, 5>;
+@group(0) @binding(11) var<storage, read_write> counters: array<atomic<u32>, 5>;
 
 /// The integrator this pipeline is built for: MARCH_EXACT or MARCH_FIXED, or
 /// MARCH_ANY_INTEGRATOR for `params.integrator`'s. src/gpu/march.rs rewrites this line
@@ -345,12 +345,16 @@ struct TetView {
     p1: vec3<f32>,
     p2: vec3<f32>,
     p3: vec3<f32>,
+    /// The field at the four vertices.
+    field: vec4<f32>,
     /// Side values of the six edges in EDGES order, canonical direction i < j (local):
     /// (0,1) (0,2) (0,3) in xyz of `va`, (1,2) (1,3) (2,3) in xyz of `vb`.
     va: vec3<f32>,
     vb: vec3<f32>,
     /// Bit k: edge k (i → j, local i < j) has the line on its positive side.
     positive: u32,
+    /// Bit k: edge k's side value is 0 and `positive` has yet to take resolve_ties'.
+    zeros: u32,
 }
 
 /// The side value of local edge i → j (i < j, global ids ia, ib): evaluated along the
@@ -374,14 +378,28 @@ fn select_point(view: ptr<function, TetView>, i: u32) -> vec3<f32> {
     return select(select(select((*view).p0, (*view).p1, i == 1u), (*view).p2, i == 2u), (*view).p3, i == 3u);
 }
 
+/// The tet as the march sees it, the tie-break orders applied.
 fn tet_view(ray: ptr<function, Ray>, tet: u32) -> TetView {
+    var view = tet_view_signs(ray, tet);
+    resolve_ties(ray, &view);
+    return view;
+}
+
+/// The tet with each edge's sign as its value says; `zeros` marks the edges whose value
+/// is 0 (rare), which resolve_ties decides.
+fn tet_view_signs(ray: ptr<function, Ray>, tet: u32) -> TetView {
     var view: TetView;
     let ids = tets[tet];
     view.ids = ids;
-    let p0 = points[ids.x].xyz;
-    let p1 = points[ids.y].xyz;
-    let p2 = points[ids.z].xyz;
-    let p3 = points[ids.w].xyz;
+    let v0 = points[ids.x];
+    let v1 = points[ids.y];
+    let v2 = points[ids.z];
+    let v3 = points[ids.w];
+    view.field = vec4<f32>(v0.w, v1.w, v2.w, v3.w);
+    let p0 = v0.xyz;
+    let p1 = v1.xyz;
+    let p2 = v2.xyz;
+    let p3 = v3.xyz;
     view.p0 = p0;
     view.p1 = p1;
     view.p2 = p2;
@@ -409,9 +427,17 @@ fn tet_view(ray: ptr<function, Ray>, tet: u32) -> TetView {
         | select(0u, 8u, q3) | select(0u, 16u, q4) | select(0u, 32u, q5);
     let za = va == vec3<f32>(0.0);
     let zb = vb == vec3<f32>(0.0);
-    var zeros = select(0u, 1u, za.x) | select(0u, 2u, za.y) | select(0u, 4u, za.z)
+    view.zeros = select(0u, 1u, za.x) | select(0u, 2u, za.y) | select(0u, 4u, za.z)
         | select(0u, 8u, zb.x) | select(0u, 16u, zb.y) | select(0u, 32u, zb.z);
-    // Value 0: the tie-break orders decide, one edge per trip (rare).
+    view.positive = positive;
+    return view;
+}
+
+/// Edges of value 0: the tie-break orders decide, one edge per trip.
+fn resolve_ties(ray: ptr<function, Ray>, view: ptr<function, TetView>) {
+    var zeros = (*view).zeros;
+    var positive = (*view).positive;
+    let ids = (*view).ids;
     while zeros != 0u {
         let k = firstTrailingBit(zeros);
         zeros &= zeros - 1u;
@@ -419,14 +445,14 @@ fn tet_view(ray: ptr<function, Ray>, tet: u32) -> TetView {
         let j = select(select(select(1u, 2u, k == 1u || k == 3u), 3u, k == 2u || k == 4u), 3u, k == 5u);
         let ia = ids[i];
         let ib = ids[j];
-        let a = select_point(&view, i);
-        let b = select_point(&view, j);
+        let a = select_point(view, i);
+        let b = select_point(view, j);
         let forward = ia < ib;
         let p = edge_tie(ray, select(b, a, forward), select(a, b, forward));
         positive = (positive & ~(1u << k)) | select(0u, 1u << k, select(!p, p, forward));
     }
-    view.positive = positive;
-    return view;
+    (*view).positive = positive;
+    (*view).zeros = 0u;
 }
 
 fn positive_bit(view: ptr<function, TetView>, k: u32) -> bool {
@@ -523,45 +549,45 @@ fn crossing(view: ptr<function, TetView>, ray: ptr<function, Ray>, f: u32, sign:
         return vec3<f32>(0.0, 0.0, 0.0);
     }
     // Face f's vertices FACE_VERTICES[f] (face_vertex).
-    let ids = (*view).ids;
+    let field = (*view).field;
     var a: vec3<f32>;
     var b: vec3<f32>;
     var c: vec3<f32>;
-    var ia: u32;
-    var ib: u32;
-    var ic: u32;
+    var ia: f32;
+    var ib: f32;
+    var ic: f32;
     switch f {
         case 0u: {
             a = (*view).p1;
             b = (*view).p2;
             c = (*view).p3;
-            ia = ids.y;
-            ib = ids.z;
-            ic = ids.w;
+            ia = field.y;
+            ib = field.z;
+            ic = field.w;
         }
         case 1u: {
             a = (*view).p0;
             b = (*view).p3;
             c = (*view).p2;
-            ia = ids.x;
-            ib = ids.w;
-            ic = ids.z;
+            ia = field.x;
+            ib = field.w;
+            ic = field.z;
         }
         case 2u: {
             a = (*view).p0;
             b = (*view).p1;
             c = (*view).p3;
-            ia = ids.x;
-            ib = ids.y;
-            ic = ids.w;
+            ia = field.x;
+            ib = field.y;
+            ic = field.w;
         }
         default: {
             a = (*view).p0;
             b = (*view).p2;
             c = (*view).p1;
-            ia = ids.x;
-            ib = ids.z;
-            ic = ids.y;
+            ia = field.x;
+            ib = field.z;
+            ic = field.y;
         }
     }
     let o = (*ray).origin;
@@ -569,16 +595,16 @@ fn crossing(view: ptr<function, TetView>, ray: ptr<function, Ray>, f: u32, sign:
     var t = 0.0;
     var sc = 0.0;
     t = t + w0 * dot3(a - o, d);
-    sc = sc + w0 * scalars[ia];
+    sc = sc + w0 * ia;
     t = t + w1 * dot3(b - o, d);
-    sc = sc + w1 * scalars[ib];
+    sc = sc + w1 * ib;
     t = t + w2 * dot3(c - o, d);
-    sc = sc + w2 * scalars[ic];
+    sc = sc + w2 * ic;
     return vec3<f32>(t / sum, sc / sum, 1.0);
 }
 
-fn face_towards(tet: u32, previous: u32) -> u32 {
-    let n = neighbors[tet];
+/// The local face of a tet with neighbour row `n` across which `previous` lies.
+fn face_towards(n: vec4<u32>, previous: u32) -> u32 {
     // The first f with n[f] == previous.
     var f = NO_LOCAL_FACE;
     f = select(f, 3u, n.w == previous);
@@ -643,6 +669,53 @@ fn segment(px: ptr<function, Pixel>, ray: ptr<function, Ray>, t0: f32, t1: f32, 
     }
 }
 
+/// Where a stretch's march is: the tet, the local face it came in by, t and s there.
+struct Walk {
+    tet: u32,
+    entry: u32,
+    t: f32,
+    s: f32,
+    /// neighbors[tet], loaded once per step (face_towards needs it for the next tet).
+    nbr: vec4<u32>,
+}
+
+/// One tet step from a resolved view: exit face, crossing, segment, the next tet.
+/// False when the stretch ends (left the mesh, t_far, terminated).
+fn march_step(px: ptr<function, Pixel>, ray: ptr<function, Ray>, walk: ptr<function, Walk>, view: ptr<function, TetView>) -> bool {
+    let t = (*walk).t;
+    let s = (*walk).s;
+    (*px).steps++;
+    var fallback = false;
+    let exit = exit_face(view, (*walk).entry, &fallback);
+    (*px).fallback_steps += select(0u, 1u, fallback);
+    var c = crossing(view, ray, exit, 1.0);
+    if c.z == 0.0 {
+        c = vec3<f32>(t, s, 1.0);
+    }
+    // t never goes back (f32::max: a NaN crossing keeps t).
+    var t_exit = t;
+    if c.x > t {
+        t_exit = c.x;
+    }
+    segment(px, ray, t, t_exit, s, c.y);
+    if (*px).done || t_exit >= (*ray).t_far {
+        (*px).done = true;
+        return false;
+    }
+    let tet = (*walk).tet;
+    let next = (*walk).nbr[exit];
+    if next == MARCH_NO_TET {
+        return false;
+    }
+    let nbr = neighbors[next];
+    (*walk).entry = face_towards(nbr, tet);
+    (*walk).nbr = nbr;
+    (*walk).tet = next;
+    (*walk).t = t_exit;
+    (*walk).s = c.y;
+    return true;
+}
+
 fn march_stretch(
     px: ptr<function, Pixel>,
     ray: ptr<function, Ray>,
@@ -651,46 +724,38 @@ fn march_stretch(
     start_t: f32,
     start_s: f32,
 ) {
-    var tet = start_tet;
-    var entry = start_entry;
-    var t = start_t;
-    var s = start_s;
+    var walk = Walk(start_tet, start_entry, start_t, start_s, neighbors[start_tet]);
     if MARCH_PIPELINE_INTEGRATOR != MARCH_FIXED {
-        (*px).cursor = tf_cursor(s);
+        (*px).cursor = tf_cursor(start_s);
     }
+    // The steps run without the tie-break code (llvmpipe would run it every step, it
+    // runs both sides of every branch and every loop's first trip): a tet with an edge
+    // of value 0 leaves the inner loop, is resolved and stepped in the outer one.
+    var view: TetView;
     loop {
-        if (*px).steps >= params.step_cap {
+        var tie = false;
+        loop {
+            if (*px).steps >= params.step_cap {
+                break;
+            }
+            view = tet_view_signs(ray, walk.tet);
+            if view.zeros != 0u {
+                tie = true;
+                break;
+            }
+            if !march_step(px, ray, &walk, &view) {
+                return;
+            }
+        }
+        if !tie {
             (*px).cap_hit = true;
             (*px).done = true;
             return;
         }
-        (*px).steps++;
-        var view = tet_view(ray, tet);
-        var fallback = false;
-        let exit = exit_face(&view, entry, &fallback);
-        (*px).fallback_steps += select(0u, 1u, fallback);
-        var c = crossing(&view, ray, exit, 1.0);
-        if c.z == 0.0 {
-            c = vec3<f32>(t, s, 1.0);
-        }
-        // t never goes back (f32::max: a NaN crossing keeps t).
-        var t_exit = t;
-        if c.x > t {
-            t_exit = c.x;
-        }
-        segment(px, ray, t, t_exit, s, c.y);
-        if (*px).done || t_exit >= (*ray).t_far {
-            (*px).done = true;
+        resolve_ties(ray, &view);
+        if !march_step(px, ray, &walk, &view) {
             return;
         }
-        let next = neighbors[tet][exit];
-        if next == MARCH_NO_TET {
-            return;
-        }
-        entry = face_towards(next, tet);
-        tet = next;
-        t = t_exit;
-        s = c.y;
     }
 }
 
@@ -735,9 +800,9 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
         let c = crossing(&view, &ray, local, -1.0);
         var s = c.y;
         if c.z == 0.0 {
-            let ids = view.ids;
-            s = (scalars[ids[face_vertex(local, 0u)]] + scalars[ids[face_vertex(local, 1u)]]
-                + scalars[ids[face_vertex(local, 2u)]]) / 3.0;
+            let field = view.field;
+            s = (field[face_vertex(local, 0u)] + field[face_vertex(local, 1u)]
+                + field[face_vertex(local, 2u)]) / 3.0;
         }
         march_stretch(&px, &ray, tet, local, entry_t, s);
     }

@@ -8,8 +8,8 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 /// Bytes the GPU renderer keeps per point: position as f32 × 3 relative to a mesh-local
-/// origin, padded to a `vec4<f32>`, plus one f32 scalar (src/gpu/mesh_buffers.rs).
-pub const GPU_BYTES_PER_POINT: u64 = 16 + 4;
+/// origin and the field in w, one `vec4<f32>` (src/gpu/mesh_buffers.rs).
+pub const GPU_BYTES_PER_POINT: u64 = 16;
 /// Bytes per tet: 4 × u32 vertex ids, 4 × u32 neighbour ids, and 4 face planes as
 /// `vec4<f32>` (normal, offset) for cell-to-cell marching (src/gpu/mesh_buffers.rs).
 pub const GPU_BYTES_PER_TET: u64 = 16 + 16 + 64;

@@ -89,6 +89,10 @@ def parse_args():
     p.add_argument("--field", default=None, help="point field (default: the mesh's first point field)")
     p.add_argument("--tetcast", default=default_tetcast(),
                    help="tetcast binary (default: $TETCAST, else target/release or target/ci)")
+    p.add_argument("--gpu-integrators", default="exact,fixed",
+                   help="render with tetcast's GPU backend (default settings, --repeat = "
+                        "max(frames, 5)) with each of these integrators in this run, and give "
+                        "VTK's frame as a ratio to the first one's ('' for none)")
     p.add_argument("--gpu-stats", default=None,
                    help="a tetcast GPU --stats JSON of the same render; adds a ratio column to its frame time")
     p.add_argument("--mappers", default=DEFAULT_MAPPERS,
@@ -154,6 +158,21 @@ def tetcast_reference(a, field, out):
     run_json(cmd)
     stats = json.loads(ref_json.read_text())
     return ref_exr, stats
+
+
+def tetcast_gpu(a, field, out, ref_exr, integrator):
+    """One tetcast GPU render with default settings but the integrator: its stats and
+    its comparison with the reference."""
+    exr, stats_json = out / f"gpu_{integrator}.exr", out / f"gpu_{integrator}.json"
+    cmd = [a.tetcast, "render", a.mesh, "--backend", "gpu", "--integrator", integrator,
+           "--field", field, "--tf", a.tf, "--camera", a.camera,
+           "--size", f"{a.width}x{a.height}", "-o", str(exr), "--stats", str(stats_json),
+           "--repeat", str(max(a.frames, 5))]
+    print("+", " ".join(cmd), flush=True)
+    run_json(cmd)
+    stats = json.loads(stats_json.read_text())
+    return dict(integrator=integrator, frame_s=stats["seconds"]["frame"], stats=stats,
+                compare=compare(a, ref_exr, exr))
 
 
 def psnr(c):
@@ -362,7 +381,11 @@ def main():
     ref_exr, ref_stats = tetcast_reference(a, scene["field"], out)
     ref_frame = ref_stats["seconds"]["frame"]
     gpu_frame, gpu_stats = None, None
-    if a.gpu_stats:
+    gpu_runs = [tetcast_gpu(a, scene["field"], out, ref_exr, i)
+                for i in (x.strip() for x in a.gpu_integrators.split(",")) if i]
+    if gpu_runs:
+        gpu_frame, gpu_stats = gpu_runs[0]["frame_s"], gpu_runs[0]["stats"]
+    elif a.gpu_stats:
         gpu_stats = json.loads(Path(a.gpu_stats).read_text())
         gpu_frame = gpu_stats["seconds"]["frame"]
 
@@ -397,6 +420,12 @@ def main():
     print(f"tetcast reference (cpu, f64): frame {ref_frame:.3f} s (median of {ref_stats['repeat']})"
           + (f"; tetcast gpu ({(gpu_stats.get('adapter') or {}).get('name')}): frame {gpu_frame:.4f} s"
              if gpu_frame else ""))
+    for g in gpu_runs:
+        st = g["stats"]
+        print(f"  tetcast gpu {g['integrator']:<6} frame {g['frame_s']:.4f} s (median of "
+              f"{st['repeat']}), PSNR {psnr(g['compare']):.2f} dB, max abs "
+              f"{g['compare']['max_abs']:.2e}, {st['tet_steps'] / g['frame_s'] / 1e6:.1f} M tet "
+              f"steps/s, termination {st['termination']:.3f}")
     print(hdr)
     for r in results:
         c = r["compare"]
@@ -407,7 +436,8 @@ def main():
         print(line)
     print("frame s = median of VTK frames after one warm-up; '/ ref' = VTK frame / tetcast "
           "reference frame; raw dB = PSNR of the plain /255 image (ray caster: before undoing "
-          "its 8-bit truncation)" + ("; '/ gpu' = VTK frame / tetcast GPU frame" if gpu_frame else ""))
+          "its 8-bit truncation)" + ("; '/ gpu' = VTK frame / tetcast GPU frame (the first "
+                                "integrator's)" if gpu_frame else ""))
 
     summary = dict(
         mesh=a.mesh, camera=a.camera, tf=a.tf, field=scene["field"], size=[a.width, a.height],
@@ -417,6 +447,7 @@ def main():
         raycast_pixel_map=a.pixel_map, vtk_load_s=scene["load_s"],
         reference=dict(image=str(ref_exr), frame_s=ref_frame, stats=ref_stats),
         gpu=(dict(frame_s=gpu_frame, stats=gpu_stats) if gpu_frame else None),
+        gpu_runs=gpu_runs,
         vtk=[dict(r, ratio_to_ref=r["median_s"] / ref_frame,
                   ratio_to_gpu=(r["median_s"] / gpu_frame if gpu_frame else None))
              for r in results],

@@ -212,7 +212,6 @@ impl MarchPass {
                 &self.camera,
                 &self.params,
                 &mesh.points,
-                &mesh.scalars,
                 &mesh.tets,
                 &mesh.neighbors,
                 &mesh.exterior_faces,

@@ -3,8 +3,8 @@
 //! checked against the device's binding and buffer limits before anything is uploaded.
 //!
 //! Arrays and bytes (src/info.rs `GPU_BYTES_PER_*` is the same sum):
-//! - points      `vec4<f32>` per point: x, y, z relative to the origin, w = 1 (16 B)
-//! - scalars     `f32` per point (4 B)
+//! - points      `vec4<f32>` per point: x, y, z relative to the origin, w = the field
+//!   (16 B; the march gets a vertex's position and value in one load)
 //! - tets        `vec4<u32>` vertex ids per tet (16 B)
 //! - neighbors   `vec4<u32>` tet across each local face or NO_NEIGHBOR (16 B)
 //! - planes      4 × `vec4<f32>` per tet: outward unit normal, offset relative to the
@@ -42,6 +42,7 @@ pub struct MeshArrays {
     /// World position of the mesh-local zero (the bounding-box centre), f64.
     pub origin: DVec3,
     pub points: Vec<[f32; 4]>,
+    /// The field per point (= `points[..][3]`), for the host's twins; not uploaded.
     pub scalars: Vec<f32>,
     pub tets: Vec<[u32; 4]>,
     pub neighbors: Vec<[u32; 4]>,
@@ -79,9 +80,10 @@ impl MeshArrays {
         let points = mesh
             .points
             .iter()
-            .map(|p| {
+            .zip(field)
+            .map(|(p, &s)| {
                 let local = *p - origin;
-                [local.x as f32, local.y as f32, local.z as f32, 1.0]
+                [local.x as f32, local.y as f32, local.z as f32, s as f32]
             })
             .collect();
         let planes = topology
@@ -118,13 +120,12 @@ impl MeshArrays {
     }
 
     /// Each array's name and size in bytes, in upload order.
-    pub fn array_bytes(&self) -> [(&'static str, u64); 6] {
+    pub fn array_bytes(&self) -> [(&'static str, u64); 5] {
         fn bytes<T>(v: &[T]) -> u64 {
             std::mem::size_of_val(v) as u64
         }
         [
             ("points", bytes(&self.points)),
-            ("scalars", bytes(&self.scalars)),
             ("tets", bytes(&self.tets)),
             ("neighbors", bytes(&self.neighbors)),
             ("planes", bytes(&self.planes)),
@@ -167,7 +168,6 @@ pub struct GpuMesh {
     /// World position of the mesh-local zero.
     pub origin: DVec3,
     pub points: wgpu::Buffer,
-    pub scalars: wgpu::Buffer,
     pub tets: wgpu::Buffer,
     pub neighbors: wgpu::Buffer,
     pub planes: wgpu::Buffer,
@@ -199,7 +199,6 @@ impl GpuMesh {
         Ok(Self {
             origin: arrays.origin,
             points: b("points", bytemuck::cast_slice(&arrays.points)),
-            scalars: b("scalars", bytemuck::cast_slice(&arrays.scalars)),
             tets: b("tets", bytemuck::cast_slice(&arrays.tets)),
             neighbors: b("neighbors", bytemuck::cast_slice(&arrays.neighbors)),
             planes: b("planes", bytemuck::cast_slice(&arrays.planes)),
