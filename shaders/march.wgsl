@@ -53,46 +53,6 @@ fn tf_s(k: u32) -> f32 {
     return tf[params.tf_count + k].x;
 }
 
-/// The first k with !(s[k] <= s) (`strict` false) or !(s[k] < s) (`strict` true).
-fn tf_partition(s: f32, strict: bool) -> u32 {
-    var lo = 0u;
-    var hi = params.tf_count;
-    while lo < hi {
-        let mid = (lo + hi) / 2u;
-        let x = tf_s(mid);
-        let below = select(x <= s, x < s, strict);
-        if below {
-            lo = mid + 1u;
-        } else {
-            hi = mid;
-        }
-    }
-    return lo;
-}
-
-fn tf_at(s: f32) -> vec4<f32> {
-    let n = params.tf_count;
-    if n == 0u {
-        return vec4<f32>(0.0);
-    }
-    // Also NaN.
-    if !(s > tf_s(0u)) {
-        return tf[0];
-    }
-    if s >= tf_s(n - 1u) {
-        return tf[n - 1u];
-    }
-    let k = tf_partition(s, false) - 1u;
-    let w = (s - tf_s(k)) / (tf_s(k + 1u) - tf_s(k));
-    let a = tf[k];
-    let b = tf[k + 1u];
-    return a + w * (b - a);
-}
-
-// llvmpipe runs both sides of every branch under a lane mask, so each integrator below
-// is one loop with a single call site of its piece: the pieces, in order, are those of
-// integrate.rs, the loop only runs one piece per trip.
-
 /// Where a ray is in the TF (integrate.rs TfCursor): k = the number of breakpoints
 /// below s, strictly; the breakpoints around s, s_lo = s[k − 1] < s ≤ s_hi = s[k]
 /// (±F32_MAX past the ends), and the TF there (both the end value past an end).
@@ -128,7 +88,7 @@ fn tf_cursor(s: f32) -> TfCursor {
     return c;
 }
 
-/// The TF at s inside the cursor's interval (tf_at(s) exactly, no load).
+/// The TF at s inside the cursor's interval (integrate.rs TfTable::at exactly, no load).
 fn tf_cursor_value(c: TfCursor, s: f32) -> vec4<f32> {
     let w = (s - c.s_lo) / (c.s_hi - c.s_lo);
     return select(c.q_lo + w * (c.q_hi - c.q_lo), c.q_hi, c.k == 0u || s == c.s_hi);
@@ -204,6 +164,20 @@ fn exact_segment(
     }
 }
 
+/// The fixed integrator's TF at s: the lookup table (integrate.rs TfLut::at).
+fn tf_lut(s: f32) -> vec4<f32> {
+    let last = f32(params.lut_count - 1u);
+    // clamp() passes NaN on; max(NaN, 0) may not, so NaN is caught first.
+    var x = (s - params.lut_s0) * params.lut_per_unit;
+    x = select(clamp(x, 0.0, last), 0.0, x != x);
+    let i = min(u32(floor(x)), params.lut_count - 2u);
+    let w = x - f32(i);
+    let base = 2u * params.tf_count;
+    let a = tf[base + i];
+    let b = tf[base + i + 1u];
+    return a + w * (b - a);
+}
+
 /// Fixed: samples at the ends, at the lattice points k·dt inside, the midpoint when none.
 fn fixed_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, s1: f32) {
     let length = t1 - t0;
@@ -212,7 +186,7 @@ fn fixed_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, 
     }
     let dt = params.dt;
     var t_prev = t0;
-    var q_prev = tf_at(s0);
+    var q_prev = tf_lut(s0);
     var k = floor(t0 / dt) + 1.0;
     if k * dt <= t0 {
         k = k + 1.0;
@@ -229,7 +203,7 @@ fn fixed_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, 
             k = k + 1.0;
         }
         mid = false;
-        let q = tf_at(select(s0 + (s1 - s0) * ((t - t0) / length), s1, last));
+        let q = tf_lut(select(s0 + (s1 - s0) * ((t - t0) / length), s1, last));
         march_trapezoid(acc, t - t_prev, q_prev, q);
         if last {
             break;

@@ -34,6 +34,12 @@ struct MarchParams {
     dt: f32,
     /// Workgroups along x of the 2-D dispatch.
     workgroups_x: u32,
+    /// The fixed integrator's TF lookup table, after the control points in `tf`: s of its
+    /// entry 0, entries per unit s, entries.
+    lut_s0: f32,
+    lut_per_unit: f32,
+    lut_count: u32,
+    _pad: u32,
 }
 
 /// Front-to-back compositing state: premultiplied colour and optical depth so far.
@@ -213,5 +219,6 @@ fn march_trapezoid(acc: ptr<function, MarchComposite>, h: f32, qa: vec4<f32>, qb
     }
     let colour = (qa.xyz * qa.w + qb.xyz * qb.w) / tau_sum;
     let t_piece = exp(-depth);
-    march_add(acc, colour * -march_expm1_from(-depth, t_piece), depth, t_piece);
+    let absorbed = select(1.0 - t_piece, march_thin_absorbed(depth), depth <= MARCH_THIN_DEPTH);
+    march_add(acc, colour * absorbed, depth, t_piece);
 }

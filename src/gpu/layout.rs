@@ -147,6 +147,13 @@ pub struct MarchParamsGpu {
     /// Δt of the fixed integrator, world units.
     pub dt: f32,
     pub workgroups_x: u32,
+    /// The TF lookup table of the fixed integrator (`crate::gpu::twin::integrate::TfLut`),
+    /// after the control points in the TF buffer: s of its entry 0, entries per unit s,
+    /// entries.
+    pub lut_s0: f32,
+    pub lut_per_unit: f32,
+    pub lut_count: u32,
+    pub _pad: u32,
 }
 
 /// The march's compositing state (function-local in WGSL; mirrored because it is a
@@ -218,7 +225,11 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
                 eye_s,
                 integrator,
                 dt,
-                workgroups_x
+                workgroups_x,
+                lut_s0,
+                lut_per_unit,
+                lut_count,
+                _pad
             ]
         ),
         mirrored!(

@@ -11,7 +11,7 @@ use crate::gpu::layout::{CameraUniform, MarchParamsGpu, MARCH_EXACT, MARCH_FIXED
 use crate::gpu::mesh_buffers::GpuMesh;
 use crate::gpu::shaders;
 use crate::gpu::twin::entries::{EntryLists, EyeStart};
-use crate::gpu::twin::integrate::{termination_depth, TfTable};
+use crate::gpu::twin::integrate::{termination_depth, TfLut, TfTable};
 use crate::gpu::twin::Integrator;
 use crate::topology::NO_NEIGHBOR;
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -64,20 +64,29 @@ pub struct MarchSettings {
     pub step_cap: u32,
 }
 
-/// The transfer function's control points on the device: `(r, g, b, τ)` per breakpoint,
-/// then each breakpoint's `s` in `.x` of a second run of vec4s.
+/// The transfer function on the device, one buffer: the control points of `Exact`,
+/// `(r, g, b, τ)` per breakpoint, then each breakpoint's `s` in `.x` of a second run of
+/// vec4s; then the lookup table of `Fixed` ([`TfLut`]).
 pub struct GpuTf {
     pub buffer: wgpu::Buffer,
     pub count: u32,
+    pub lut_s0: f32,
+    pub lut_per_unit: f32,
+    pub lut_count: u32,
 }
 
 impl GpuTf {
     pub fn new(ctx: &GpuContext, table: &TfTable) -> Self {
+        let lut = TfLut::new(table);
         let mut data: Vec<[f32; 4]> = table.rgbt.clone();
         data.extend(table.s.iter().map(|&s| [s, 0.0, 0.0, 0.0]));
+        data.extend_from_slice(&lut.values);
         Self {
             buffer: ctx.storage_buffer("tf table", bytemuck::cast_slice(&data)),
             count: table.s.len() as u32,
+            lut_s0: lut.s0,
+            lut_per_unit: lut.per_unit,
+            lut_count: lut.values.len() as u32,
         }
     }
 }
@@ -182,6 +191,10 @@ impl MarchPass {
             integrator,
             dt,
             workgroups_x: self.grid[0],
+            lut_s0: tf.lut_s0,
+            lut_per_unit: tf.lut_per_unit,
+            lut_count: tf.lut_count,
+            _pad: 0,
         };
         self.integrator.store(integrator, Ordering::Relaxed);
         ctx.queue

@@ -64,6 +64,68 @@ impl TfTable {
     }
 }
 
+/// Entries of [`TfLut`]. On a piecewise-linear TF, linear interpolation of the table
+/// is exact except in the cells that hold a breakpoint, where it is off by at most a
+/// quarter of the slope's jump times the cell width: 8192 cells over the breakpoints'
+/// range keep that below 1e-4 of the range times the jump (see the test), far below
+/// the fixed integrator's own error.
+pub const LUT_SIZE: usize = 8192;
+
+/// The TF sampled uniformly for the sampling scheme (`Fixed`): no search per sample,
+/// two loads and a lerp. Built from the [`TfTable`] (the GPU's TF), evaluated in f64.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TfLut {
+    /// s of entry 0 and entries per unit s.
+    pub s0: f32,
+    pub per_unit: f32,
+    pub values: Vec<[f32; 4]>,
+}
+
+impl TfLut {
+    pub fn new(table: &TfTable) -> Self {
+        let n = table.s.len();
+        let (lo, hi) = match (table.s.first(), table.s.last()) {
+            (Some(&lo), Some(&hi)) if hi > lo => (lo as f64, hi as f64),
+            // One breakpoint (or none): a constant TF.
+            (Some(&lo), _) => (lo as f64, lo as f64 + 1.0),
+            _ => (0.0, 1.0),
+        };
+        let step = (hi - lo) / (LUT_SIZE - 1) as f64;
+        let at = |s: f64| -> [f32; 4] {
+            if n == 0 {
+                return [0.0; 4];
+            }
+            let k = table.s.partition_point(|&x| (x as f64) <= s);
+            if k == 0 {
+                return table.rgbt[0];
+            }
+            if k >= n {
+                return table.rgbt[n - 1];
+            }
+            let (s_a, s_b) = (table.s[k - 1] as f64, table.s[k] as f64);
+            let w = (s - s_a) / (s_b - s_a);
+            let (a, b) = (table.rgbt[k - 1], table.rgbt[k]);
+            [0, 1, 2, 3].map(|c| (a[c] as f64 + w * (b[c] as f64 - a[c] as f64)) as f32)
+        };
+        Self {
+            s0: lo as f32,
+            per_unit: (1.0 / step) as f32,
+            values: (0..LUT_SIZE).map(|i| at(lo + i as f64 * step)).collect(),
+        }
+    }
+
+    /// (r, g, b, τ) at `s`, clamped outside the table (NaN: the first entry).
+    pub fn at(&self, s: f32) -> [f32; 4] {
+        let last = (self.values.len() - 1) as f32;
+        let x = ((s - self.s0) * self.per_unit).clamp(0.0, last);
+        let x = if x.is_nan() { 0.0 } else { x };
+        let i = (x.floor() as usize).min(self.values.len() - 2);
+        let w = x - i as f32;
+        let (a, b) = (self.values[i], self.values[i + 1]);
+        [0, 1, 2, 3].map(|c| a[c] + w * (b[c] - a[c]))
+    }
+}
+
 /// Where a ray is in the TF: `k` = the number of breakpoints below `s`, strictly; the
 /// breakpoints around it, `s_lo = s[k − 1] < s ≤ s_hi = s[k]` (±f32::MAX past the ends),
 /// and the TF there (the end value on both sides past an end). A ray's next tet starts
@@ -324,14 +386,19 @@ fn trapezoid(h: f32, qa: [f32; 4], qb: [f32; 4], acc: &mut Composite) {
     }
     let colour = (rgb(qa) * qa[3] + rgb(qb) * qb[3]) / tau_sum;
     let t_piece = (-depth).exp();
-    acc.add(colour * -expm1(-depth), depth, t_piece);
+    let absorbed = if depth <= THIN_DEPTH {
+        thin_absorbed(depth)
+    } else {
+        1.0 - t_piece
+    };
+    acc.add(colour * absorbed, depth, t_piece);
 }
 
 /// `Fixed`: samples at the segment's ends (face crossings, or near/far), at the lattice
 /// points t = k · Δt strictly inside it, and at its midpoint when it holds none;
 /// the trapezoid rule between consecutive samples.
 pub fn fixed_segment(
-    tf: &TfTable,
+    tf: &TfLut,
     dt: f32,
     (t0, t1): (f32, f32),
     (s0, s1): (f32, f32),
@@ -416,6 +483,7 @@ mod tests {
                 [0.0, 0.0, 1.0, 1.0],
             ],
         };
+        let lut = TfLut::new(&tf);
         let mut exact = Composite::default();
         let mut cursor = TfCursor::at(&tf, 0.0);
         exact_segment(
@@ -429,7 +497,7 @@ mod tests {
         let mut errors = Vec::new();
         for dt in [0.2f32, 0.1, 0.05, 0.025] {
             let mut fixed = Composite::default();
-            fixed_segment(&tf, dt, (0.2, 1.4), (0.0, 1.0), &mut fixed);
+            fixed_segment(&lut, dt, (0.2, 1.4), (0.0, 1.0), &mut fixed);
             errors.push((fixed.rgb - exact.rgb).abs().max_element());
         }
         assert!(errors.windows(2).all(|w| w[1] < w[0] * 0.6), "{errors:?}");
@@ -505,5 +573,28 @@ mod tests {
         assert_eq!(termination_depth(0.0), 0.0);
         let d = termination_depth(0.995);
         assert!((-expm1(-d) - 0.995).abs() < 1e-6, "{d}");
+    }
+
+    #[test]
+    fn the_lut_is_exact_between_breakpoints_and_close_at_them() {
+        let tf = table();
+        let lut = TfLut::new(&tf);
+        let range = 2.5 - -1.0;
+        let cell = range / (LUT_SIZE - 1) as f32;
+        // The largest jump of slope among the table's channels (τ at 0.5: 7 → −6).
+        let jump = 13.0;
+        for i in 0..=20_000 {
+            let s = -1.5 + 4.5 * i as f32 / 20_000.0;
+            let (want, got) = (tf.at(s), lut.at(s));
+            let err = (0..4).map(|c| (want[c] - got[c]).abs()).fold(0.0, f32::max);
+            let near = tf.s.iter().any(|&b| (b - s).abs() <= cell);
+            let bound = if near {
+                0.25 * jump * cell + 1e-5
+            } else {
+                1e-5
+            };
+            assert!(err <= bound, "s {s}: {got:?} vs {want:?}");
+        }
+        assert!(0.25 * jump * cell < 1e-4 * range * jump);
     }
 }

@@ -20,7 +20,7 @@
 
 use super::entries::{Entry, EyeStart};
 use super::integrate::{
-    exact_segment, fixed_segment, termination_depth, Composite, TfCursor, TfTable,
+    exact_segment, fixed_segment, termination_depth, Composite, TfCursor, TfLut, TfTable,
 };
 use super::plucker::{edge_side, DecisionLine, Side};
 use super::{v3, Integrator, TwinRay};
@@ -39,6 +39,8 @@ const NO_LOCAL_FACE: usize = 4;
 pub struct MarchInputs<'a> {
     pub mesh: &'a MeshArrays,
     pub tf: &'a TfTable,
+    /// The sampled TF of `Fixed`.
+    pub lut: &'a TfLut,
     pub integrator: Integrator,
     /// Δt of `Fixed` (already scaled), world units.
     pub dt: f32,
@@ -196,7 +198,7 @@ impl PixelState {
                     }
                 };
                 let (sa, sb) = (lerp(a, t0, s0), lerp(b, t1, s1));
-                fixed_segment(inputs.tf, inputs.dt, (a, b), (sa, sb), &mut self.acc)
+                fixed_segment(inputs.lut, inputs.dt, (a, b), (sa, sb), &mut self.acc)
             }
             Integrator::Fixed { .. } => {}
         }

@@ -25,7 +25,7 @@ use crate::topology::Topology;
 use crate::transfer::TransferFunction;
 use entries::{locate_eye, rasterize, EntryLists, EyeStart};
 use glam::Vec3;
-use integrate::TfTable;
+use integrate::{TfLut, TfTable};
 use march::{march_pixel, MarchInputs, PixelResult};
 use plucker::DecisionLine;
 use rayon::prelude::*;
@@ -152,6 +152,7 @@ pub fn base_dt(mesh: &TetMesh) -> f32 {
 pub struct TwinScene {
     pub arrays: MeshArrays,
     pub tf: TfTable,
+    pub lut: TfLut,
     pub base_dt: f32,
     pub step_cap: u32,
 }
@@ -170,9 +171,11 @@ impl TwinScene {
     /// per point.
     pub fn new(mesh: &TetMesh, topology: &Topology, field: &[f64], tf: &TransferFunction) -> Self {
         let arrays = MeshArrays::new(mesh, topology, field).expect("mesh arrays");
+        let tf = TfTable::new(tf);
         Self {
             arrays,
-            tf: TfTable::new(tf),
+            lut: TfLut::new(&tf),
+            tf,
             base_dt: base_dt(mesh),
             step_cap: step_cap(mesh.tets.len()),
         }
@@ -206,6 +209,7 @@ impl TwinScene {
         let inputs = MarchInputs {
             mesh: &self.arrays,
             tf: &self.tf,
+            lut: &self.lut,
             integrator: opts.integrator,
             dt,
             termination: opts.termination,
