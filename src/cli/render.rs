@@ -377,6 +377,10 @@ fn render_cpu(
     })
 }
 
+/// Loop trips llvmpipe allows one shader invocation, all loops together (Mesa gallivm's
+/// LP_MAX_TGSI_LOOP_ITERATIONS); past them every loop exits.
+const LLVMPIPE_LOOP_TRIPS: u32 = 65_535;
+
 /// The GPU: device, topology, upload once; `frames` plain frames (the first a warm-up
 /// when there are several) give `frame`; as many instrumented frames give the stages.
 #[allow(clippy::too_many_arguments)]
@@ -406,9 +410,24 @@ fn render_gpu(
     let topology = Topology::build(mesh);
     let prep_seconds = start.elapsed().as_secs_f64();
     let start = Instant::now();
+    let cpu_adapter = ctx.info.device_type == wgpu::DeviceType::Cpu;
     let mut renderer = GpuRenderer::new(ctx, mesh, &topology, field, tf)?;
     renderer.prepare(width, height)?;
     let upload_seconds = start.elapsed().as_secs_f64();
+    if let (true, Integrator::Fixed { dt_scale }) = (cpu_adapter, options.integrator) {
+        // llvmpipe ends every loop of an invocation after 65,535 trips in all; the fixed
+        // march takes one per lattice point (the rest of the march a few per tet).
+        let (lo, hi) = mesh.bounds();
+        let samples = (hi - lo).length() / (renderer.base_dt() * dt_scale) as f64;
+        if samples > LLVMPIPE_LOOP_TRIPS as f64 / 2.0 {
+            eprintln!(
+                "warning: --dt-scale {dt_scale} puts up to {samples:.0} samples on a ray; \
+                 lavapipe stops a ray's loops after {LLVMPIPE_LOOP_TRIPS} trips, so long \
+                 rays may stop early (counted as step-cap hits); use a larger --dt-scale \
+                 or --integrator exact"
+            );
+        }
+    }
 
     let mut frame_seconds = Vec::new();
     let mut last = None;
@@ -420,6 +439,18 @@ fn render_gpu(
         last = Some((image, stats));
     }
     let (image, stats) = last.expect("at least one frame");
+    if stats.step_cap_hits > 0 {
+        eprintln!(
+            "warning: {} rays stopped at the step cap before leaving the mesh (a folded \
+             or inconsistent mesh{}); their pixels miss what lies beyond",
+            stats.step_cap_hits,
+            if cpu_adapter {
+                ", or lavapipe's limit of 65,535 loop trips per ray"
+            } else {
+                ""
+            }
+        );
+    }
     // The stages, from frames that wait after each (only when someone reads them).
     let mut stages: [Vec<f64>; 4] = Default::default();
     if args.stats.is_some() {
