@@ -242,3 +242,46 @@ fn cli_gpu_backend_writes_stats_and_matches_cpu() {
     assert!(!bad.status.success());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn near_plane_cutting_the_forebody_matches_reference() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    // The demo view with `near` 5 from the eye: the plane cuts the mesh through the body,
+    // so rays start inside the mesh at `near` (both renderers' [near, far]).
+    let mut cut = s.camera.clone();
+    cut.clipping_range = (5.0, f64::INFINITY);
+    let twin = TwinScene::new(&s.mesh, &s.topology, &s.field, &s.tf);
+    assert!(twin.prepare(&cut, 8, 8).eye.is_none(), "the eye is outside");
+    let stats = check("gpu-render-forebody-near-cut", context(), &s, &cut, 64);
+    // The cut removed what lies before it: the image differs from the uncut one.
+    let (uncut, _, _) = gpu_frame(context(), &s, &s.camera, 64);
+    let (clipped, _, _) = gpu_frame(context(), &s, &cut, 64);
+    let diff = compare(&uncut, &clipped).unwrap();
+    assert!(diff.max_abs > 0.05, "near 5 changed nothing: {diff}");
+    assert!(stats.rays > 0);
+}
+
+#[test]
+fn fixed_converges_toward_exact_as_dt_shrinks() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    let size = 64;
+    let (exact, _) = renderer.render(&s.camera, size, size, &OFF).expect("exact");
+    let mut errors = Vec::new();
+    for dt_scale in [1.0f32, 0.25, 0.0625] {
+        let o = GpuRenderOptions {
+            integrator: Integrator::Fixed { dt_scale },
+            termination: 1.0,
+        };
+        let (fixed, stats) = renderer.render(&s.camera, size, size, &o).expect("fixed");
+        assert_eq!(stats.step_cap_hits, 0, "dt-scale {dt_scale}");
+        let c = compare(&fixed, &exact).unwrap();
+        eprintln!("fixed dt-scale {dt_scale} vs exact: {c}");
+        errors.push(c.rmse);
+    }
+    // The error falls with Δt; once Δt is below the tets' size (the samples at face
+    // crossings dominate before) it falls fast: measured 2.3e-4, 1.3e-4, 1.6e-5.
+    assert!(errors.windows(2).all(|w| w[1] < 0.8 * w[0]), "{errors:?}");
+    assert!(errors[2] < 0.2 * errors[0], "{errors:?}");
+}

@@ -13,7 +13,7 @@ use crate::gpu::entries::{Entries, EntriesError, EntriesPipelines};
 use crate::gpu::layout::CameraUniform;
 use crate::gpu::march::{GpuEntryLists, GpuTf, MarchCounters, MarchPass, MarchSettings, COUNTERS};
 use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays, MeshBuffersError};
-use crate::gpu::twin::entries::{locate_eye, EyeStart};
+use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::integrate::TfTable;
 use crate::gpu::twin::{base_dt, step_cap, v3, Integrator, DEFAULT_TERMINATION};
 use crate::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
@@ -99,6 +99,8 @@ pub struct GpuRenderer {
     ctx: GpuContext,
     /// Kept on the host for the eye's point location.
     arrays: MeshArrays,
+    /// The BVH over the tets that finds a perspective eye's tet, built once.
+    eye_locator: EyeLocator,
     mesh: GpuMesh,
     tf: GpuTf,
     base_dt: f32,
@@ -121,6 +123,7 @@ impl GpuRenderer {
         tf: &TransferFunction,
     ) -> Result<Self, GpuRenderError> {
         let arrays = MeshArrays::new(mesh, topology, field)?;
+        let eye_locator = EyeLocator::new(&arrays);
         let gpu_mesh = GpuMesh::from_arrays(&ctx, &arrays)?;
         let gpu_tf = GpuTf::new(&ctx, &TfTable::new(tf));
         let visible_pipelines = VisibleFacesPipelines::new(&ctx)?;
@@ -130,6 +133,7 @@ impl GpuRenderer {
         Ok(Self {
             ctx,
             arrays,
+            eye_locator,
             mesh: gpu_mesh,
             tf: gpu_tf,
             base_dt: base_dt(mesh),
@@ -225,12 +229,12 @@ impl GpuRenderer {
         self.prepare(width, height)?;
         let start = Instant::now();
         let uniform = CameraUniform::new(camera, width, height, self.mesh.origin);
-        // Brute force over every tet (twin::entries::locate_eye), once per frame; a BVH
-        // comes later.
+        // Through the BVH over the tets, once per frame: the brute force's answer
+        // (twin::entries::locate_eye) bit for bit.
         let eye: Option<EyeStart> = if uniform.is_orthographic() {
             None
         } else {
-            locate_eye(&self.arrays, v3(uniform.origin))
+            self.eye_locator.locate(&self.arrays, v3(uniform.origin))
         };
         let settings = MarchSettings {
             integrator: options.integrator,

@@ -29,13 +29,18 @@
 //! an entry before `near` and integrates only from `t_near` (steps before `near` are
 //! counted work, no point location at `near` is needed, on the GPU either). What no face
 //! gives is the stretch from a perspective eye inside the mesh: its tet is found once per
-//! frame ([`locate_eye`]; brute force here, a BVH on the host for the GPU) and every ray
-//! starts there too, counted as an entry.
+//! frame ([`locate_eye`], brute force, here; [`EyeLocator`], the same answer through a
+//! BVH, on the host for the GPU) and every ray starts there too, counted as an entry.
 
 use super::{pixel_ray, v3};
 use crate::gpu::layout::CameraUniform;
 use crate::gpu::mesh_buffers::MeshArrays;
-use glam::Vec3;
+use glam::{Vec3, Vec3A};
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::builder::build_bvh2;
+use obvhs::bvh2::Bvh2;
+use obvhs::BvhBuildParams;
+use std::time::Duration;
 
 /// One entry: an exterior face id (index into [`MeshArrays::exterior_faces`]) and the
 /// ray parameter where the pixel's ray crosses the face's plane.
@@ -250,31 +255,60 @@ pub struct EyeStart {
 /// How far outside its tet (in barycentric weight) an eye on a face may round to.
 const EYE_TOLERANCE: f32 = 1e-6;
 
-/// The tet containing the eye `eye` (mesh-local), if any: the tet whose smallest
-/// barycentric weight is largest, taken when that weight is ≥ −[`EYE_TOLERANCE`]. Brute
-/// force over every tet, once per frame.
-pub fn locate_eye(mesh: &MeshArrays, eye: Vec3) -> Option<EyeStart> {
-    let mut best: Option<(f32, u32, [f32; 4])> = None;
-    for (t, tet) in mesh.tets.iter().enumerate() {
-        let a = tet.map(|v| v3(mesh.points[v as usize]) - eye);
-        let det = |p: Vec3, q: Vec3, r: Vec3| p.dot(q.cross(r));
-        // Volumes of the tet with each vertex replaced by the eye, in the tet's sense.
-        let w = [
-            det(a[1], a[2], a[3]),
-            -det(a[0], a[2], a[3]),
-            det(a[0], a[1], a[3]),
-            -det(a[0], a[1], a[2]),
-        ];
-        let volume = w[0] + w[1] + w[2] + w[3];
-        if volume.is_nan() || volume <= 0.0 {
-            continue;
-        }
-        let lambda = w.map(|x| x / volume);
-        let min = lambda.iter().copied().fold(f32::INFINITY, f32::min);
-        if best.is_none_or(|(m, _, _)| min > m) {
-            best = Some((min, t as u32, lambda));
-        }
+/// Tet `t`'s first vertex, its edges from there and their determinant (6 × its volume
+/// in f32, positive for a tet in the right sense).
+#[inline]
+fn tet_edges(mesh: &MeshArrays, t: usize) -> (Vec3, [Vec3; 3], f32) {
+    let p = mesh.tets[t].map(|v| v3(mesh.points[v as usize]));
+    let a = [p[1] - p[0], p[2] - p[0], p[3] - p[0]];
+    (p[0], a, det(a[0], a[1], a[2]))
+}
+
+#[inline]
+fn det(p: Vec3, q: Vec3, r: Vec3) -> f32 {
+    p.dot(q.cross(r))
+}
+
+/// The smallest barycentric weight of `eye` in tet `t` and all four, or `None` for a
+/// flat, inverted or NaN tet. One formula for the brute force and the BVH, so that they
+/// agree bit for bit. Cramer's rule on the edges from vertex 0: the weights' rounding
+/// grows only linearly with the eye's distance. (Volumes of the tet with each vertex
+/// replaced by the eye, from eye-relative vertices, grow cubically: an eye 16 forebody
+/// sizes away found tets with exact weights ~−10⁴.)
+#[inline]
+fn eye_weights(mesh: &MeshArrays, t: usize, eye: Vec3) -> Option<(f32, [f32; 4])> {
+    let (p0, a, volume) = tet_edges(mesh, t);
+    if volume.is_nan() || volume <= 0.0 {
+        return None;
     }
+    let e = eye - p0;
+    let (w1, w2, w3) = (det(e, a[1], a[2]), det(a[0], e, a[2]), det(a[0], a[1], e));
+    let w = [volume - w1 - w2 - w3, w1, w2, w3];
+    let lambda = w.map(|x| x / volume);
+    // A NaN or infinite eye: `f32::min` would skip the NaN weights.
+    if lambda.iter().any(|l| l.is_nan()) {
+        return None;
+    }
+    let min = lambda.iter().copied().fold(f32::INFINITY, f32::min);
+    Some((min, lambda))
+}
+
+/// The best candidate so far: largest smallest weight, ties to the lowest tet (what a
+/// scan in tet order keeps).
+type EyeBest = Option<(f32, u32, [f32; 4])>;
+
+#[inline]
+fn consider(best: &mut EyeBest, mesh: &MeshArrays, t: u32, eye: Vec3) {
+    let Some((min, lambda)) = eye_weights(mesh, t as usize, eye) else {
+        return;
+    };
+    if best.is_none_or(|(m, bt, _)| min > m || (min == m && t < bt)) {
+        *best = Some((min, t, lambda));
+    }
+}
+
+/// The start of the best candidate, when it is within [`EYE_TOLERANCE`].
+fn eye_start(mesh: &MeshArrays, best: EyeBest) -> Option<EyeStart> {
     let (min, tet, lambda) = best?;
     if min < -EYE_TOLERANCE {
         return None;
@@ -287,6 +321,118 @@ pub fn locate_eye(mesh: &MeshArrays, eye: Vec3) -> Option<EyeStart> {
         .sum::<f32>()
         / sum;
     Some(EyeStart { tet, s })
+}
+
+/// The tet containing the eye `eye` (mesh-local), if any: the tet whose smallest
+/// barycentric weight is largest, taken when that weight is ≥ −[`EYE_TOLERANCE`]. Brute
+/// force over every tet: the oracle of [`EyeLocator`], which the renderer uses.
+pub fn locate_eye(mesh: &MeshArrays, eye: Vec3) -> Option<EyeStart> {
+    let mut best = None;
+    for t in 0..mesh.tets.len() {
+        consider(&mut best, mesh, t as u32, eye);
+    }
+    eye_start(mesh, best)
+}
+
+/// Tets with 6V below this × extent³ get no box: their weights' rounding (∝ 1/6V) is
+/// too large to bound by a pad, so [`EyeLocator`] tests them at every query (61 of the
+/// forebody's 263,035).
+const EYE_FLAT: f32 = 1e-3;
+
+/// Outward padding of a tet's box, relative to its largest extent. Exact weights all
+/// ≥ −ε put the eye within 3ε · extent of the box, and one x · extent outside has an
+/// exact weight ≤ −x/3 (p − lo = Σ λ_k (v_k − lo), at most three λ_k < 0). The f32
+/// weights of a tet with 6V ≥ [`EYE_FLAT`] · extent³ are off by at most ~7e-3 · (1 + x)
+/// (w₀ sums three determinants, each within ~7 ulps of |eye − v₀| · 3 extent², over 6V),
+/// so an eye outside the padded box keeps a computed weight < −[`EYE_TOLERANCE`] once
+/// x/3 > 1e-6 + 7e-3 (1 + x): x > 0.021. Over twice that; the query stays local.
+const EYE_PAD_TET: f32 = 0.05;
+
+/// Outward padding relative to the coordinate, for the f32 rounding of the edges, of
+/// the eye's offset and of the padded box itself (8 to 16 ulps).
+const EYE_PAD_COORD: f32 = 1e-6;
+
+/// Point location of a perspective eye through a BVH over the tets' boxes, built once
+/// (view-independent): [`locate_eye`]'s answer bit for bit, from only the tets whose
+/// padded boxes contain the eye (and their leaf mates) and the few flat ones.
+pub struct EyeLocator {
+    bvh: Option<Bvh2>,
+    /// The tet of each BVH primitive.
+    boxed: Vec<u32>,
+    /// Tets tested at every query (see [`EYE_FLAT`]).
+    flat: Vec<u32>,
+}
+
+impl EyeLocator {
+    pub fn new(mesh: &MeshArrays) -> Self {
+        let mut boxed = Vec::new();
+        let mut boxes = Vec::new();
+        let mut flat = Vec::new();
+        for t in 0..mesh.tets.len() {
+            let (_, _, volume) = tet_edges(mesh, t);
+            // Inverted, flat or NaN: `eye_weights` never takes it, whatever the eye.
+            if volume.is_nan() || volume <= 0.0 {
+                continue;
+            }
+            let p = mesh.tets[t].map(|v| v3(mesh.points[v as usize]));
+            let lo = p[0].min(p[1]).min(p[2]).min(p[3]);
+            let hi = p[0].max(p[1]).max(p[2]).max(p[3]);
+            let extent = (hi - lo).max_element();
+            if volume < EYE_FLAT * extent * extent * extent {
+                flat.push(t as u32);
+                continue;
+            }
+            let pad = EYE_PAD_TET * extent + EYE_PAD_COORD * lo.abs().max(hi.abs());
+            boxed.push(t as u32);
+            boxes.push(Aabb::new(Vec3A::from(lo - pad), Vec3A::from(hi + pad)));
+        }
+        let bvh = (!boxes.is_empty()).then(|| {
+            build_bvh2(
+                &boxes,
+                BvhBuildParams::fast_build(),
+                &mut Duration::default(),
+            )
+        });
+        Self { bvh, boxed, flat }
+    }
+
+    /// [`locate_eye`]'s answer for `eye` (mesh-local).
+    pub fn locate(&self, mesh: &MeshArrays, eye: Vec3) -> Option<EyeStart> {
+        self.locate_counting(mesh, eye).0
+    }
+
+    /// [`EyeLocator::locate`] and the number of tets whose weights it computed.
+    pub fn locate_counting(&self, mesh: &MeshArrays, eye: Vec3) -> (Option<EyeStart>, usize) {
+        let mut best = None;
+        for &t in &self.flat {
+            consider(&mut best, mesh, t, eye);
+        }
+        let mut tested = self.flat.len();
+        if let Some(bvh) = &self.bvh {
+            // Depth-first over the nodes whose boxes contain the eye (f32 comparisons:
+            // exact, no rounding in the query).
+            let point = Vec3A::from(eye);
+            let mut stack = vec![0u32];
+            while let Some(index) = stack.pop() {
+                let node = &bvh.nodes[index as usize];
+                if !node.aabb().contains_point(point) {
+                    continue;
+                }
+                if node.is_leaf() {
+                    let first = node.first_index as usize;
+                    let prims = &bvh.primitive_indices[first..first + node.prim_count as usize];
+                    for &prim in prims {
+                        consider(&mut best, mesh, self.boxed[prim as usize], eye);
+                    }
+                    tested += prims.len();
+                } else {
+                    stack.push(node.first_index);
+                    stack.push(node.first_index + 1);
+                }
+            }
+        }
+        (eye_start(mesh, best), tested)
+    }
 }
 
 #[cfg(test)]
