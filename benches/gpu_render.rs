@@ -1,5 +1,5 @@
 //! Times the whole GPU frame (`GpuRenderer::render`) on the demo meshes at 256² and 512²:
-//! exact with termination off and on (0.995), fixed (dt-scale 1) with termination on —
+//! both integrators (fixed at dt-scale 1) with termination off and on (0.995) —
 //! ms/frame (median of 5 after a warm-up), rays/s, tet steps/s, PSNR against the f64
 //! reference rendered in the same run (termination off), and the reference's own time.
 //! Names the adapter first, so figures from different adapters are never mixed.
@@ -42,6 +42,7 @@ fn main() {
     let cases = [
         ("exact", Integrator::Exact, 1.0),
         ("exact", Integrator::Exact, DEFAULT_TERMINATION),
+        ("fixed", Integrator::Fixed { dt_scale: 1.0 }, 1.0),
         (
             "fixed",
             Integrator::Fixed { dt_scale: 1.0 },

@@ -6,8 +6,32 @@
 //! A face is set up once per invocation (`raster_setup`) into private state, then
 //! `raster_covers` tests pixel centres against it. No structs here: the setup lives in
 //! private variables, the inputs come as arguments (the bindings belong to each pass).
+//!
+//! **Loop limit.** llvmpipe (lavapipe) silently ends all loops of one shader invocation
+//! after 65,535 iterations in total (Mesa gallivm `LP_MAX_TGSI_LOOP_ITERATIONS`, one
+//! counter per SIMD batch of invocations, shared by every loop), so no loop here may
+//! depend on a face's size: a face is drawn by one invocation per band of at most
+//! `raster_band_rows` rows of its box (raster_grid.wgsl sizes the dispatch), and a
+//! pixel's list holds at most `SORT_MAX_ENTRIES` entries (entries_sort.wgsl).
 
 //!include common.wgsl
+
+/// The most loop iterations one raster invocation may run, all its loops together: half
+/// of llvmpipe's limit (65,535), for margin.
+const RASTER_LOOP_BUDGET: u32 = 32768u;
+
+/// The most entries a pixel's list may hold: entries_sort.wgsl sorts that many within
+/// the loop limit; entry_offsets.wgsl reports a longer list and the host refuses the
+/// frame (src/gpu/entries.rs `MAX_PIXEL_ENTRIES`).
+const SORT_MAX_ENTRIES: u32 = 1024u;
+
+/// The rows of a face's box one count or fill invocation draws: each row loops over at
+/// most `width` columns plus one test, so a band costs at most
+/// `rows × (width + 2) ≤ RASTER_LOOP_BUDGET` iterations whatever the face (and whatever
+/// faces share its SIMD batch); at least 1 (width ≤ 16,384: 16,386 iterations).
+fn raster_band_rows(cam: Camera) -> u32 {
+    return max(1u, RASTER_LOOP_BUDGET / (cam.width + 2u));
+}
 
 /// One entry of a pixel's list: an exterior face id and the ray parameter where the
 /// pixel's ray crosses the face's plane. Keep in sync with src/gpu/layout.rs

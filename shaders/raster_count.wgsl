@@ -1,7 +1,12 @@
-//! Entry lists, pass 1: one invocation per visible face draws it with the edge functions
-//! of raster_common.wgsl and counts each covered pixel centre (atomically). The counts are
-//! then prefix-summed (entry_blocks.wgsl, scan_blocks.wgsl, entry_offsets.wgsl). CPU
-//! twin: src/gpu/twin/entries.rs `rasterize`, pass 1.
+//! Entry lists, pass 1: each visible face is drawn with the edge functions of
+//! raster_common.wgsl by one invocation per band of rows of its pixel box, and each covered
+//! pixel centre is counted (atomically). The grid is x × y workgroups over the visible
+//! faces and z row bands (from raster_grid.wgsl, dispatched indirect): invocation z takes
+//! rows box.z + z, + Z, + 2Z, … (Z = the grid's z), at most `raster_band_rows` of them,
+//! so the work of one invocation is bounded whatever the face's size (the loop limit in
+//! raster_common.wgsl); a grid with z = 1 draws each face whole. The counts are then
+//! prefix-summed (entry_blocks.wgsl, scan_blocks.wgsl, entry_offsets.wgsl). CPU twin:
+//! src/gpu/twin/entries.rs `rasterize`, pass 1.
 
 //!include common.wgsl
 //!include raster_common.wgsl
@@ -19,9 +24,10 @@
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(
     @builtin(workgroup_id) workgroup_id: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
     @builtin(local_invocation_index) local: u32,
 ) {
-    let slot = block_index(workgroup_id, params.workgroups_x) * WORKGROUP_SIZE + local;
+    let slot = block_index(workgroup_id, groups.x) * WORKGROUP_SIZE + local;
     if slot >= visible_total[0] || slot >= params.item_count {
         return;
     }
@@ -30,7 +36,7 @@ fn main(
     if !raster_setup(camera, ids, points[f.v0].xyz, points[f.v1].xyz, points[f.v2].xyz) {
         return;
     }
-    for (var j = raster_box.z; j <= raster_box.w; j++) {
+    for (var j = raster_box.z + workgroup_id.z; j <= raster_box.w; j += groups.z) {
         for (var i = raster_box.x; i <= raster_box.y; i++) {
             if raster_covers(i, j) {
                 atomicAdd(&counts[j * camera.width + i], 1u);

@@ -1,8 +1,9 @@
 //! Entry lists, pass 2: each visible face is drawn again exactly as in raster_count.wgsl
-//! and writes (face, t) into every covered pixel's slot range through the pixel's atomic
-//! cursor (set to its offset by entry_offsets.wgsl); t is recomputed from the pixel's ray
-//! and the face's plane. The order within a list is then fixed by entries_sort.wgsl. CPU
-//! twin: src/gpu/twin/entries.rs `rasterize`, pass 2.
+//! (the same grid, the same bands of rows) and writes (face, t) into every covered
+//! pixel's slot range through the pixel's atomic cursor (set to its offset by
+//! entry_offsets.wgsl); t is recomputed from the pixel's ray and the face's plane. The
+//! order within a list is then fixed by entries_sort.wgsl. CPU twin:
+//! src/gpu/twin/entries.rs `rasterize`, pass 2.
 
 //!include common.wgsl
 //!include raster_common.wgsl
@@ -20,9 +21,10 @@
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(
     @builtin(workgroup_id) workgroup_id: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
     @builtin(local_invocation_index) local: u32,
 ) {
-    let slot = block_index(workgroup_id, params.workgroups_x) * WORKGROUP_SIZE + local;
+    let slot = block_index(workgroup_id, groups.x) * WORKGROUP_SIZE + local;
     if slot >= visible_total[0] || slot >= params.item_count {
         return;
     }
@@ -34,7 +36,8 @@ fn main(
     }
     let plane = planes[f.tet_face];
     let capacity = arrayLength(&entries);
-    for (var j = raster_box.z; j <= raster_box.w; j++) {
+    // The rows of this invocation's band, as in raster_count.wgsl.
+    for (var j = raster_box.z + workgroup_id.z; j <= raster_box.w; j += groups.z) {
         for (var i = raster_box.x; i <= raster_box.y; i++) {
             if raster_covers(i, j) {
                 let at = atomicAdd(&cursors[j * camera.width + i], 1u);

@@ -14,12 +14,13 @@ use std::time::Instant;
 use tetcast::camera::Camera;
 use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::entries::{Entries, EntriesPipelines};
+use tetcast::gpu::entries::{EntriesError, MAX_IMAGE_SIZE, MAX_PIXEL_ENTRIES};
 use tetcast::gpu::layout::CameraUniform;
 use tetcast::gpu::twin::entries::{project, rasterize, EntryLists};
 use tetcast::gpu::visible_faces::{is_edge_on, VisibleFaces, VisibleFacesPipelines};
 use tetcast::gpu::{GpuMesh, MeshArrays};
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
-use tetcast::mesh::TetMesh;
+use tetcast::mesh::{Field, FieldKind, FieldSource, MeshReport, TetMesh};
 use tetcast::topology::Topology;
 
 use support::{context, data_dir};
@@ -461,12 +462,19 @@ fn forebody_raster_stage_timing() {
             })
             .collect(),
     );
-    for size in [256u32, 512] {
-        let cam = CameraUniform::new(&camera, size, size, s.arrays.origin);
+    let mut zoomed = camera.clone();
+    zoomed.view_angle /= 4.0;
+    for (view, camera, size) in [
+        ("cam_fb", &camera, 256u32),
+        ("cam_fb", &camera, 512),
+        ("cam_fb zoom 4", &zoomed, 512),
+    ] {
+        let cam = CameraUniform::new(camera, size, size, s.arrays.origin);
         let mut entries = Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, size, size)
             .expect("raster buffers");
         s.visible.run(&g.ctx, &cam).expect("selection");
         let total = entries.run(&g.ctx, &cam).expect("warm-up");
+        let draw_grid = entries.read_draw_grid(&g.ctx).expect("grid");
         let stage = median(
             (0..5)
                 .map(|_| {
@@ -500,9 +508,10 @@ fn forebody_raster_stage_timing() {
                 .collect(),
         );
         println!(
-            "forebody raster {size}x{size} on {}: {:.3} ms per stage (median of 5; {:.3} ms \
-             less 2 empty submits of {:.3} ms), {total} entries; count + scan {:.3} ms, \
-             fill + sort {:.3} ms (each less one empty submit)",
+            "forebody {view} raster {size}x{size} on {}: {:.3} ms per stage (median of 5; \
+             {:.3} ms less 2 empty submits of {:.3} ms), {total} entries, draw grid \
+             {draw_grid:?}; grid + count + scan {:.3} ms, fill + sort {:.3} ms (each less \
+             one empty submit)",
             g.ctx.info.name,
             (stage - 2.0 * empty) * 1e3,
             stage * 1e3,
@@ -510,5 +519,256 @@ fn forebody_raster_stage_timing() {
             (count - empty) * 1e3,
             (fill - empty) * 1e3
         );
+    }
+}
+
+/// llvmpipe (lavapipe) ends all loops of one shader invocation after this many iterations
+/// in total (Mesa gallivm `LP_MAX_TGSI_LOOP_ITERATIONS`).
+const LAVAPIPE_LOOP_LIMIT: u64 = 65_535;
+
+/// shaders/raster_common.wgsl `RASTER_LOOP_BUDGET`.
+const RASTER_LOOP_BUDGET: u32 = 32768;
+
+/// The pixel boxes (columns × rows, as raster_common.wgsl's `raster_setup` bounds a
+/// face) of the `visible` faces.
+fn boxes(cam: &CameraUniform, arrays: &MeshArrays, visible: &[u32]) -> Vec<(u64, u64)> {
+    let range = |v: [f32; 3], n: u32| -> u64 {
+        let lo = (v[0].min(v[1]).min(v[2]) - 1.5).ceil().max(0.0);
+        let hi = (v[0].max(v[1]).max(v[2]) + 0.5).floor().min(n as f32 - 1.0);
+        if lo > hi {
+            0
+        } else {
+            (hi - lo) as u64 + 1
+        }
+    };
+    visible
+        .iter()
+        .map(|&f| {
+            let face = arrays.exterior_faces[f as usize];
+            let p = [face.v0, face.v1, face.v2].map(|v| {
+                let q = arrays.points[v as usize];
+                project(cam, glam::Vec3::new(q[0], q[1], q[2]))
+            });
+            if p.iter().all(|q| q[2] > 0.0) {
+                (
+                    range(p.map(|q| q[0] / q[2]), cam.width),
+                    range(p.map(|q| q[1] / q[2]), cam.height),
+                )
+            } else {
+                (cam.width as u64, cam.height as u64)
+            }
+        })
+        .filter(|&(c, r)| c > 0 && r > 0)
+        .collect()
+}
+
+/// The largest pixel box among the `visible` faces, in pixels.
+fn largest_box(cam: &CameraUniform, arrays: &MeshArrays, visible: &[u32]) -> u64 {
+    let all = boxes(cam, arrays, visible);
+    all.iter().map(|&(c, r)| c * r).max().unwrap_or(0)
+}
+
+/// The most rows of any visible face's pixel box.
+fn tallest_box(cam: &CameraUniform, arrays: &MeshArrays, visible: &[u32]) -> u32 {
+    let all = boxes(cam, arrays, visible);
+    all.iter().map(|&(_, r)| r as u32).max().unwrap_or(0)
+}
+
+/// Regression: faces whose pixel box is larger than lavapipe's per-invocation loop limit
+/// (one face covering most of a 400 × 400 image; faces behind the eye, whose box is the
+/// whole image) are drawn whole, as the twin draws them. One invocation per face lost
+/// the rest of such a face silently.
+#[test]
+fn faces_beyond_the_loop_limit_match_the_twin() {
+    let g = gpu();
+    let unit = (DVec3::splat(-1.0), DVec3::ONE);
+    let kuhn = scene(&g, grid(MeshKind::Kuhn, 1, unit));
+    let tunnel = scene(&g, grid(MeshKind::Tunnel, 6, (DVec3::ZERO, DVec3::ONE)));
+    // Close in front of the +z side: its two triangles fill the view.
+    let close = look([0.2, 0.1, 2.2], [0.0, 0.0, 0.0], [0.0, 1.0, 0.0], false);
+    let mut zoomed = Camera::orbit(unit.0, unit.1, 30.0, 20.0);
+    zoomed.view_angle /= 2.0;
+    let mut parallel = look([1.5, 2.0, 3.0], [0.1, 0.0, 0.0], [0.0, 0.0, 1.0], true);
+    parallel.parallel_scale = 0.9;
+    let mut in_hole = look([0.45, 0.52, 0.5], [0.5, 0.5, 0.0], [0.0, 1.0, 0.0], false);
+    in_hole.view_angle = 100.0;
+    for (s, camera, size, what) in [
+        (&kuhn, &close, (400, 400), "kuhn 1^3 close up"),
+        (&kuhn, &zoomed, (400, 400), "kuhn 1^3 zoomed orbit"),
+        (&kuhn, &parallel, (400, 400), "kuhn 1^3 orthographic"),
+        (&tunnel, &in_hole, (400, 300), "tunnel, eye in the hole"),
+    ] {
+        let cam = CameraUniform::new(camera, size.0, size.1, s.arrays.origin);
+        let visible = s.visible.select_visible(&g.ctx, &cam).expect("visible");
+        let largest = largest_box(&cam, &s.arrays, &visible);
+        assert!(
+            largest > LAVAPIPE_LOOP_LIMIT,
+            "{what}: the largest face box has only {largest} pixels"
+        );
+        let out = check(&g, s, camera, size, what);
+        assert!(out.entries as u64 > LAVAPIPE_LOOP_LIMIT, "{what}: {out:?}");
+    }
+}
+
+/// Regression: the forebody with the demo camera's view angle divided by 4 at 512² has
+/// faces beyond the loop limit (one invocation per face gave 367,748 entries instead of
+/// the twin's 523,953).
+#[test]
+fn forebody_zoomed_matches_the_twin() {
+    let g = gpu();
+    let (s, mut camera) = forebody(&g);
+    camera.view_angle /= 4.0;
+    let size = (512, 512);
+    let cam = CameraUniform::new(&camera, size.0, size.1, s.arrays.origin);
+    let visible = s.visible.select_visible(&g.ctx, &cam).expect("visible");
+    assert!(largest_box(&cam, &s.arrays, &visible) > LAVAPIPE_LOOP_LIMIT);
+    let twin = rasterize(&cam, &s.arrays, &visible);
+    let out = check(&g, &s, &camera, size, "forebody zoom 4");
+    // The draw grid: the visible faces' blocks, and the row bands of the tallest box.
+    let mut entries = Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, size.0, size.1)
+        .expect("raster buffers");
+    entries.build(&g.ctx, &s.visible, &cam).expect("GPU raster");
+    let [x, y, z] = entries.read_draw_grid(&g.ctx).expect("grid");
+    let band = (RASTER_LOOP_BUDGET / (size.0 + 2)).max(1);
+    let bands = tallest_box(&cam, &s.arrays, &visible).div_ceil(band);
+    assert_eq!(
+        (x * y, z),
+        (visible.len().div_ceil(256) as u32, bands),
+        "band of {band} rows"
+    );
+    assert!(z > 1, "the tallest box needs {z} bands");
+    assert!(
+        out.entries.abs_diff(twin.total) as usize <= out.edge_pixels,
+        "GPU {} entries, twin {}, {} edge pixels",
+        out.entries,
+        twin.total,
+        out.edge_pixels
+    );
+}
+
+/// The limits the shaders define are the ones the host checks against.
+#[test]
+fn shader_limits_match_the_host() {
+    let common = tetcast::gpu::shaders::source("raster_common.wgsl").expect("embedded");
+    for line in [
+        format!("const SORT_MAX_ENTRIES: u32 = {MAX_PIXEL_ENTRIES}u;"),
+        format!("const RASTER_LOOP_BUDGET: u32 = {RASTER_LOOP_BUDGET}u;"),
+    ] {
+        assert!(common.contains(&line), "raster_common.wgsl lacks {line}");
+    }
+    // One row of the widest image fits a band, and a band fits llvmpipe's limit.
+    const {
+        assert!(RASTER_LOOP_BUDGET >= MAX_IMAGE_SIZE + 2);
+        assert!(2 * RASTER_LOOP_BUDGET as u64 <= LAVAPIPE_LOOP_LIMIT + 1);
+    }
+}
+
+/// Images wider or higher than `MAX_IMAGE_SIZE` are refused with a clear error.
+#[test]
+fn images_beyond_the_size_limit_are_refused() {
+    let g = gpu();
+    let s = scene(&g, grid(MeshKind::Kuhn, 1, (DVec3::ZERO, DVec3::ONE)));
+    assert_eq!(MAX_IMAGE_SIZE, 16384);
+    for (w, h) in [(MAX_IMAGE_SIZE + 1, 4), (4, MAX_IMAGE_SIZE + 1)] {
+        match Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, w, h) {
+            Err(e @ EntriesError::ImageTooLarge { .. }) => {
+                let message = e.to_string();
+                assert!(message.contains("16384"), "{message}");
+            }
+            Err(e) => panic!("{w}x{h}: {e}"),
+            Ok(_) => panic!("{w}x{h} accepted"),
+        }
+    }
+}
+
+/// `layers` congruent tets stacked along z, apart from one another: seen down the z axis,
+/// each pixel inside their common outline has `layers` entries.
+fn stacked_tets(layers: u32) -> TetMesh {
+    let mut points = Vec::new();
+    let mut tets = Vec::new();
+    for k in 0..layers {
+        let z = k as f64;
+        points.extend([
+            DVec3::new(0.0, 0.0, z),
+            DVec3::new(1.0, 0.0, z),
+            DVec3::new(0.0, 1.0, z),
+            DVec3::new(0.3, 0.3, z + 0.5),
+        ]);
+        tets.push([0, 1, 2, 3].map(|i| 4 * k + i));
+    }
+    TetMesh {
+        fields: vec![Field {
+            name: "zero".into(),
+            values: vec![0.0; points.len()],
+            source: FieldSource::Point,
+            kind: FieldKind::Scalar,
+            array: "zero".into(),
+        }],
+        points,
+        tets,
+        report: MeshReport::default(),
+    }
+}
+
+/// The view down the stack of [`stacked_tets`], from above it.
+fn stack_camera(layers: u32) -> Camera {
+    let mut camera = look(
+        [0.3, 0.3, layers as f64 + 5.0],
+        [0.3, 0.3, 0.0],
+        [0.0, 1.0, 0.0],
+        true,
+    );
+    camera.parallel_scale = 0.5;
+    camera
+}
+
+/// Long lists (hundreds of entries at a pixel) are sorted exactly as the twin sorts.
+#[test]
+fn long_pixel_lists_sort_like_the_twin() {
+    let g = gpu();
+    let layers = 300;
+    let s = scene(&g, stacked_tets(layers));
+    let out = check(&g, &s, &stack_camera(layers), (12, 12), "300 stacked tets");
+    assert!(out.entries >= 10 * layers);
+}
+
+/// A pixel with more entries than the per-pixel sort can take is a clear error of the
+/// frame, not a silently unsorted list.
+#[test]
+fn too_many_entries_at_a_pixel_is_an_error() {
+    let g = gpu();
+    let layers = MAX_PIXEL_ENTRIES + 1;
+    let s = scene(&g, stacked_tets(layers));
+    let cam = CameraUniform::new(&stack_camera(layers), 8, 8, s.arrays.origin);
+    let mut entries =
+        Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, 8, 8).expect("buffers");
+    match entries.build(&g.ctx, &s.visible, &cam) {
+        Err(e @ EntriesError::TooManyPixelEntries { .. }) => {
+            let message = e.to_string();
+            assert!(message.contains(&layers.to_string()), "{message}");
+            println!("{message}");
+        }
+        Err(e) => panic!("{e}"),
+        Ok(total) => panic!("accepted, {total} entries"),
+    }
+    // Within the limit, the same stage draws the stack.
+    let layers = MAX_PIXEL_ENTRIES;
+    let s = scene(&g, stacked_tets(layers));
+    let cam = CameraUniform::new(&stack_camera(layers), 8, 8, s.arrays.origin);
+    let mut entries =
+        Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, 8, 8).expect("buffers");
+    entries
+        .build(&g.ctx, &s.visible, &cam)
+        .expect("at the limit");
+    let lists = entries.read_lists(&g.ctx).expect("read back");
+    let visible = s.visible.select_visible(&g.ctx, &cam).expect("visible");
+    let twin = rasterize(&cam, &s.arrays, &visible);
+    assert_eq!(lists.counts, twin.counts);
+    assert_eq!(lists.counts.iter().max(), Some(&layers));
+    for j in 0..8 {
+        for i in 0..8 {
+            let faces = |l: &EntryLists| l.pixel(i, j).iter().map(|e| e.face).collect::<Vec<_>>();
+            assert_eq!(faces(&lists), faces(&twin), "pixel ({i}, {j})");
+        }
     }
 }

@@ -6,7 +6,10 @@ use naga::valid::{Capabilities, ValidationFlags, Validator};
 use std::collections::BTreeSet;
 use tetcast::gpu::device::STORAGE_BUFFERS_PER_STAGE;
 use tetcast::gpu::layout::{mirrored_structs, WORKGROUP_SIZE};
-use tetcast::gpu::shaders::{self, ENTRY_POINT, ENTRY_POINTS, FILES};
+use tetcast::gpu::shaders::{
+    self, ENTRY_POINT, ENTRY_POINTS, FILES, FRAGMENT_ENTRY_POINT, RENDER_ENTRY_POINTS,
+    VERTEX_ENTRY_POINT,
+};
 
 fn parse_and_validate(name: &str, text: &str) -> naga::Module {
     let module = naga::front::wgsl::parse_str(text)
@@ -21,7 +24,7 @@ fn parse_and_validate(name: &str, text: &str) -> naga::Module {
 fn shared_module() -> naga::Module {
     let text: String = FILES
         .iter()
-        .filter(|(n, _)| !ENTRY_POINTS.contains(n))
+        .filter(|(n, _)| !ENTRY_POINTS.contains(n) && !RENDER_ENTRY_POINTS.contains(n))
         .map(|(n, _)| format!("//!include {n}\n"))
         .collect();
     let resolved = shaders::resolve_source(&text).expect("known includes");
@@ -38,7 +41,7 @@ fn every_file_in_shaders_is_embedded() {
         .collect();
     let embedded: BTreeSet<String> = FILES.iter().map(|(n, _)| n.to_string()).collect();
     assert_eq!(on_disk, embedded, "src/gpu/shaders.rs FILES vs shaders/");
-    for name in ENTRY_POINTS {
+    for name in ENTRY_POINTS.iter().chain(RENDER_ENTRY_POINTS) {
         assert!(embedded.contains(*name), "{name} is not embedded");
     }
     for (name, text) in FILES {
@@ -61,6 +64,41 @@ fn every_entry_point_parses_and_validates() {
         assert_eq!(ep.name, ENTRY_POINT, "{name}");
         assert_eq!(ep.stage, naga::ShaderStage::Compute, "{name}");
         assert_eq!(ep.workgroup_size, [WORKGROUP_SIZE, 1, 1], "{name}");
+    }
+}
+
+/// The render files (src/gpu/raster_hw.rs): a vertex and a fragment entry point each,
+/// within the storage-buffer limit per stage (counted over the whole file, an upper bound).
+#[test]
+fn every_render_entry_point_parses_and_validates() {
+    for name in RENDER_ENTRY_POINTS {
+        let text = shaders::resolve(name).expect("resolves");
+        assert!(!text.contains("//!include"), "{name}: include left over");
+        let module = parse_and_validate(name, &text);
+        let mut stages: Vec<(String, naga::ShaderStage)> = module
+            .entry_points
+            .iter()
+            .map(|ep| (ep.name.clone(), ep.stage))
+            .collect();
+        stages.sort_by_key(|(n, _)| n.clone());
+        let mut wanted = vec![
+            (
+                FRAGMENT_ENTRY_POINT.to_string(),
+                naga::ShaderStage::Fragment,
+            ),
+            (VERTEX_ENTRY_POINT.to_string(), naga::ShaderStage::Vertex),
+        ];
+        wanted.sort_by_key(|(n, _)| n.clone());
+        assert_eq!(stages, wanted, "{name}: entry points");
+        let storage = module
+            .global_variables
+            .iter()
+            .filter(|(_, g)| matches!(g.space, naga::AddressSpace::Storage { .. }))
+            .count() as u32;
+        assert!(
+            storage <= STORAGE_BUFFERS_PER_STAGE,
+            "{name} binds {storage} storage buffers, the device request allows {STORAGE_BUFFERS_PER_STAGE}"
+        );
     }
 }
 

@@ -3,23 +3,38 @@
 //! [`crate::gpu::twin::entries::rasterize`] (see there for the projection, the edge
 //! functions and the top-left rule).
 //!
-//! A compute rasterizer, in two submissions with one 4-byte readback between them:
-//! 1. `raster_count.wgsl`: one invocation per visible face (the selection's compacted
-//!    ids) loops over the pixel centres of its bounding box and atomically counts each
-//!    one it covers; then the counts are prefix-summed with the block scan of the
+//! A compute rasterizer, in two submissions with one readback between them:
+//! 1. `raster_grid.wgsl`: the grid of the two draw passes, computed on the GPU — x × y
+//!    workgroups over the visible faces, z row bands: the most any visible face needs
+//!    for each invocation to draw at most `raster_band_rows` rows of its pixel box
+//!    (`RASTER_LOOP_BUDGET / (width + 2)`: 63 rows at 512 px, 1 at 16,384). No loop of
+//!    the raster may grow with a face: llvmpipe silently ends an invocation's loops
+//!    after 65,535 iterations in all (see shaders/raster_common.wgsl).
+//!    `raster_count.wgsl`, dispatched indirect on that grid: one invocation per (visible
+//!    face, band) loops over its band's pixel centres and atomically counts each one the
+//!    face covers; then the counts are prefix-summed with the block scan of the
 //!    visible-face pass (`entry_blocks.wgsl` → `scan_blocks.wgsl` → `entry_offsets.wgsl`,
-//!    which also sets each pixel's fill cursor to its offset).
-//! 2. The total is read back and the entry buffer grown to fit it — no silent loss; a
-//!    total beyond one storage binding is refused with [`EntriesError::TooManyEntries`]
-//!    (tiling comes later).
-//! 3. `raster_fill.wgsl` draws each face again and writes (face, t) through the pixel's
-//!    atomic cursor, t recomputed from the pixel's ray and the face's plane;
-//!    `entries_sort.wgsl` insertion-sorts each pixel's list by t, ties by face id, so the
-//!    result does not depend on the order the atomics happened in.
+//!    which also sets each pixel's fill cursor to its offset and flags lists longer than
+//!    [`MAX_PIXEL_ENTRIES`] and a total past u32).
+//! 2. The total and the two flags (12 bytes, one readback) are read and the entry buffer
+//!    grown to fit the total — no silent loss; a total beyond one storage binding is
+//!    refused with [`EntriesError::TooManyEntries`] (tiling comes later), a longer list
+//!    with [`EntriesError::TooManyPixelEntries`], a total past u32 with
+//!    [`EntriesError::TotalOverflow`].
+//! 3. `raster_fill.wgsl` draws each face again on the same grid and writes (face, t)
+//!    through the pixel's atomic cursor, t recomputed from the pixel's ray and the face's
+//!    plane; `entries_sort.wgsl` sorts each pixel's list by t, ties by face id
+//!    (insertion sort for short lists, heapsort for long ones, both within the loop
+//!    limit), so the result does not depend on the order the atomics happened in.
 //!
 //! Counting and filling with the same edge functions gives the same coverage twice, so
-//! the counts are exact capacities. One invocation per face is unbalanced for big faces;
-//! it is the simple first design, measured in tests/gpu_entries.rs.
+//! the counts are exact capacities (the bands only split the work, not the coverage).
+//! With only small faces on screen (z = 1) each face is one invocation, as before the
+//! bands; the grid pass costs one face setup per visible face. Bands rather than one
+//! invocation per row: on lavapipe, where each invocation sets its face up and most
+//! rows of a per-row grid belong to no face, one row per invocation made the stage 6–7×
+//! slower on the forebody (tests/gpu_entries.rs `forebody_raster_stage_timing`). Images
+//! are at most [`MAX_IMAGE_SIZE`] pixels wide and high.
 
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::{BlockParams, CameraUniform, PixelEntryGpu, WORKGROUP_SIZE};
@@ -27,6 +42,18 @@ use crate::gpu::mesh_buffers::GpuMesh;
 use crate::gpu::twin::entries::{Entry, EntryLists};
 use crate::gpu::visible_faces::VisibleFaces;
 use bytemuck::Zeroable;
+
+/// The widest and highest image the raster stage draws, in pixels.
+pub const MAX_IMAGE_SIZE: u32 = 16384;
+
+/// The most entries one pixel's list may hold (shaders/raster_common.wgsl
+/// `SORT_MAX_ENTRIES`): the per-pixel sort stays within llvmpipe's loop limit up to
+/// there; a frame with a longer list is refused ([`EntriesError::TooManyPixelEntries`]).
+pub const MAX_PIXEL_ENTRIES: u32 = 1024;
+
+/// Words of the total buffer: the total (scan_blocks.wgsl), the longest list above
+/// [`MAX_PIXEL_ENTRIES`] and the wrap flag (entry_offsets.wgsl).
+const STATUS_WORDS: u64 = 3;
 
 /// Why the entry lists could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -42,13 +69,27 @@ pub enum EntriesError {
         bytes: u64,
         limit: u64,
     },
-    #[error("the image has {pixels} pixels, more than a u32 pixel index holds")]
-    ImageTooLarge { pixels: u64 },
+    #[error(
+        "the image is {width} × {height} pixels; the GPU raster draws images of at most \
+         {max} × {max}"
+    )]
+    ImageTooLarge { width: u32, height: u32, max: u32 },
+    #[error(
+        "a pixel's ray crosses {entries} visible boundary faces, more than the {limit} \
+         entries a pixel's list may hold (the per-pixel sort's limit)"
+    )]
+    TooManyPixelEntries { entries: u32, limit: u32 },
+    #[error(
+        "the entry lists hold more than {} entries, more than a u32 total counts",
+        u32::MAX
+    )]
+    TotalOverflow,
 }
 
 /// The compiled pipelines of the raster stage (made once per device).
 #[derive(Clone)]
 pub struct EntriesPipelines {
+    grid: wgpu::ComputePipeline,
     count: wgpu::ComputePipeline,
     blocks: wgpu::ComputePipeline,
     scan: wgpu::ComputePipeline,
@@ -60,6 +101,7 @@ pub struct EntriesPipelines {
 impl EntriesPipelines {
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
         Ok(Self {
+            grid: ctx.compute_pipeline("raster_grid.wgsl")?,
             count: ctx.compute_pipeline("raster_count.wgsl")?,
             blocks: ctx.compute_pipeline("entry_blocks.wgsl")?,
             scan: ctx.compute_pipeline("scan_blocks.wgsl")?,
@@ -97,7 +139,11 @@ pub struct Entries {
     counts: wgpu::Buffer,
     offsets: wgpu::Buffer,
     cursors: wgpu::Buffer,
+    /// `[total, longest list above MAX_PIXEL_ENTRIES or 0, 1 if the total wrapped]`.
     total: wgpu::Buffer,
+    /// The (x, y, z) workgroups of the count and fill dispatches (raster_grid.wgsl).
+    draw_grid: wgpu::Buffer,
+    grid_group: wgpu::BindGroup,
     count_group: wgpu::BindGroup,
     blocks_group: wgpu::BindGroup,
     scan_group: wgpu::BindGroup,
@@ -121,10 +167,15 @@ impl Entries {
         width: u32,
         height: u32,
     ) -> Result<Self, EntriesError> {
-        let pixels = width as u64 * height as u64;
-        if pixels > u32::MAX as u64 {
-            return Err(EntriesError::ImageTooLarge { pixels });
+        if width > MAX_IMAGE_SIZE || height > MAX_IMAGE_SIZE {
+            return Err(EntriesError::ImageTooLarge {
+                width,
+                height,
+                max: MAX_IMAGE_SIZE,
+            });
         }
+        // At most 2^28: a u32 pixel index.
+        let pixels = width as u64 * height as u64;
         let max = ctx.limits.max_compute_workgroups_per_dimension;
         let too_large = |what, items: u64| GpuError::DispatchTooLarge {
             what,
@@ -150,7 +201,21 @@ impl Entries {
         let cursors = ctx.storage_buffer_zeroed("entry cursors", pixel_bytes);
         let block_sums =
             ctx.storage_buffer_zeroed("entry block sums", pixel_params.block_count as u64 * 4);
-        let total = ctx.storage_buffer_zeroed("entry total", 4);
+        let total = ctx.storage_buffer_zeroed("entry total", STATUS_WORDS * 4);
+        let draw_grid = ctx.storage_buffer_zeroed("raster grid", 12);
+        let grid_group = ctx.bind_group(
+            "raster grid",
+            &pipelines.grid,
+            &[
+                &camera,
+                &face_params_buffer,
+                visible.total(),
+                visible.ids(),
+                &mesh.exterior_faces,
+                &mesh.points,
+                &draw_grid,
+            ],
+        );
         let count_group = ctx.bind_group(
             "raster count",
             &pipelines.count,
@@ -183,6 +248,7 @@ impl Entries {
                 &block_sums,
                 &offsets,
                 &cursors,
+                &total,
             ],
         );
         let mut this = Self {
@@ -201,6 +267,8 @@ impl Entries {
             offsets,
             cursors,
             total,
+            draw_grid,
+            grid_group,
             count_group,
             blocks_group,
             scan_group,
@@ -270,17 +338,23 @@ impl Entries {
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(camera));
     }
 
-    /// Records pass 1 (count and scan) into `encoder`, after the visible-face selection.
+    /// Records pass 1 (grid, count and scan) into `encoder`, after the visible-face
+    /// selection.
     pub fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
         encoder.clear_buffer(&self.counts, 0, None);
+        encoder.clear_buffer(&self.draw_grid, 0, None);
+        encoder.clear_buffer(&self.total, 0, None);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("entry count"),
             timestamp_writes: None,
         });
         let ([fx, fy], [px, py]) = (self.face_grid, self.pixel_grid);
+        pass.set_pipeline(&self.pipelines.grid);
+        pass.set_bind_group(0, &self.grid_group, &[]);
+        pass.dispatch_workgroups(fx, fy, 1);
         pass.set_pipeline(&self.pipelines.count);
         pass.set_bind_group(0, &self.count_group, &[]);
-        pass.dispatch_workgroups(fx, fy, 1);
+        pass.dispatch_workgroups_indirect(&self.draw_grid, 0);
         pass.set_pipeline(&self.pipelines.blocks);
         pass.set_bind_group(0, &self.blocks_group, &[]);
         pass.dispatch_workgroups(px, py, 1);
@@ -306,17 +380,18 @@ impl Entries {
             label: Some("entry fill"),
             timestamp_writes: None,
         });
-        let ([fx, fy], [px, py]) = (self.face_grid, self.pixel_grid);
+        let [px, py] = self.pixel_grid;
         pass.set_pipeline(&self.pipelines.fill);
         pass.set_bind_group(0, &fill.fill_group, &[]);
-        pass.dispatch_workgroups(fx, fy, 1);
+        // The grid pass 1 computed for this camera: the same bands as the count.
+        pass.dispatch_workgroups_indirect(&self.draw_grid, 0);
         pass.set_pipeline(&self.pipelines.sort);
         pass.set_bind_group(0, &fill.sort_group, &[]);
         pass.dispatch_workgroups(px, py, 1);
     }
 
     /// Builds the entry lists for `camera`, after the visible-face selection for the same
-    /// camera has been submitted: count and scan, read the 4-byte total, grow the entry
+    /// camera has been submitted: count and scan, read the total and flags (12 bytes), grow the entry
     /// buffer if needed, fill and sort, and wait. Returns the total.
     pub fn run(&mut self, ctx: &GpuContext, camera: &CameraUniform) -> Result<u32, EntriesError> {
         self.write_camera(ctx, camera);
@@ -338,11 +413,22 @@ impl Entries {
         Ok(total)
     }
 
-    /// After a submitted [`Entries::encode_count`]: reads the 4-byte total (waiting for
-    /// the count) and grows the entry buffer to hold it, so [`Entries::encode_fill`] can
-    /// follow. Returns the total.
+    /// After a submitted [`Entries::encode_count`]: reads the total with the scan's two
+    /// flags (12 bytes, one readback, waiting for the count), refuses a list longer
+    /// than [`MAX_PIXEL_ENTRIES`] or a total past u32, and grows the entry buffer to hold
+    /// the total, so [`Entries::encode_fill`] can follow. Returns the total.
     pub fn read_total(&mut self, ctx: &GpuContext) -> Result<u32, EntriesError> {
-        let total = ctx.read_u32s("entry total", &self.total, 1)?[0];
+        let status = ctx.read_u32s("entry total", &self.total, STATUS_WORDS as usize)?;
+        let (total, longest, wrapped) = (status[0], status[1], status[2]);
+        if wrapped != 0 {
+            return Err(EntriesError::TotalOverflow);
+        }
+        if longest > 0 {
+            return Err(EntriesError::TooManyPixelEntries {
+                entries: longest,
+                limit: MAX_PIXEL_ENTRIES,
+            });
+        }
         self.grow(ctx, total as u64)?;
         self.last_total = total;
         Ok(total)
@@ -390,6 +476,13 @@ impl Entries {
         })
     }
 
+    /// The (x, y, z) workgroups of the last count and fill dispatches, read back (for
+    /// tests): x × y blocks over the visible faces, z row bands.
+    pub fn read_draw_grid(&self, ctx: &GpuContext) -> Result<[u32; 3], GpuError> {
+        let grid = ctx.read_u32s("raster grid", &self.draw_grid, 3)?;
+        Ok([grid[0], grid[1], grid[2]])
+    }
+
     /// `[p]`: how many entries pixel `p = j · width + i` has.
     pub fn counts(&self) -> &wgpu::Buffer {
         &self.counts
@@ -405,7 +498,8 @@ impl Entries {
         &self.fill.as_ref().expect("set in new").entries
     }
 
-    /// `[0]`: the total entry count of the last run.
+    /// `[0]`: the total entry count of the last run (then two status words, see
+    /// shaders/entry_offsets.wgsl).
     pub fn total(&self) -> &wgpu::Buffer {
         &self.total
     }
@@ -425,7 +519,8 @@ impl Entries {
         let pixels = self.width as u64 * self.height as u64;
         3 * pixels * 4
             + self.pixel_grid_blocks() * 4
-            + 4
+            + STATUS_WORDS * 4
+            + 12
             + self.capacity() * std::mem::size_of::<PixelEntryGpu>() as u64
             + std::mem::size_of::<CameraUniform>() as u64
             + 2 * std::mem::size_of::<BlockParams>() as u64

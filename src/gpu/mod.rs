@@ -8,6 +8,9 @@ pub mod entries;
 pub mod layout;
 pub mod march;
 pub mod mesh_buffers;
+/// The measured alternative to the compute count pass (hardware raster, fragment-stage
+/// atomics), not used by the renderer: benches/raster_compare.rs times it.
+pub mod raster_hw;
 pub mod renderer;
 pub mod shaders;
 pub mod twin;

@@ -1,10 +1,11 @@
 //! The whole GPU frame: upload once (view-independent), then per frame visible faces →
-//! entry count and scan → the one 4-byte total readback → fill and sort → march → one
-//! readback of the image (RGBA, depth and the march's counters in one staging buffer).
-//! The raster's buffers feed the march's bind group directly; nothing else crosses to
-//! the host. [`GpuRenderer::render`] submits everything after the total at once (the way
-//! a user's frame runs); [`GpuRenderer::render_instrumented`] waits after each stage so
-//! each can be timed on the CPU (lavapipe's timestamps do not time compute work).
+//! entry count and scan → the one 12-byte readback (the total, two overflow flags) →
+//! fill and sort → march → one readback of the image (RGBA, depth and the march's
+//! counters in one staging buffer). The raster's buffers feed the march's bind group
+//! directly; nothing else crosses to the host. [`GpuRenderer::render`] submits
+//! everything after the total at once (the way a user's frame runs);
+//! [`GpuRenderer::render_instrumented`] waits after each stage so each can be timed on
+//! the CPU (lavapipe's timestamps do not time compute work).
 
 use crate::camera::Camera;
 use crate::film::Image;
@@ -274,7 +275,8 @@ impl GpuRenderer {
         }
         frame.entries.encode_count(&mut enc);
         ctx.queue.submit([enc.finish()]);
-        // The one 4-byte readback besides the image: the entry buffer must fit the total.
+        // The one 12-byte readback besides the image (the total and the overflow flags):
+        // the entry buffer must fit the total.
         let total = frame.entries.read_total(ctx)?;
 
         // Fill, sort, march and the copy into the staging buffer.

@@ -30,6 +30,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../shaders/raster_common.wgsl"),
     ),
     (
+        "raster_grid.wgsl",
+        include_str!("../../shaders/raster_grid.wgsl"),
+    ),
+    (
         "raster_count.wgsl",
         include_str!("../../shaders/raster_count.wgsl"),
     ),
@@ -49,14 +53,20 @@ pub const FILES: &[(&str, &str)] = &[
         "entries_sort.wgsl",
         include_str!("../../shaders/entries_sort.wgsl"),
     ),
+    (
+        "raster_hw_count.wgsl",
+        include_str!("../../shaders/raster_hw_count.wgsl"),
+    ),
 ];
 
-/// The files with an entry point (`main`, one per file); the rest are shared includes.
+/// The compute files with an entry point (`main`, one per file); the render files are
+/// [`RENDER_ENTRY_POINTS`], the rest are shared includes.
 pub const ENTRY_POINTS: &[&str] = &[
     "visible_faces.wgsl",
     "scan_blocks.wgsl",
     "compact.wgsl",
     "march.wgsl",
+    "raster_grid.wgsl",
     "raster_count.wgsl",
     "entry_blocks.wgsl",
     "entry_offsets.wgsl",
@@ -66,6 +76,17 @@ pub const ENTRY_POINTS: &[&str] = &[
 
 /// The entry point every tetcast compute shader uses.
 pub const ENTRY_POINT: &str = "main";
+
+/// The render files: a vertex entry point [`VERTEX_ENTRY_POINT`] and a fragment entry
+/// point [`FRAGMENT_ENTRY_POINT`] each (only the measured alternative of
+/// src/gpu/raster_hw.rs, not used by the renderer).
+pub const RENDER_ENTRY_POINTS: &[&str] = &["raster_hw_count.wgsl"];
+
+/// The vertex entry point of the files in [`RENDER_ENTRY_POINTS`].
+pub const VERTEX_ENTRY_POINT: &str = "vs_main";
+
+/// The fragment entry point of the files in [`RENDER_ENTRY_POINTS`].
+pub const FRAGMENT_ENTRY_POINT: &str = "fs_main";
 
 const INCLUDE: &str = "//!include ";
 
