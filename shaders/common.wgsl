@@ -64,6 +64,17 @@ struct ExteriorFace {
 
 /// The linear block index of a 2-D dispatch (dispatches are 2-D so that more than
 /// 65,535 blocks fit the per-dimension limit).
+/// The pixels whose entry lists are on the device at once, [pixel_begin, pixel_end),
+/// and the global offset of their first entry: list entries sit at (offset −
+/// entry_base) in the entry buffer. One window covers the image unless its lists
+/// exceed one storage binding (src/gpu/entries.rs, tiles).
+struct EntryWindow {
+    pixel_begin: u32,
+    pixel_end: u32,
+    entry_base: u32,
+    _pad: u32,
+}
+
 fn block_index(workgroup_id: vec3<u32>, workgroups_x: u32) -> u32 {
     return workgroup_id.y * workgroups_x + workgroup_id.x;
 }

@@ -20,6 +20,8 @@ const INSERTION_MAX: u32 = 16u;
 @group(0) @binding(1) var<storage, read> counts: array<u32>;
 @group(0) @binding(2) var<storage, read> offsets: array<u32>;
 @group(0) @binding(3) var<storage, read_write> entries: array<PixelEntry>;
+/// Only this window's lists are in `entries`, from its entry_base on.
+@group(0) @binding(4) var<uniform> window: EntryWindow;
 
 /// Restores the max-heap (by `entry_before`) of `entries[start .. start + end]` below
 /// heap index `root`.
@@ -49,11 +51,11 @@ fn main(
     @builtin(local_invocation_index) local: u32,
 ) {
     let pixel = block_index(workgroup_id, params.workgroups_x) * WORKGROUP_SIZE + local;
-    if pixel >= params.item_count {
+    if pixel >= params.item_count || pixel < window.pixel_begin || pixel >= window.pixel_end {
         return;
     }
     let count = counts[pixel];
-    let start = offsets[pixel];
+    let start = offsets[pixel] - window.entry_base;
     let end = start + count;
     if end > arrayLength(&entries) || count > SORT_MAX_ENTRIES {
         return;

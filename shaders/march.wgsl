@@ -27,6 +27,8 @@
 @group(0) @binding(10) var<storage, read_write> out_depth: array<f32>;
 /// tet steps, step-cap hits, fallback steps, starts, rays with a start.
 @group(0) @binding(11) var<storage, read_write> counters: array<atomic<u32>, 5>;
+/// Only this window's pixels are marched; their lists sit at offset − entry_base.
+@group(0) @binding(12) var<uniform> window: EntryWindow;
 
 /// The integrator this pipeline is built for: MARCH_EXACT or MARCH_FIXED, or
 /// MARCH_ANY_INTEGRATOR for `params.integrator`'s. src/gpu/march.rs rewrites this line
@@ -737,7 +739,7 @@ fn march_stretch(
 fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let pixel = block_index(wg, params.workgroups_x) * WORKGROUP_SIZE + lid;
     let count = camera.width * camera.height;
-    if pixel >= count {
+    if pixel >= count || pixel < window.pixel_begin || pixel >= window.pixel_end {
         return;
     }
     let i = pixel % camera.width;
@@ -760,7 +762,7 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
     }
     let end = offsets[pixel + 1u];
     for (var e = offsets[pixel]; e < end; e++) {
-        let entry = entries[e];
+        let entry = entries[e - window.entry_base];
         let entry_t = bitcast<f32>(entry.y);
         if px.done || entry_t >= ray.t_far {
             break;

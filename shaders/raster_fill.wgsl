@@ -17,6 +17,8 @@
 @group(0) @binding(6) var<storage, read> planes: array<vec4<f32>>;
 @group(0) @binding(7) var<storage, read_write> cursors: array<atomic<u32>>;
 @group(0) @binding(8) var<storage, read_write> entries: array<PixelEntry>;
+/// Only this window's pixels are filled (the entry buffer holds its lists).
+@group(0) @binding(9) var<uniform> window: EntryWindow;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(
@@ -39,8 +41,9 @@ fn main(
     // The rows of this invocation's band, as in raster_count.wgsl.
     for (var j = raster_box.z + workgroup_id.z; j <= raster_box.w; j += groups.z) {
         for (var i = raster_box.x; i <= raster_box.y; i++) {
-            if raster_covers(i, j) {
-                let at = atomicAdd(&cursors[j * camera.width + i], 1u);
+            let pixel = j * camera.width + i;
+            if raster_covers(i, j) && pixel >= window.pixel_begin && pixel < window.pixel_end {
+                let at = atomicAdd(&cursors[pixel], 1u) - window.entry_base;
                 // The host sized the buffer from the counts; the guard only keeps a
                 // mismatch from writing out of bounds.
                 if at < capacity {

@@ -45,6 +45,10 @@ pub struct RenderStatsJson {
     pub step_cap_hits: u64,
     /// GPU only: entry-list overflows that forced a retry.
     pub entry_retries: Option<u64>,
+    /// GPU only: windows the entry lists were built and marched in (1 unless they
+    /// exceed one storage binding).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub entry_tiles: Option<u64>,
 }
 
 /// The median of a non-empty list of seconds (`None` when empty).

@@ -285,3 +285,48 @@ fn fixed_converges_toward_exact_as_dt_shrinks() {
     assert!(errors.windows(2).all(|w| w[1] < 0.8 * w[0]), "{errors:?}");
     assert!(errors[2] < 0.2 * errors[0], "{errors:?}");
 }
+
+#[test]
+fn lists_beyond_the_entry_buffer_render_in_tiles_identically() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let size = 64;
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    let (whole, whole_stats) = renderer.render(&s.camera, size, size, &OFF).expect("whole");
+    assert_eq!(whole_stats.entry_tiles, 1);
+    let entry_bytes = 8;
+    // A fifth of the lists per tile (windows of rows), then less than one row's lists
+    // (windows of pixels).
+    for (name, entries) in [("rows", whole_stats.entries / 5), ("pixels", 40)] {
+        renderer
+            .set_entry_limit(size, size, entries * entry_bytes)
+            .expect("limit");
+        let (tiled, stats) = renderer.render(&s.camera, size, size, &OFF).expect(name);
+        eprintln!(
+            "{name}: {} tiles of at most {entries} entries",
+            stats.entry_tiles
+        );
+        assert!(stats.entry_tiles >= 5, "{name}: {stats:?}");
+        assert_eq!(tiled.rgba, whole.rgba, "{name}: tiles changed the image");
+        assert_eq!(tiled.depth, whole.depth, "{name}");
+        assert_eq!(
+            (stats.entries, stats.starts, stats.tet_steps, stats.rays),
+            (
+                whole_stats.entries,
+                whole_stats.starts,
+                whole_stats.tet_steps,
+                whole_stats.rays
+            ),
+            "{name}"
+        );
+    }
+    // A buffer smaller than one pixel's list cannot be tiled: a clear error.
+    renderer
+        .set_entry_limit(size, size, entry_bytes)
+        .expect("limit");
+    let Err(err) = renderer.render(&s.camera, size, size, &OFF) else {
+        panic!("one entry per tile cannot hold the lists");
+    };
+    let err = err.to_string();
+    assert!(err.contains("one pixel's entry list"), "{err}");
+}

@@ -111,6 +111,8 @@ struct FrameCounts {
     entries: u64,
     tet_steps: u64,
     step_cap_hits: u64,
+    /// GPU only.
+    entry_tiles: Option<u64>,
 }
 
 pub fn run(args: &RenderArgs) -> Result<()> {
@@ -294,6 +296,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             tet_steps: stats.tet_steps,
             step_cap_hits: stats.step_cap_hits,
             entry_retries: (args.backend == Backend::Gpu).then_some(0),
+            entry_tiles: stats.entry_tiles,
         };
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("writing {}", path.display()))?;
@@ -366,6 +369,7 @@ fn render_cpu(
             entries: stats.entries,
             tet_steps: stats.tet_steps,
             step_cap_hits: stats.step_cap_hits,
+            entry_tiles: None,
         },
         seconds: StageSeconds {
             view_indep_prep: Some(prep_seconds),
@@ -473,6 +477,7 @@ fn render_gpu(
             entries: stats.entries,
             tet_steps: stats.tet_steps,
             step_cap_hits: stats.step_cap_hits,
+            entry_tiles: Some(stats.entry_tiles),
         },
         seconds: StageSeconds {
             view_indep_prep: Some(prep_seconds),

@@ -17,11 +17,15 @@
 //!    which also sets each pixel's fill cursor to its offset and flags lists longer than
 //!    [`MAX_PIXEL_ENTRIES`] and a total past u32).
 //! 2. The total and the two flags (12 bytes, one readback) are read and the entry buffer
-//!    grown to fit the total — no silent loss; a total beyond one storage binding is
-//!    refused with [`EntriesError::TooManyEntries`] (tiling comes later), a longer list
-//!    with [`EntriesError::TooManyPixelEntries`], a total past u32 with
-//!    [`EntriesError::TotalOverflow`].
-//! 3. `raster_fill.wgsl` draws each face again on the same grid and writes (face, t)
+//!    grown to fit the total — no silent loss; a list longer than [`MAX_PIXEL_ENTRIES`]
+//!    is refused with [`EntriesError::TooManyPixelEntries`], a total past u32 with
+//!    [`EntriesError::TotalOverflow`]. **Tiles:** a total beyond one storage binding is
+//!    split into windows of whole rows (or, for a row too long alone, of pixels) whose
+//!    lists fit ([`Entries::windows`], from a second readback of the offsets at each
+//!    row's start, only then); each window is filled, sorted and marched in turn, the
+//!    lists at `offset − entry_base` in the one entry buffer ([`EntryWindowGpu`]).
+//! 3. `raster_fill.wgsl` draws each face again on the same grid and writes (face, t) of
+//!    the window's pixels
 //!    through the pixel's atomic cursor, t recomputed from the pixel's ray and the face's
 //!    plane; `entries_sort.wgsl` sorts each pixel's list by t, ties by face id
 //!    (insertion sort for short lists, heapsort for long ones, both within the loop
@@ -37,7 +41,9 @@
 //! are at most [`MAX_IMAGE_SIZE`] pixels wide and high.
 
 use crate::gpu::device::{GpuContext, GpuError};
-use crate::gpu::layout::{BlockParams, CameraUniform, PixelEntryGpu, WORKGROUP_SIZE};
+use crate::gpu::layout::{
+    BlockParams, CameraUniform, EntryWindowGpu, PixelEntryGpu, WORKGROUP_SIZE,
+};
 use crate::gpu::mesh_buffers::GpuMesh;
 use crate::gpu::twin::entries::{Entry, EntryLists};
 use crate::gpu::visible_faces::VisibleFaces;
@@ -61,8 +67,8 @@ pub enum EntriesError {
     #[error(transparent)]
     Gpu(#[from] GpuError),
     #[error(
-        "the entry lists hold {entries} entries ({bytes} bytes), more than the {limit} bytes \
-         of one storage binding on this device (rendering in tiles comes later)"
+        "one pixel's entry list holds {entries} entries ({bytes} bytes), more than the \
+         {limit} bytes of one storage binding on this device: no tile can hold it"
     )]
     TooManyEntries {
         entries: u64,
@@ -154,6 +160,12 @@ pub struct Entries {
     pixel_grid: [u32; 2],
     /// The total of the last [`Entries::run`].
     last_total: u32,
+    /// Uniform [`EntryWindowGpu`] of the fill, the sort and the march.
+    window: wgpu::Buffer,
+    /// The windows of the last total: one (the image) unless its lists exceed a binding.
+    windows: Vec<EntryWindowGpu>,
+    /// Bytes the entry buffer may take: the device's binding limit, or less for tests.
+    entry_limit: u64,
 }
 
 impl Entries {
@@ -277,30 +289,30 @@ impl Entries {
             face_grid,
             pixel_grid,
             last_total: 0,
+            window: ctx.uniform_buffer(
+                "entry window",
+                bytemuck::bytes_of(&EntryWindowGpu::whole(pixels as u32)),
+            ),
+            windows: vec![EntryWindowGpu::whole(pixels as u32)],
+            entry_limit: ctx
+                .limits
+                .max_storage_buffer_binding_size
+                .min(ctx.limits.max_buffer_size),
         };
         this.grow(ctx, pixels.max(1))?;
         Ok(this)
     }
 
-    /// Makes the entry buffer hold at least `needed` entries (with headroom, so a moving
-    /// camera does not reallocate every frame), or says it cannot.
+    /// Makes the entry buffer hold at least `needed` entries, or as many as one binding
+    /// takes (with headroom, so a moving camera does not reallocate every frame).
     fn grow(&mut self, ctx: &GpuContext, needed: u64) -> Result<(), EntriesError> {
+        let entry_bytes = std::mem::size_of::<PixelEntryGpu>() as u64;
+        let most = (self.entry_limit / entry_bytes).max(1);
+        let needed = needed.min(most);
         if needed <= self.capacity() && self.fill.is_some() {
             return Ok(());
         }
-        let entry_bytes = std::mem::size_of::<PixelEntryGpu>() as u64;
-        let limit = ctx
-            .limits
-            .max_storage_buffer_binding_size
-            .min(ctx.limits.max_buffer_size);
-        if needed * entry_bytes > limit {
-            return Err(EntriesError::TooManyEntries {
-                entries: needed,
-                bytes: needed * entry_bytes,
-                limit,
-            });
-        }
-        let capacity = (needed + needed / 4).min(limit / entry_bytes).max(1);
+        let capacity = (needed + needed / 4).min(most);
         let entries = ctx.storage_buffer_zeroed("entries", capacity * entry_bytes);
         let fill_group = ctx.bind_group(
             "raster fill",
@@ -315,12 +327,19 @@ impl Entries {
                 &self.planes,
                 &self.cursors,
                 &entries,
+                &self.window,
             ],
         );
         let sort_group = ctx.bind_group(
             "entries sort",
             &self.pipelines.sort,
-            &[&self.pixel_params, &self.counts, &self.offsets, &entries],
+            &[
+                &self.pixel_params,
+                &self.counts,
+                &self.offsets,
+                &entries,
+                &self.window,
+            ],
         );
         self.fill = Some(FillState {
             entries,
@@ -430,8 +449,115 @@ impl Entries {
             });
         }
         self.grow(ctx, total as u64)?;
+        self.windows = if total as u64 <= self.capacity() {
+            vec![EntryWindowGpu::whole(self.width * self.height)]
+        } else {
+            self.plan_windows(ctx)?
+        };
+        self.set_window(ctx, 0);
         self.last_total = total;
         Ok(total)
+    }
+
+    /// Windows of whole rows whose lists fit the entry buffer, a row too long alone in
+    /// windows of pixels, from the offsets at each row's (and then pixel's) start.
+    fn plan_windows(&self, ctx: &GpuContext) -> Result<Vec<EntryWindowGpu>, EntriesError> {
+        let cap = self.capacity();
+        let (w, h) = (self.width as u64, self.height as u64);
+        let window = |begin: u64, end: u64, base: u32| EntryWindowGpu {
+            pixel_begin: begin as u32,
+            pixel_end: end as u32,
+            entry_base: base,
+            _pad: 0,
+        };
+        // Greedy runs of items (rows or pixels) from `starts` (one more than items).
+        let runs = |starts: &[u32], item: u64, first: u64| -> Vec<(u64, u64, u32)> {
+            let mut out = Vec::new();
+            let (mut i, n) = (0usize, starts.len() - 1);
+            while i < n {
+                let mut j = i;
+                while j < n && (starts[j + 1] - starts[i]) as u64 <= cap {
+                    j += 1;
+                }
+                out.push((
+                    first + i as u64 * item,
+                    first + j.max(i) as u64 * item,
+                    starts[i],
+                ));
+                i = j.max(i + 1);
+            }
+            out
+        };
+        let row_starts = self.read_offsets(ctx, (0..=h).map(|r| r * w))?;
+        let mut windows = Vec::new();
+        for (begin, end, base) in runs(&row_starts, w, 0) {
+            if end > begin {
+                windows.push(window(begin, end, base));
+                continue;
+            }
+            // One row whose lists alone exceed the buffer: split it by pixels.
+            let starts = self.read_offsets(ctx, (0..=w).map(|i| begin + i))?;
+            for (b, e, base) in runs(&starts, 1, begin) {
+                if e == b {
+                    let entries = (starts[(b - begin) as usize + 1] - base) as u64;
+                    let bytes = entries * std::mem::size_of::<PixelEntryGpu>() as u64;
+                    return Err(EntriesError::TooManyEntries {
+                        entries,
+                        bytes,
+                        limit: self.entry_limit,
+                    });
+                }
+                windows.push(window(b, e, base));
+            }
+        }
+        Ok(windows)
+    }
+
+    /// The offsets at these pixel indices (≤ W·H, the last being the total).
+    fn read_offsets(
+        &self,
+        ctx: &GpuContext,
+        indices: impl Iterator<Item = u64>,
+    ) -> Result<Vec<u32>, GpuError> {
+        let indices: Vec<u64> = indices.collect();
+        let gathered = ctx.storage_buffer_zeroed("tile offsets", indices.len() as u64 * 4);
+        let mut encoder = ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("tile offsets"),
+            });
+        for (k, &i) in indices.iter().enumerate() {
+            encoder.copy_buffer_to_buffer(&self.offsets, i * 4, &gathered, k as u64 * 4, 4);
+        }
+        ctx.queue.submit([encoder.finish()]);
+        ctx.read_u32s("tile offsets", &gathered, indices.len())
+    }
+
+    /// The windows of the last total, in order ([`Entries::read_total`]).
+    pub fn windows(&self) -> &[EntryWindowGpu] {
+        &self.windows
+    }
+
+    /// Makes window `index` the one the next fill, sort and march use.
+    pub fn set_window(&self, ctx: &GpuContext, index: usize) {
+        ctx.queue
+            .write_buffer(&self.window, 0, bytemuck::bytes_of(&self.windows[index]));
+    }
+
+    /// The uniform [`EntryWindowGpu`] buffer (for the march's bind group).
+    pub fn window(&self) -> &wgpu::Buffer {
+        &self.window
+    }
+
+    /// Caps the entry buffer at `bytes` (at most the device's binding), so that tests
+    /// can make a frame need tiles; takes effect at the next total.
+    pub fn set_entry_limit(&mut self, ctx: &GpuContext, bytes: u64) {
+        self.entry_limit = bytes.min(
+            ctx.limits
+                .max_storage_buffer_binding_size
+                .min(ctx.limits.max_buffer_size),
+        );
+        self.fill = None;
     }
 
     /// The selection and the entry lists for `camera`, one after the other.

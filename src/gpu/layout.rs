@@ -237,7 +237,36 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
             MarchCompositeGpu,
             [rgb, depth, transmittance]
         ),
+        mirrored!(
+            "EntryWindow",
+            EntryWindowGpu,
+            [pixel_begin, pixel_end, entry_base, _pad]
+        ),
     ]
+}
+
+/// The pixels whose entry lists are on the device at once and their entries' base
+/// offset (src/gpu/entries.rs tiles). Keep in sync with shaders/common.wgsl
+/// `EntryWindow`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Pod, Zeroable)]
+pub struct EntryWindowGpu {
+    pub pixel_begin: u32,
+    pub pixel_end: u32,
+    pub entry_base: u32,
+    pub _pad: u32,
+}
+
+impl EntryWindowGpu {
+    /// All `pixels` of the image, lists from offset 0.
+    pub fn whole(pixels: u32) -> Self {
+        Self {
+            pixel_begin: 0,
+            pixel_end: pixels,
+            entry_base: 0,
+            _pad: 0,
+        }
+    }
 }
 
 /// One entry of a pixel's list. Keep in sync with shaders/raster_common.wgsl

@@ -7,7 +7,9 @@
 
 use crate::film::Image;
 use crate::gpu::device::{GpuContext, GpuError};
-use crate::gpu::layout::{CameraUniform, MarchParamsGpu, MARCH_EXACT, MARCH_FIXED, WORKGROUP_SIZE};
+use crate::gpu::layout::{
+    CameraUniform, EntryWindowGpu, MarchParamsGpu, MARCH_EXACT, MARCH_FIXED, WORKGROUP_SIZE,
+};
 use crate::gpu::mesh_buffers::GpuMesh;
 use crate::gpu::shaders;
 use crate::gpu::twin::entries::{EntryLists, EyeStart};
@@ -97,6 +99,8 @@ pub struct GpuEntryLists {
     pub offsets: wgpu::Buffer,
     /// `(face u32, t f32)` pairs.
     pub entries: wgpu::Buffer,
+    /// Uniform [`EntryWindowGpu`]: the pixels whose lists `entries` holds.
+    pub window: wgpu::Buffer,
     pub width: u32,
     pub height: u32,
 }
@@ -114,6 +118,10 @@ impl GpuEntryLists {
         Self {
             offsets: ctx.storage_buffer("entry offsets", bytemuck::cast_slice(&offsets)),
             entries: ctx.storage_buffer("entries", bytemuck::cast_slice(&pairs)),
+            window: ctx.uniform_buffer(
+                "entry window",
+                bytemuck::bytes_of(&EntryWindowGpu::whole(lists.width * lists.height)),
+            ),
             width: lists.width,
             height: lists.height,
         }
@@ -203,7 +211,7 @@ impl MarchPass {
             .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
     }
 
-    /// Records the counter reset and the march into `encoder`.
+    /// Records the counter reset and the march of the lists' window into `encoder`.
     pub fn encode(
         &self,
         ctx: &GpuContext,
@@ -211,6 +219,20 @@ impl MarchPass {
         mesh: &GpuMesh,
         tf: &GpuTf,
         lists: &GpuEntryLists,
+    ) {
+        self.encode_window(ctx, encoder, mesh, tf, lists, true);
+    }
+
+    /// Records the march of the lists' window into `encoder`, after resetting the
+    /// counters when `clear_counters` (the first window of a frame; later ones add up).
+    pub fn encode_window(
+        &self,
+        ctx: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        mesh: &GpuMesh,
+        tf: &GpuTf,
+        lists: &GpuEntryLists,
+        clear_counters: bool,
     ) {
         assert_eq!(
             (lists.width, lists.height),
@@ -234,9 +256,12 @@ impl MarchPass {
                 &self.rgba,
                 &self.depth,
                 &self.counters,
+                &lists.window,
             ],
         );
-        encoder.clear_buffer(&self.counters, 0, None);
+        if clear_counters {
+            encoder.clear_buffer(&self.counters, 0, None);
+        }
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("march"),
             timestamp_writes: None,

@@ -81,6 +81,9 @@ pub struct GpuFrameStats {
     pub fallback_steps: u64,
     /// Entry-list overflows that forced a retry: always 0, the lists are counted first.
     pub entry_retries: u64,
+    /// Windows the entry lists were built and marched in: 1 unless they exceed one
+    /// storage binding (src/gpu/entries.rs).
+    pub entry_tiles: u64,
     /// Whether the eye was found inside the mesh (perspective only).
     pub eye_inside: bool,
     pub seconds: GpuStageSeconds,
@@ -196,6 +199,21 @@ impl GpuRenderer {
         Ok(())
     }
 
+    /// Caps the entry buffer of `width` × `height` frames at `bytes` (at most one
+    /// binding), so that a frame whose lists exceed it renders in tiles; for tests of
+    /// the tiles on a small scene.
+    pub fn set_entry_limit(
+        &mut self,
+        width: u32,
+        height: u32,
+        bytes: u64,
+    ) -> Result<(), GpuRenderError> {
+        self.prepare(width, height)?;
+        let frame = self.frame.as_mut().expect("prepared above");
+        frame.entries.set_entry_limit(&self.ctx, bytes);
+        Ok(())
+    }
+
     /// One frame, everything after the entry total in one submission.
     pub fn render(
         &mut self,
@@ -260,6 +278,12 @@ impl GpuRenderer {
             *slot = Some((t.elapsed().as_secs_f64() - overhead).max(0.0));
             *t = Instant::now();
         };
+        // Raster and march times add up over the tiles.
+        let lap_add = |slot: &mut Option<f64>, t: &mut Instant| {
+            let time = (t.elapsed().as_secs_f64() - overhead).max(0.0);
+            *slot = Some(slot.unwrap_or(0.0) + time);
+            *t = Instant::now();
+        };
         let encoder = |label| {
             ctx.device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
@@ -279,27 +303,38 @@ impl GpuRenderer {
         // the entry buffer must fit the total.
         let total = frame.entries.read_total(ctx)?;
 
-        // Fill, sort, march and the copy into the staging buffer.
-        let mut enc = encoder("frame");
-        frame.entries.encode_fill(&mut enc);
-        if instrument {
-            ctx.submit_and_wait(enc)?;
-            lap(&mut seconds.raster, &mut stage_start);
-            enc = encoder("march");
-        }
+        // Fill, sort, march and the copy into the staging buffer; per window of the lists
+        // (one unless they exceed a binding), each in its own submission after its
+        // window is written.
         let lists = GpuEntryLists {
             offsets: frame.entries.offsets().clone(),
             entries: frame.entries.entries().clone(),
+            window: frame.entries.window().clone(),
             width,
             height,
         };
-        frame
-            .march
-            .encode(ctx, &mut enc, &self.mesh, &self.tf, &lists);
-        if instrument {
-            ctx.submit_and_wait(enc)?;
-            lap(&mut seconds.march, &mut stage_start);
-            enc = encoder("readback");
+        let tiles = frame.entries.windows().len();
+        let mut enc = encoder("frame");
+        for tile in 0..tiles {
+            if tile > 0 {
+                ctx.queue.submit([enc.finish()]);
+                frame.entries.set_window(ctx, tile);
+                enc = encoder("frame tile");
+            }
+            frame.entries.encode_fill(&mut enc);
+            if instrument {
+                ctx.submit_and_wait(enc)?;
+                lap_add(&mut seconds.raster, &mut stage_start);
+                enc = encoder("march");
+            }
+            frame
+                .march
+                .encode_window(ctx, &mut enc, &self.mesh, &self.tf, &lists, tile == 0);
+            if instrument {
+                ctx.submit_and_wait(enc)?;
+                lap_add(&mut seconds.march, &mut stage_start);
+                enc = encoder("readback");
+            }
         }
         let pixels = width as u64 * height as u64;
         let (rgba_bytes, depth_bytes) = (pixels * 16, pixels * 4);
@@ -368,6 +403,7 @@ impl GpuRenderer {
             step_cap_hits: counters.step_cap_hits,
             fallback_steps: counters.fallback_steps,
             entry_retries: 0,
+            entry_tiles: tiles as u64,
             eye_inside: eye.is_some(),
             seconds,
         };
