@@ -65,6 +65,20 @@ fn cube_frame_matches_reference() {
 }
 
 #[test]
+fn cube_oblique_orthographic_frame_matches_reference() {
+    let s = load_shared("cube.vtu", "cam_cube.json", "tf_cube.json");
+    // The shared camera's oblique direction, parallel projection framing the cube.
+    let ortho = Camera {
+        parallel: true,
+        parallel_scale: 2.0,
+        ..s.camera.clone()
+    };
+    let stats = check("gpu-render-cube-ortho", context(), &s, &ortho, 96);
+    // The silhouette is inside the image.
+    assert!(stats.rays > 96 * 96 / 4 && stats.rays < 96 * 96, "{stats:?}");
+}
+
+#[test]
 fn forebody_frame_matches_reference() {
     let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
     check("gpu-render-forebody", context(), &s, &s.camera, 96);
