@@ -75,7 +75,10 @@ fn cube_oblique_orthographic_frame_matches_reference() {
     };
     let stats = check("gpu-render-cube-ortho", context(), &s, &ortho, 96);
     // The silhouette is inside the image.
-    assert!(stats.rays > 96 * 96 / 4 && stats.rays < 96 * 96, "{stats:?}");
+    assert!(
+        stats.rays > 96 * 96 / 4 && stats.rays < 96 * 96,
+        "{stats:?}"
+    );
 }
 
 #[test]
