@@ -21,6 +21,7 @@ use crate::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
 use crate::mesh::TetMesh;
 use crate::topology::Topology;
 use crate::transfer::TransferFunction;
+use glam::Vec3;
 use std::sync::mpsc;
 use std::time::Instant;
 
@@ -103,8 +104,13 @@ pub struct GpuRenderer {
     ctx: GpuContext,
     /// Kept on the host for the eye's point location.
     arrays: MeshArrays,
-    /// The BVH over the tets that finds a perspective eye's tet, built once.
-    eye_locator: EyeLocator,
+    /// The BVH over the tets that finds a perspective eye's tet, built the first time
+    /// an eye lies in `eye_box`.
+    eye_locator: Option<EyeLocator>,
+    /// The mesh's box (mesh-local) grown by 1e-3 of its diagonal: an eye outside it is
+    /// in no tet (the locator's tolerance is 1e-6 of a tet), so most views never build
+    /// the BVH.
+    eye_box: (Vec3, Vec3),
     mesh: GpuMesh,
     tf: GpuTf,
     base_dt: f32,
@@ -127,7 +133,7 @@ impl GpuRenderer {
         tf: &TransferFunction,
     ) -> Result<Self, GpuRenderError> {
         let arrays = MeshArrays::new(mesh, topology, field)?;
-        let eye_locator = EyeLocator::new(&arrays);
+        let eye_box = padded_box(&arrays);
         let gpu_mesh = GpuMesh::from_arrays(&ctx, &arrays)?;
         let gpu_tf = GpuTf::new(&ctx, &TfTable::new(tf));
         let visible_pipelines = VisibleFacesPipelines::new(&ctx)?;
@@ -137,7 +143,8 @@ impl GpuRenderer {
         Ok(Self {
             ctx,
             arrays,
-            eye_locator,
+            eye_locator: None,
+            eye_box,
             mesh: gpu_mesh,
             tf: gpu_tf,
             base_dt: base_dt(mesh),
@@ -250,11 +257,17 @@ impl GpuRenderer {
         let uniform = CameraUniform::new(camera, width, height, self.mesh.origin);
         // Through the BVH over the tets, once per frame: the brute force's answer
         // (twin::entries::locate_eye) bit for bit.
-        let eye: Option<EyeStart> = if uniform.is_orthographic() {
-            None
-        } else {
-            self.eye_locator.locate(&self.arrays, v3(uniform.origin))
-        };
+        let eye_at = v3(uniform.origin);
+        let (lo, hi) = self.eye_box;
+        let eye: Option<EyeStart> =
+            if uniform.is_orthographic() || !(eye_at.cmpge(lo).all() && eye_at.cmple(hi).all()) {
+                None
+            } else {
+                let arrays = &self.arrays;
+                self.eye_locator
+                    .get_or_insert_with(|| EyeLocator::new(arrays))
+                    .locate(arrays, eye_at)
+            };
         let settings = MarchSettings {
             integrator: options.integrator,
             dt: match options.integrator {
@@ -409,6 +422,22 @@ impl GpuRenderer {
         };
         Ok((image, stats))
     }
+}
+
+/// The mesh-local box of the points, grown by 1e-3 of its diagonal (empty: a point).
+fn padded_box(arrays: &MeshArrays) -> (Vec3, Vec3) {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for p in &arrays.points {
+        let p = v3(*p);
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    if lo.x > hi.x {
+        return (Vec3::ZERO, Vec3::ZERO);
+    }
+    let pad = Vec3::splat(1e-3 * (hi - lo).length() + f32::MIN_POSITIVE);
+    (lo - pad, hi + pad)
 }
 
 /// RGBA (16 B), depth (4 B) per pixel, then the counters.
