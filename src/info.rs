@@ -25,6 +25,8 @@ pub struct FieldInfo {
     pub array: String,
     pub min: f64,
     pub max: f64,
+    /// NaN or infinite values (the range is of the finite ones; rendering refuses them).
+    pub non_finite: usize,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -96,6 +98,7 @@ impl MeshInfo {
                     array: f.array.clone(),
                     min,
                     max,
+                    non_finite: f.values.iter().filter(|v| !v.is_finite()).count(),
                 }
             })
             .collect();
@@ -188,9 +191,14 @@ impl MeshInfo {
                     format!("component {index} of {}", source_word(src))
                 }
             };
+            let non_finite = if f.non_finite > 0 {
+                format!("  {} non-finite values", f.non_finite)
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 s,
-                "  {:<24} [{}, {}]  {origin}{default}",
+                "  {:<24} [{}, {}]  {origin}{default}{non_finite}",
                 f.name,
                 number(f.min),
                 number(f.max)

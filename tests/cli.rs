@@ -372,3 +372,46 @@ fn gpu_is_the_default_backend_with_termination_on() {
     );
     assert!(s["adapter"]["name"].is_string(), "{s}");
 }
+
+#[test]
+fn a_non_finite_field_is_reported_and_refused_by_both_backends() {
+    use tetcast::mesh::generate::{generate, GridParams, MeshKind};
+    use tetcast::mesh::vtu_writer::write_tet_mesh_vtu;
+    let mut mesh = generate(&GridParams::new(MeshKind::Kuhn, [3, 3, 3])).expect("grid");
+    mesh.fields[0].values[17] = f64::NAN;
+    mesh.fields[0].values[20] = f64::INFINITY;
+    let path = scratch("nan-field.vtu");
+    write_tet_mesh_vtu(&path, &mesh).expect("write");
+    let name = mesh.fields[0].name.clone();
+    let info = info_json(&path);
+    let field = info["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["name"] == name.as_str())
+        .expect("the field is listed");
+    assert_eq!(field["non_finite"], 2, "{field}");
+    for backend in ["gpu", "cpu"] {
+        let out = scratch(&format!("nan-field-{backend}.png"));
+        let (ok, _, err) = tetcast(&[
+            "render",
+            path.to_str().unwrap(),
+            "--field",
+            &name,
+            "--backend",
+            backend,
+            "--size",
+            "16x16",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!ok, "{backend}: rendered a NaN field");
+        assert!(
+            err.contains("nan-field.vtu")
+                && err.contains(&format!("\"{name}\""))
+                && err.contains("2 non-finite value(s) (the first at point 17: NaN)"),
+            "{backend}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}

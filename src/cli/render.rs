@@ -165,6 +165,21 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         })?,
     };
 
+    // Both renderers integrate finite fields only: a NaN or infinity would give each its
+    // own silent answer.
+    let bad: Vec<usize> = (0..field.values.len())
+        .filter(|&i| !field.values[i].is_finite())
+        .collect();
+    if let Some(&first) = bad.first() {
+        bail!(
+            "{}: field \"{}\" has {} non-finite value(s) (the first at point {first}: {}); \
+             tetcast renders finite fields only: pick another --field or fix the data",
+            args.mesh.display(),
+            field.name,
+            bad.len(),
+            field.values[first]
+        );
+    }
     let (lo, hi) = mesh.bounds();
     let ctx = TfContext {
         field_range: mesh.field_range(field),

@@ -32,6 +32,11 @@ pub enum MeshBuffersError {
     },
     #[error("the field has {values} values, the mesh has {points} points")]
     FieldLength { values: usize, points: usize },
+    #[error(
+        "the field is not finite at point {point} ({value}); the march integrates finite \
+         fields only"
+    )]
+    NonFiniteField { point: usize, value: String },
     #[error("{count} {what} are more than the 2^32 a u32 index holds")]
     TooMany { what: &'static str, count: usize },
 }
@@ -58,6 +63,12 @@ impl MeshArrays {
         topology: &Topology,
         field: &[f64],
     ) -> Result<Self, MeshBuffersError> {
+        if let Some(point) = field.iter().position(|v| !v.is_finite()) {
+            return Err(MeshBuffersError::NonFiniteField {
+                point,
+                value: field[point].to_string(),
+            });
+        }
         if field.len() != mesh.points.len() {
             return Err(MeshBuffersError::FieldLength {
                 values: field.len(),
@@ -282,5 +293,21 @@ mod tests {
         assert_eq!((*array, *limit), ("points", 1000));
         assert_eq!(*bytes, a.points.len() as u64 * 16);
         assert!(err.to_string().contains("max_storage_buffer_binding_size"));
+    }
+
+    #[test]
+    fn a_non_finite_field_is_refused() {
+        let mesh = generate(&GridParams::new(MeshKind::Kuhn, [2, 2, 2])).expect("grid");
+        let topology = Topology::build(&mesh);
+        let mut field = mesh.default_field().expect("a field").values.clone();
+        field[5] = f64::NAN;
+        let err = MeshArrays::new(&mesh, &topology, &field).expect_err("NaN");
+        assert_eq!(
+            err,
+            MeshBuffersError::NonFiniteField {
+                point: 5,
+                value: "NaN".into()
+            }
+        );
     }
 }
