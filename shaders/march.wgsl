@@ -431,86 +431,71 @@ fn resolve_ties(ray: ptr<function, Ray>, view: ptr<function, TetView>) {
     (*view).zeros = 0u;
 }
 
-fn positive_bit(view: ptr<function, TetView>, k: u32) -> bool {
-    return (((*view).positive >> k) & 1u) == 1u;
-}
-
 /// topology FACE_VERTICES: local vertices of local face f, outward.
 fn face_vertex(f: u32, k: u32) -> u32 {
     // (1,2,3) (0,3,2) (0,1,3) (0,2,1), two bits each.
     return (FACE_VERTICES_PACKED >> (2u * (f * 3u + k))) & 3u;
 }
 
-/// The sides of face f's edges v0→v1, v1→v2, v2→v0 in xyz; all positive in w (1 or 0).
-/// Face f's vertices are FACE_VERTICES[f]; an edge against EDGES order is negated.
-fn face_sides(view: ptr<function, TetView>, f: u32) -> vec4<f32> {
+/// The sides of face f's edges v0→v1, v1→v2, v2→v0 (FACE_VERTICES[f] order; an edge
+/// against EDGES order is negated): (1,2,3) 1→2, 2→3, 3→1; (0,3,2) 0→3, 3→2, 2→0;
+/// (0,1,3) 0→1, 1→3, 3→0; (0,2,1) 0→2, 2→1, 1→0. Selects, not a switch: llvmpipe would
+/// run every case.
+fn face_sides(view: ptr<function, TetView>, f: u32) -> vec3<f32> {
     let va = (*view).va;
     let vb = (*view).vb;
-    var s: vec3<f32>;
-    var all: bool;
-    switch f {
-        case 0u: {
-            // (1,2,3): 1→2, 2→3, 3→1.
-            s = vec3<f32>(vb.x, vb.z, -vb.y);
-            all = positive_bit(view, 3u) && positive_bit(view, 5u) && !positive_bit(view, 4u);
-        }
-        case 1u: {
-            // (0,3,2): 0→3, 3→2, 2→0.
-            s = vec3<f32>(va.z, -vb.z, -va.y);
-            all = positive_bit(view, 2u) && !positive_bit(view, 5u) && !positive_bit(view, 1u);
-        }
-        case 2u: {
-            // (0,1,3): 0→1, 1→3, 3→0.
-            s = vec3<f32>(va.x, vb.y, -va.z);
-            all = positive_bit(view, 0u) && positive_bit(view, 4u) && !positive_bit(view, 2u);
-        }
-        default: {
-            // (0,2,1): 0→2, 2→1, 1→0.
-            s = vec3<f32>(va.y, -vb.x, -va.x);
-            all = positive_bit(view, 1u) && !positive_bit(view, 3u) && !positive_bit(view, 0u);
-        }
-    }
-    return vec4<f32>(s, select(0.0, 1.0, all));
+    let s0 = vec3<f32>(vb.x, vb.z, -vb.y);
+    let s1 = vec3<f32>(va.z, -vb.z, -va.y);
+    let s2 = vec3<f32>(va.x, vb.y, -va.z);
+    let s3 = vec3<f32>(va.y, -vb.x, -va.x);
+    return select(select(select(s3, s2, f == 2u), s1, f == 1u), s0, f == 0u);
 }
 
-/// One candidate face of exit_face: true when f is all positive.
-fn exit_candidate(
-    view: ptr<function, TetView>,
+/// Whether all three edges of face f have the line on their positive side, from the
+/// sign bits: the bits the face runs along EDGES order set, the others clear.
+fn face_all_positive(positive: u32, f: u32) -> bool {
+    // Per face: (bits that must be set) | (bits that must be clear) << 8.
+    let masks = vec4<u32>(0x1028u, 0x2204u, 0x0411u, 0x0902u);
+    let m = select(select(select(masks.w, masks.z, f == 2u), masks.y, f == 1u), masks.x, f == 0u);
+    let must_set = m & 0xffu;
+    let must_clear = m >> 8u;
+    return (positive & must_set) == must_set && (positive & must_clear) == 0u;
+}
+
+/// One face of exit_face, taken in the order 3, 2, 1, 0 so that the first in order
+/// wins: `found` the all-positive one, `best` the largest smallest side.
+fn exit_consider(
     f: u32,
+    entry: u32,
+    positive: u32,
+    worst: f32,
+    found: ptr<function, u32>,
     best: ptr<function, u32>,
     best_worst: ptr<function, f32>,
-) -> bool {
-    let s = face_sides(view, f);
-    if s.w == 1.0 {
-        return true;
-    }
-    let worst = min(min(s.x, s.y), s.z);
-    if worst > *best_worst || *best == NO_LOCAL_FACE {
-        *best = f;
-        *best_worst = worst;
-    }
-    return false;
+) {
+    let candidate = f != entry;
+    *found = select(*found, f, candidate && face_all_positive(positive, f));
+    let better = candidate && (worst >= *best_worst || *best == NO_LOCAL_FACE);
+    *best = select(*best, f, better);
+    *best_worst = select(*best_worst, worst, better);
 }
 
-/// The exit face (never `entry`); `fallback` set when no face is all positive.
+/// The exit face (never `entry`): the first all-positive face in order, else (the
+/// `fallback`) the one whose smallest side is largest, ties to the first. Written out
+/// face by face (no loop: llvmpipe counts every loop trip against its limit).
 fn exit_face(view: ptr<function, TetView>, entry: u32, fallback: ptr<function, bool>) -> u32 {
+    let p = (*view).positive;
+    let va = (*view).va;
+    let vb = (*view).vb;
     var best = NO_LOCAL_FACE;
     var best_worst = -MARCH_F32_MAX;
-    *fallback = false;
-    if entry != 0u && exit_candidate(view, 0u, &best, &best_worst) {
-        return 0u;
-    }
-    if entry != 1u && exit_candidate(view, 1u, &best, &best_worst) {
-        return 1u;
-    }
-    if entry != 2u && exit_candidate(view, 2u, &best, &best_worst) {
-        return 2u;
-    }
-    if entry != 3u && exit_candidate(view, 3u, &best, &best_worst) {
-        return 3u;
-    }
-    *fallback = true;
-    return best;
+    var found = NO_LOCAL_FACE;
+    exit_consider(3u, entry, p, min(min(va.y, -vb.x), -va.x), &found, &best, &best_worst);
+    exit_consider(2u, entry, p, min(min(va.x, vb.y), -va.z), &found, &best, &best_worst);
+    exit_consider(1u, entry, p, min(min(va.z, -vb.z), -va.y), &found, &best, &best_worst);
+    exit_consider(0u, entry, p, min(min(vb.x, vb.z), -vb.y), &found, &best, &best_worst);
+    *fallback = found == NO_LOCAL_FACE;
+    return select(found, best, found == NO_LOCAL_FACE);
 }
 
 /// Where the line crosses local face f: (t, s, valid); sign +1 exit, −1 entry.
@@ -524,48 +509,18 @@ fn crossing(view: ptr<function, TetView>, ray: ptr<function, Ray>, f: u32, sign:
     if !(sum > 0.0) {
         return vec3<f32>(0.0, 0.0, 0.0);
     }
-    // Face f's vertices FACE_VERTICES[f] (face_vertex).
+    // Face f's vertices FACE_VERTICES[f]: (1,2,3) (0,3,2) (0,1,3) (0,2,1), by selects.
     let field = (*view).field;
-    var a: vec3<f32>;
-    var b: vec3<f32>;
-    var c: vec3<f32>;
-    var ia: f32;
-    var ib: f32;
-    var ic: f32;
-    switch f {
-        case 0u: {
-            a = (*view).p1;
-            b = (*view).p2;
-            c = (*view).p3;
-            ia = field.y;
-            ib = field.z;
-            ic = field.w;
-        }
-        case 1u: {
-            a = (*view).p0;
-            b = (*view).p3;
-            c = (*view).p2;
-            ia = field.x;
-            ib = field.w;
-            ic = field.z;
-        }
-        case 2u: {
-            a = (*view).p0;
-            b = (*view).p1;
-            c = (*view).p3;
-            ia = field.x;
-            ib = field.y;
-            ic = field.w;
-        }
-        default: {
-            a = (*view).p0;
-            b = (*view).p2;
-            c = (*view).p1;
-            ia = field.x;
-            ib = field.z;
-            ic = field.y;
-        }
-    }
+    let p0 = (*view).p0;
+    let p1 = (*view).p1;
+    let p2 = (*view).p2;
+    let p3 = (*view).p3;
+    let a = select(p0, p1, f == 0u);
+    let b = select(select(select(p2, p1, f == 2u), p3, f == 1u), p2, f == 0u);
+    let c = select(select(select(p1, p3, f == 2u), p2, f == 1u), p3, f == 0u);
+    let ia = select(field.x, field.y, f == 0u);
+    let ib = select(select(select(field.z, field.y, f == 2u), field.w, f == 1u), field.z, f == 0u);
+    let ic = select(select(select(field.y, field.w, f == 2u), field.z, f == 1u), field.w, f == 0u);
     let o = (*ray).origin;
     let d = (*ray).dir;
     var t = 0.0;
