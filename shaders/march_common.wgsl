@@ -1,6 +1,6 @@
 //! Shared definitions of the march (shaders/march.wgsl): its settings uniform and the
 //! f32 optics of one ray–tet segment, a line-by-line port of src/gpu/twin/integrate.rs
-//! (TF lookup, Kahan's expm1, exact pieces with Gauss–Legendre emission, fixed Δt).
+//! (Kahan's expm1, exact pieces by series on thin sub-pieces, the fixed trapezoid step).
 //! Names start with `march_`/`MARCH_` so this include composes with any other.
 
 /// `MarchParams.integrator` of the exact per-tet segments.
@@ -11,8 +11,7 @@ const MARCH_FIXED: u32 = 1u;
 const MARCH_NO_TET: u32 = 0xffffffffu;
 /// f32::MAX: the far plane's "none" and the depth of a pixel with nothing integrated.
 const MARCH_F32_MAX: f32 = 3.40282347e38;
-/// Optical depth per Gauss–Legendre panel and past which emission is neglected.
-const MARCH_MAX_DEPTH_PER_PANEL: f32 = 4.0;
+/// Optical depth past which a piece's emission is neglected (integrate.rs DEPTH_CUTOFF).
 const MARCH_DEPTH_CUTOFF: f32 = 16.0;
 
 /// The march's settings. Keep in sync with src/gpu/layout.rs `MarchParamsGpu`.
@@ -74,70 +73,8 @@ fn march_alpha(acc: MarchComposite) -> f32 {
     return -march_expm1(-acc.depth);
 }
 
-/// B = ∫₀¹ (e^{−D(x)} − e^{−D(1)}) dx (see integrate.rs `emission_ramp`).
-fn march_ramp_integrand(x: f32, a: f32, b: f32, t_end: f32) -> f32 {
-    let u = (1.0 - x) * (a * (1.0 - x) + b * (1.0 + x)) * 0.5;
-    // One exp for both branches: e^u below 1, e^{−D(x)} otherwise.
-    let near = u < 1.0;
-    let e = exp(select(-(x * (a * (2.0 - x) + b * x) * 0.5), u, near));
-    return select(e - t_end, t_end * march_expm1_from(u, e), near);
-}
-
-// 8-point Gauss–Legendre on [−1, 1]: positive nodes and weights.
-const MARCH_GL_NODE0: f32 = 0.18343464;
-const MARCH_GL_NODE1: f32 = 0.5255324;
-const MARCH_GL_NODE2: f32 = 0.7966665;
-const MARCH_GL_NODE3: f32 = 0.9602899;
-const MARCH_GL_WEIGHT0: f32 = 0.36268378;
-const MARCH_GL_WEIGHT1: f32 = 0.31370665;
-const MARCH_GL_WEIGHT2: f32 = 0.22238103;
-const MARCH_GL_WEIGHT3: f32 = 0.10122854;
-
-/// panel + w · (integrand(mid − x) + integrand(mid + x)), x = node · half.
-fn march_gl_pair(
-    panel: f32,
-    node: f32,
-    w: f32,
-    mid: f32,
-    half: f32,
-    a: f32,
-    b: f32,
-    t_end: f32,
-) -> f32 {
-    let x = node * half;
-    return panel + w * (march_ramp_integrand(mid - x, a, b, t_end)
-        + march_ramp_integrand(mid + x, a, b, t_end));
-}
-
-/// B by Gauss–Legendre panels, t_end = e^{−D(1)}; no panel when `skip`.
-fn march_emission_ramp(a: f32, b: f32, t_end: f32, skip: bool) -> f32 {
-    let depth = 0.5 * (a + b);
-    var x_end = 1.0;
-    var covered = depth;
-    if depth > MARCH_DEPTH_CUTOFF {
-        // Where D(x) reaches the cutoff: the stable root of the quadratic.
-        let disc = max(a * a + 2.0 * (b - a) * MARCH_DEPTH_CUTOFF, 0.0);
-        x_end = min(2.0 * MARCH_DEPTH_CUTOFF / (a + sqrt(disc)), 1.0);
-        covered = MARCH_DEPTH_CUTOFF;
-    }
-    let panels = select(u32(max(ceil(covered / MARCH_MAX_DEPTH_PER_PANEL), 1.0)), 0u, skip);
-    let half = 0.5 * x_end / f32(panels);
-    var sum = 0.0;
-    for (var p = 0u; p < panels; p++) {
-        let mid = f32(2u * p + 1u) * half;
-        // The four node pairs in order, written out (no table indexed at run time).
-        var panel = 0.0;
-        panel = march_gl_pair(panel, MARCH_GL_NODE0, MARCH_GL_WEIGHT0, mid, half, a, b, t_end);
-        panel = march_gl_pair(panel, MARCH_GL_NODE1, MARCH_GL_WEIGHT1, mid, half, a, b, t_end);
-        panel = march_gl_pair(panel, MARCH_GL_NODE2, MARCH_GL_WEIGHT2, mid, half, a, b, t_end);
-        panel = march_gl_pair(panel, MARCH_GL_NODE3, MARCH_GL_WEIGHT3, mid, half, a, b, t_end);
-        sum = sum + panel * half;
-    }
-    return sum;
-}
-
-/// Pieces of optical depth up to this take the series below (relative error ≤ 7e-7,
-/// see integrate.rs `THIN_DEPTH`), the rest Gauss–Legendre.
+/// Sub-pieces have at most this optical depth, so the series below hold (relative
+/// error ≤ 7e-7, see integrate.rs `THIN_DEPTH`).
 const MARCH_THIN_DEPTH: f32 = 0.25;
 
 /// 1 − e^{−D} for D ≤ MARCH_THIN_DEPTH: its Taylor series to D⁷ (no cancellation).

@@ -179,6 +179,24 @@ fn shared_constants_match_rust() {
     assert_eq!(value("WORKGROUP_SIZE"), WORKGROUP_SIZE);
     assert_eq!(value("MODE_PERSPECTIVE"), MODE_PERSPECTIVE);
     assert_eq!(value("MODE_ORTHOGRAPHIC"), MODE_ORTHOGRAPHIC);
+    use tetcast::gpu::layout::{MARCH_EXACT, MARCH_FIXED};
+    assert_eq!(value("MARCH_EXACT"), MARCH_EXACT);
+    assert_eq!(value("MARCH_FIXED"), MARCH_FIXED);
+    // The march's integration constants are the twin's.
+    let float = |wanted: &str| -> f32 {
+        let (_, c) = module
+            .constants
+            .iter()
+            .find(|(_, c)| c.name.as_deref() == Some(wanted))
+            .unwrap_or_else(|| panic!("no constant {wanted}"));
+        match module.global_expressions[c.init] {
+            naga::Expression::Literal(naga::Literal::F32(v)) => v,
+            ref other => panic!("{wanted} = {other:?}"),
+        }
+    };
+    use tetcast::gpu::twin::integrate::{DEPTH_CUTOFF, THIN_DEPTH};
+    assert_eq!(float("MARCH_THIN_DEPTH"), THIN_DEPTH);
+    assert_eq!(float("MARCH_DEPTH_CUTOFF"), DEPTH_CUTOFF);
 }
 
 #[test]

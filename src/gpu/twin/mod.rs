@@ -36,7 +36,7 @@ pub const DEFAULT_TERMINATION: f32 = 0.995;
 /// How each ray–tet segment is integrated.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Integrator {
-    /// Transfer-function pieces integrated exactly (Gauss–Legendre emission).
+    /// Transfer-function pieces integrated exactly (series emission on thin sub-pieces).
     Exact,
     /// The paper's fixed Δt = 0.5 · min(l_x, l_y, l_z) / ∛n_e, times `dt_scale`.
     Fixed { dt_scale: f32 },
