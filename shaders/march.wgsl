@@ -364,13 +364,21 @@ fn tet_view(ray: ptr<function, Ray>, tet: u32) -> TetView {
 /// The tet with each edge's sign as its value says; `zeros` marks the edges whose value
 /// is 0 (rare), which resolve_ties decides.
 fn tet_view_signs(ray: ptr<function, Ray>, tet: u32) -> TetView {
-    var view: TetView;
     let ids = tets[tet];
+    return tet_view_signs_at(ray, ids, points[ids.x], points[ids.y], points[ids.z], points[ids.w]);
+}
+
+/// tet_view_signs from the tet's vertex ids and points (position, field in w).
+fn tet_view_signs_at(
+    ray: ptr<function, Ray>,
+    ids: vec4<u32>,
+    v0: vec4<f32>,
+    v1: vec4<f32>,
+    v2: vec4<f32>,
+    v3: vec4<f32>,
+) -> TetView {
+    var view: TetView;
     view.ids = ids;
-    let v0 = points[ids.x];
-    let v1 = points[ids.y];
-    let v2 = points[ids.z];
-    let v3 = points[ids.w];
     view.field = vec4<f32>(v0.w, v1.w, v2.w, v3.w);
     let p0 = v0.xyz;
     let p1 = v1.xyz;
@@ -608,6 +616,22 @@ struct Walk {
     s: f32,
     /// neighbors[tet], loaded once per step (face_towards needs it for the next tet).
     nbr: vec4<u32>,
+    /// tets[tet] and its points (position, field in w): a step loads only the one
+    /// vertex the next tet does not share (its `entry` vertex), the loads being what
+    /// the march spends most on.
+    ids: vec4<u32>,
+    v0: vec4<f32>,
+    v1: vec4<f32>,
+    v2: vec4<f32>,
+    v3: vec4<f32>,
+}
+
+/// The point of global vertex `g` of the next tet: `fresh` when it is the new vertex,
+/// else the current tet's vertex with that id.
+fn shared_point(walk: ptr<function, Walk>, g: u32, is_new: bool, fresh: vec4<f32>) -> vec4<f32> {
+    let ids = (*walk).ids;
+    let old = select(select(select((*walk).v3, (*walk).v2, g == ids.z), (*walk).v1, g == ids.y), (*walk).v0, g == ids.x);
+    return select(old, fresh, is_new);
 }
 
 /// One tet step from a resolved view: exit face, crossing, segment, the next tet.
@@ -639,7 +663,20 @@ fn march_step(px: ptr<function, Pixel>, ray: ptr<function, Ray>, walk: ptr<funct
         return false;
     }
     let nbr = neighbors[next];
-    (*walk).entry = face_towards(nbr, tet);
+    let entry = face_towards(nbr, tet);
+    let ids = tets[next];
+    // Face `entry` is opposite local vertex `entry`: the only vertex not shared.
+    let fresh = points[ids[min(entry, 3u)]];
+    let v0 = shared_point(walk, ids.x, entry == 0u, fresh);
+    let v1 = shared_point(walk, ids.y, entry == 1u, fresh);
+    let v2 = shared_point(walk, ids.z, entry == 2u, fresh);
+    let v3 = shared_point(walk, ids.w, entry == 3u, fresh);
+    (*walk).v0 = v0;
+    (*walk).v1 = v1;
+    (*walk).v2 = v2;
+    (*walk).v3 = v3;
+    (*walk).ids = ids;
+    (*walk).entry = entry;
     (*walk).nbr = nbr;
     (*walk).tet = next;
     (*walk).t = t_exit;
@@ -655,7 +692,19 @@ fn march_stretch(
     start_t: f32,
     start_s: f32,
 ) {
-    var walk = Walk(start_tet, start_entry, start_t, start_s, neighbors[start_tet]);
+    let ids = tets[start_tet];
+    var walk = Walk(
+        start_tet,
+        start_entry,
+        start_t,
+        start_s,
+        neighbors[start_tet],
+        ids,
+        points[ids.x],
+        points[ids.y],
+        points[ids.z],
+        points[ids.w],
+    );
     if MARCH_PIPELINE_INTEGRATOR != MARCH_FIXED {
         (*px).cursor = tf_cursor(start_s);
     }
@@ -669,7 +718,7 @@ fn march_stretch(
             if (*px).steps >= params.step_cap {
                 break;
             }
-            view = tet_view_signs(ray, walk.tet);
+            view = tet_view_signs_at(ray, walk.ids, walk.v0, walk.v1, walk.v2, walk.v3);
             if view.zeros != 0u {
                 tie = true;
                 break;
