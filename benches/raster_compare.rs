@@ -1,6 +1,6 @@
 //! The entry count on the hardware rasterizer (src/gpu/raster_hw.rs, a fragment shader
-//! appending with atomicAdd) against the existing compute count pass (raster_count.wgsl
-//! on its own), on the same frames: the demo scenes with their cameras and a 4× zoom of
+//! appending with atomicAdd) against the renderer's compute count (raster_grid.wgsl and
+//! raster_count.wgsl on its row bands), on the same frames: the demo scenes with their cameras and a 4× zoom of
 //! each, at 256² and 512². Each pass runs on freshly zeroed counts (zeroed in an untimed
 //! submission) and is timed on the CPU around submit and wait (lavapipe's timestamp
 //! queries do not time compute work), median of `RUNS` after a warm-up, the passes
@@ -10,10 +10,9 @@
 //! pixel by pixel (the hardware snaps and breaks ties its own way: differences lie on
 //! edges), and the whole compute raster stage (count, scan, total readback, fill, sort:
 //! `Entries::run`) is timed for context. Both counts are also checked against the CPU
-//! twin, which decides where they differ: on lavapipe the compute count stops early on
-//! faces whose pixel box exceeds llvmpipe's loop limit (65,535 iterations per
-//! invocation), so its times there are of incomplete work. Prints, asserts nothing. Run:
-//! `cargo bench --bench raster_compare`.
+//! twin, which decides where they differ; "big" counts the faces whose pixel box exceeds
+//! llvmpipe's loop limit (65,535 iterations per invocation), which the bands split.
+//! Prints, asserts nothing. Run: `cargo bench --bench raster_compare`.
 
 // The scenes' transfer functions are not needed here.
 #[allow(dead_code)]
@@ -304,12 +303,12 @@ fn main() {
         }
     }
     println!(
-        "compute = raster_count.wgsl alone; hw indir. = raster_hw_count.wgsl, draw_indirect; \
+        "compute = raster_grid.wgsl + raster_count.wgsl on its bands; hw indir. = raster_hw_count.wgsl, draw_indirect; \
          hw flat = direct draw of 3 × exterior faces; differ / sum c-h = compute vs hw \
          indirect counts; c≠twin / h≠twin = pixels where compute / hw differ from the CPU \
          twin (src/gpu/twin/entries.rs); big = visible faces whose pixel box exceeds \
-         {LAVAPIPE_LOOP_LIMIT} pixels (llvmpipe's per-invocation loop limit: the compute \
-         count stops early on them); stage = Entries::run (count, scan, readback, fill, \
+         {LAVAPIPE_LOOP_LIMIT} pixels (llvmpipe's per-invocation loop limit, which the \
+         bands keep each invocation under); stage = Entries::run (count, scan, readback, fill, \
          sort) less two empty submits"
     );
     for note in notes {

@@ -28,12 +28,11 @@
 //!
 //! Measured on lavapipe (benches/raster_compare.rs): the hardware count is slower on the
 //! demo views at 256² (many small faces: per-triangle setup dominates) and faster once
-//! faces cover more pixels (512², zoomed views). [`ComputeCount`] is the compute count
-//! dispatched once per face (z = 1), as the renderer ran before its row bands: llvmpipe
-//! ends every loop of a shader invocation after 65,535 iterations in all (Mesa gallivm
-//! `LP_MAX_TGSI_LOOP_ITERATIONS`), so it drops the rest of any face whose pixel box is
-//! larger than that, which the renderer's banded raster (src/gpu/entries.rs) and this
-//! loop-free pass do not (tests/gpu_entries.rs, tests/gpu_raster_hw.rs).
+//! faces cover more pixels (512², zoomed views). [`ComputeCount`] is the renderer's
+//! compute count (the grid pass, then the count on its row bands, src/gpu/entries.rs):
+//! the bands keep every invocation under llvmpipe's limit of 65,535 loop trips (Mesa
+//! gallivm `LP_MAX_TGSI_LOOP_ITERATIONS`), which a one-invocation-per-face count broke
+//! on faces over 65k pixels; this pass has no loop.
 
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::{BlockParams, CameraUniform, WORKGROUP_SIZE};
@@ -303,15 +302,19 @@ impl HwCount {
     }
 }
 
-/// The existing compute count pass on its own — raster_count.wgsl, bound and dispatched
-/// exactly as the first dispatch of [`crate::gpu::entries::Entries::encode_count`], with
-/// its own counts — the baseline the hardware count is measured against.
+/// The renderer's compute count on its own — raster_grid.wgsl then raster_count.wgsl on
+/// its grid, bound and dispatched as [`crate::gpu::entries::Entries::encode_count`] does,
+/// with its own counts — the baseline the hardware count is measured against.
 pub struct ComputeCount {
+    grid_pipeline: wgpu::ComputePipeline,
     pipeline: wgpu::ComputePipeline,
     width: u32,
     height: u32,
     camera: wgpu::Buffer,
     counts: wgpu::Buffer,
+    /// The (x, y, z) workgroups of the count, written by raster_grid.wgsl.
+    draw_grid: wgpu::Buffer,
+    grid_group: wgpu::BindGroup,
     group: wgpu::BindGroup,
     grid: [u32; 2],
 }
@@ -324,6 +327,7 @@ impl ComputeCount {
         width: u32,
         height: u32,
     ) -> Result<Self, GpuError> {
+        let grid_pipeline = ctx.compute_pipeline("raster_grid.wgsl")?;
         let pipeline = ctx.compute_pipeline("raster_count.wgsl")?;
         let max = ctx.limits.max_compute_workgroups_per_dimension;
         let (params, grid) =
@@ -338,6 +342,20 @@ impl ComputeCount {
         );
         let params = ctx.uniform_buffer("compute count params", bytemuck::bytes_of(&params));
         let counts = ctx.storage_buffer_zeroed("compute counts", width as u64 * height as u64 * 4);
+        let draw_grid = ctx.storage_buffer_zeroed("compute count grid", 12);
+        let grid_group = ctx.bind_group(
+            "compute count grid",
+            &grid_pipeline,
+            &[
+                &camera,
+                &params,
+                visible.total(),
+                visible.ids(),
+                &mesh.exterior_faces,
+                &mesh.points,
+                &draw_grid,
+            ],
+        );
         let group = ctx.bind_group(
             "compute count",
             &pipeline,
@@ -352,11 +370,14 @@ impl ComputeCount {
             ],
         );
         Ok(Self {
+            grid_pipeline,
             pipeline,
             width,
             height,
             camera,
             counts,
+            draw_grid,
+            grid_group,
             group,
             grid,
         })
@@ -369,20 +390,25 @@ impl ComputeCount {
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(camera));
     }
 
-    /// Records zeroing the counts.
+    /// Records zeroing the counts and the grid.
     pub fn encode_clear(&self, encoder: &mut wgpu::CommandEncoder) {
         encoder.clear_buffer(&self.counts, 0, None);
+        encoder.clear_buffer(&self.draw_grid, 0, None);
     }
 
-    /// Records the count dispatch (after the selection; the counts must be zeroed).
+    /// Records the grid pass and the count dispatched on it, as the renderer's raster
+    /// stage runs them (after the selection; counts and grid must be zeroed).
     pub fn encode(&self, encoder: &mut wgpu::CommandEncoder) {
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("compute count"),
             timestamp_writes: None,
         });
+        pass.set_pipeline(&self.grid_pipeline);
+        pass.set_bind_group(0, &self.grid_group, &[]);
+        pass.dispatch_workgroups(self.grid[0], self.grid[1], 1);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.group, &[]);
-        pass.dispatch_workgroups(self.grid[0], self.grid[1], 1);
+        pass.dispatch_workgroups_indirect(&self.draw_grid, 0);
     }
 
     /// Zeroes the counts, counts for `camera` and waits.
