@@ -164,39 +164,28 @@ fn mirrored_structs_match_the_wgsl_layout() {
 #[test]
 fn shared_constants_match_rust() {
     let module = shared_module();
-    let value = |wanted: &str| -> u32 {
+    let literal = |wanted: &str| -> naga::Literal {
         let (_, c) = module
             .constants
             .iter()
             .find(|(_, c)| c.name.as_deref() == Some(wanted))
             .unwrap_or_else(|| panic!("no constant {wanted}"));
         match module.global_expressions[c.init] {
-            naga::Expression::Literal(naga::Literal::U32(v)) => v,
+            naga::Expression::Literal(l) => l,
             ref other => panic!("{wanted} = {other:?}"),
         }
     };
-    use tetcast::gpu::layout::{MODE_ORTHOGRAPHIC, MODE_PERSPECTIVE};
-    assert_eq!(value("WORKGROUP_SIZE"), WORKGROUP_SIZE);
-    assert_eq!(value("MODE_PERSPECTIVE"), MODE_PERSPECTIVE);
-    assert_eq!(value("MODE_ORTHOGRAPHIC"), MODE_ORTHOGRAPHIC);
-    use tetcast::gpu::layout::{MARCH_EXACT, MARCH_FIXED};
-    assert_eq!(value("MARCH_EXACT"), MARCH_EXACT);
-    assert_eq!(value("MARCH_FIXED"), MARCH_FIXED);
+    use naga::Literal::{F32, U32};
+    use tetcast::gpu::layout::{MARCH_EXACT, MARCH_FIXED, MODE_ORTHOGRAPHIC, MODE_PERSPECTIVE};
+    assert_eq!(literal("WORKGROUP_SIZE"), U32(WORKGROUP_SIZE));
+    assert_eq!(literal("MODE_PERSPECTIVE"), U32(MODE_PERSPECTIVE));
+    assert_eq!(literal("MODE_ORTHOGRAPHIC"), U32(MODE_ORTHOGRAPHIC));
+    assert_eq!(literal("MARCH_EXACT"), U32(MARCH_EXACT));
+    assert_eq!(literal("MARCH_FIXED"), U32(MARCH_FIXED));
     // The march's integration constants are the twin's.
-    let float = |wanted: &str| -> f32 {
-        let (_, c) = module
-            .constants
-            .iter()
-            .find(|(_, c)| c.name.as_deref() == Some(wanted))
-            .unwrap_or_else(|| panic!("no constant {wanted}"));
-        match module.global_expressions[c.init] {
-            naga::Expression::Literal(naga::Literal::F32(v)) => v,
-            ref other => panic!("{wanted} = {other:?}"),
-        }
-    };
     use tetcast::gpu::twin::integrate::{DEPTH_CUTOFF, THIN_DEPTH};
-    assert_eq!(float("MARCH_THIN_DEPTH"), THIN_DEPTH);
-    assert_eq!(float("MARCH_DEPTH_CUTOFF"), DEPTH_CUTOFF);
+    assert_eq!(literal("MARCH_THIN_DEPTH"), F32(THIN_DEPTH));
+    assert_eq!(literal("MARCH_DEPTH_CUTOFF"), F32(DEPTH_CUTOFF));
 }
 
 #[test]

@@ -410,8 +410,10 @@ impl Entries {
     }
 
     /// Builds the entry lists for `camera`, after the visible-face selection for the same
-    /// camera has been submitted: count and scan, read the total and flags (12 bytes), grow the entry
-    /// buffer if needed, fill and sort, and wait. Returns the total.
+    /// camera has been submitted: count and scan, read the total and flags (12 bytes),
+    /// grow the entry buffer if needed, fill and sort, and wait. Returns the total. With
+    /// tiles ([`Entries::windows`]) only the first window's lists are filled; the
+    /// renderer fills and marches the others in turn.
     pub fn run(&mut self, ctx: &GpuContext, camera: &CameraUniform) -> Result<u32, EntriesError> {
         self.write_camera(ctx, camera);
         let mut encoder = ctx
