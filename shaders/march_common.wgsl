@@ -117,8 +117,10 @@ fn march_piece(acc: ptr<function, MarchComposite>, length: f32, q0: vec4<f32>, q
         let disc = max(a * a + 2.0 * (b - a) * MARCH_DEPTH_CUTOFF, 0.0);
         x_end = min(2.0 * MARCH_DEPTH_CUTOFF / (a + sqrt(disc)), 1.0);
     }
-    // A sub-piece's depth is at most max(a, b) times its share of x.
-    let n = max(ceil(max(a, b) * x_end / MARCH_THIN_DEPTH), 1.0);
+    // A sub-piece's depth is at most the largest τ·length on [0, x_end] times its share
+    // of x.
+    let a_end = a + (b - a) * x_end;
+    let n = max(ceil(max(a, a_end) * x_end / MARCH_THIN_DEPTH), 1.0);
     let dx = x_end / n;
     var x0 = 0.0;
     var a0 = a;

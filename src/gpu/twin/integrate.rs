@@ -284,8 +284,10 @@ pub fn add_piece(acc: &mut Composite, length: f32, q0: [f32; 4], q1: [f32; 4]) {
     } else {
         1.0
     };
-    // A sub-piece's depth is at most max(a, b) times its share of x.
-    let n = (a.max(b) * x_end / THIN_DEPTH).ceil().max(1.0);
+    // A sub-piece's depth is at most the largest τ·length on [0, x_end] times its share
+    // of x.
+    let a_end = a + (b - a) * x_end;
+    let n = (a.max(a_end) * x_end / THIN_DEPTH).ceil().max(1.0);
     let dx = x_end / n;
     let (mut x0, mut a0, mut q_from, mut covered) = (0.0f32, a, q0, 0.0f32);
     let mut k = 1.0f32;
