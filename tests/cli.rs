@@ -361,10 +361,20 @@ fn gpu_is_the_default_backend_with_termination_on() {
         out.to_str().unwrap(),
         "--stats",
         stats.to_str().unwrap(),
+        "-v",
     ]);
     assert!(ok, "{err}");
     let s: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     assert_eq!(s["backend"], "gpu");
+    // -v names the adapter and the frame's counts, the stats' own.
+    let name = s["adapter"]["name"].as_str().unwrap_or_default();
+    assert!(err.contains(&format!("adapter: {name}")), "{err}");
+    let counts = format!(
+        "frame: 384 pixels, {} rays, {} entries, {} tet steps, 0 step-cap hits",
+        s["rays"], s["entries"], s["tet_steps"]
+    );
+    assert!(err.contains(&counts), "{err}\nwanted {counts}");
+    assert_eq!(s["entry_tiles"], 1, "{s}");
     // The GPU holds the threshold in f32.
     assert!(
         (s["termination"].as_f64().unwrap() - 0.995).abs() < 1e-6,

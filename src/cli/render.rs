@@ -77,7 +77,7 @@ pub struct RenderArgs {
     /// GPU: the adapter whose name contains NAME (else $WGPU_ADAPTER_NAME, else the best).
     #[arg(long, value_name = "NAME")]
     pub adapter: Option<String>,
-    /// Print the GPU adapter in use.
+    /// Print the GPU adapter in use and the frame's counts.
     #[arg(short, long)]
     pub verbose: bool,
     /// Ray integration: exact (both backends) or fixed (GPU only).
@@ -289,6 +289,21 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             String::new()
         }
     );
+
+    if args.verbose {
+        let c = &stats;
+        eprintln!(
+            "frame: {} pixels, {} rays, {} entries{}, {} tet steps, {} step-cap hits",
+            c.pixels,
+            c.rays,
+            c.entries,
+            c.entry_tiles
+                .filter(|&t| t > 1)
+                .map_or(String::new(), |t| format!(" in {t} tiles")),
+            c.tet_steps,
+            c.step_cap_hits
+        );
+    }
 
     if let Some(path) = &args.stats {
         let json = RenderStatsJson {
