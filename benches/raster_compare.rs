@@ -23,7 +23,7 @@ use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
 use tetcast::gpu::entries::{Entries, EntriesPipelines};
 use tetcast::gpu::layout::CameraUniform;
 use tetcast::gpu::raster_hw::{ComputeCount, HwAttachment, HwCount, HwCountPipeline, HwDraw};
-use tetcast::gpu::twin::entries::{project, rasterize};
+use tetcast::gpu::twin::entries::{distance_to_projected_edges, project, rasterize};
 use tetcast::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
 use tetcast::gpu::{GpuMesh, MeshArrays};
 use tetcast::stats::median;
@@ -80,34 +80,6 @@ fn faces_beyond(cam: &CameraUniform, arrays: &MeshArrays, visible: &[u32], limit
             pixels > limit
         })
         .count()
-}
-
-/// The smallest distance (px) from (x, y) to a projected edge of the `visible` faces.
-fn edge_distance(cam: &CameraUniform, arrays: &MeshArrays, visible: &[u32], x: f64, y: f64) -> f64 {
-    let mut best = f64::INFINITY;
-    for &f in visible {
-        let face = arrays.exterior_faces[f as usize];
-        let h = [face.v0, face.v1, face.v2].map(|v| {
-            let p = arrays.points[v as usize];
-            project(cam, glam::Vec3::new(p[0], p[1], p[2])).map(f64::from)
-        });
-        for k in 0..3 {
-            let (p, q) = (h[k], h[(k + 1) % 3]);
-            let l = [
-                p[1] * q[2] - p[2] * q[1],
-                p[2] * q[0] - p[0] * q[2],
-                p[0] * q[1] - p[1] * q[0],
-            ];
-            let norm = l[0].hypot(l[1]);
-            let d = if norm == 0.0 {
-                0.0
-            } else {
-                (l[0] * x + l[1] * y + l[2]).abs() / norm
-            };
-            best = best.min(d);
-        }
-    }
-    best
 }
 
 fn main() {
@@ -247,7 +219,13 @@ fn main() {
                 let (mut worst, mut far) = (0.0f64, 0usize);
                 for &p in differing.iter().take(MEASURED) {
                     let (i, j) = (p as u32 % size, p as u32 / size);
-                    let d = edge_distance(&cam, &arrays, &ids, i as f64 + 0.5, j as f64 + 0.5);
+                    let d = distance_to_projected_edges(
+                        &cam,
+                        &arrays,
+                        &ids,
+                        i as f64 + 0.5,
+                        j as f64 + 0.5,
+                    );
                     worst = worst.max(d);
                     far += usize::from(d > 1e-3);
                 }

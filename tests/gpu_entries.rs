@@ -16,7 +16,9 @@ use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::entries::{Entries, EntriesPipelines};
 use tetcast::gpu::entries::{EntriesError, MAX_IMAGE_SIZE, MAX_PIXEL_ENTRIES};
 use tetcast::gpu::layout::CameraUniform;
-use tetcast::gpu::twin::entries::{project, rasterize, EntryLists};
+use tetcast::gpu::twin::entries::{
+    line_distance, project, projected_edge_lines, rasterize, EntryLists,
+};
 use tetcast::gpu::visible_faces::{is_edge_on, VisibleFaces, VisibleFacesPipelines};
 use tetcast::gpu::{GpuMesh, MeshArrays};
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
@@ -102,33 +104,6 @@ fn gpu_lists(
     (lists, visible)
 }
 
-/// The projected lines of a face's three edges, `(A, B, C)` in f64 from the f32
-/// homogeneous vertices, and the face's vertex ids.
-fn face_lines(cam: &CameraUniform, arrays: &MeshArrays, face: u32) -> ([u32; 3], [[f64; 3]; 3]) {
-    let f = arrays.exterior_faces[face as usize];
-    let ids = [f.v0, f.v1, f.v2];
-    let h = ids.map(|v| {
-        let p = arrays.points[v as usize];
-        project(cam, glam::Vec3::new(p[0], p[1], p[2])).map(f64::from)
-    });
-    let line = |p: [f64; 3], q: [f64; 3]| {
-        [
-            p[1] * q[2] - p[2] * q[1],
-            p[2] * q[0] - p[0] * q[2],
-            p[0] * q[1] - p[1] * q[0],
-        ]
-    };
-    (ids, [line(h[0], h[1]), line(h[1], h[2]), line(h[2], h[0])])
-}
-
-fn line_distance(l: [f64; 3], x: f64, y: f64) -> f64 {
-    let norm = l[0].hypot(l[1]);
-    if norm == 0.0 {
-        return 0.0;
-    }
-    (l[0] * x + l[1] * y + l[2]).abs() / norm
-}
-
 /// Compares the GPU's lists with the twin's (see the file's header); checks a second run
 /// is bitwise identical.
 fn check(g: &Gpu, s: &Scene, camera: &Camera, size: (u32, u32), what: &str) -> Outcome {
@@ -153,7 +128,7 @@ fn check(g: &Gpu, s: &Scene, camera: &Camera, size: (u32, u32), what: &str) -> O
     let mut lines = HashMap::new();
     let mut shared: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
     for &f in &visible {
-        let (ids, l) = face_lines(&cam, &s.arrays, f);
+        let (ids, l) = projected_edge_lines(&cam, &s.arrays, f);
         let plane = s.arrays.planes[s.arrays.exterior_faces[f as usize].tet_face as usize];
         lines.insert(f, (ids, l, is_edge_on(&cam, plane)));
         for k in 0..3 {

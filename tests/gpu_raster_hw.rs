@@ -16,7 +16,7 @@ use tetcast::camera::Camera;
 use tetcast::gpu::entries::{Entries, EntriesPipelines};
 use tetcast::gpu::layout::CameraUniform;
 use tetcast::gpu::raster_hw::{ComputeCount, HwAttachment, HwCount, HwCountPipeline, HwDraw};
-use tetcast::gpu::twin::entries::{project, rasterize};
+use tetcast::gpu::twin::entries::{distance_to_projected_edges, rasterize};
 use tetcast::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
 use tetcast::gpu::{GpuContext, GpuMesh, MeshArrays};
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
@@ -61,33 +61,31 @@ fn scene(
     }
 }
 
-/// The smallest distance (px) from (x, y) to a projected edge of the `visible` faces
-/// (f64 lines through the f32 homogeneous vertices, as tests/gpu_entries.rs).
-fn edge_distance(cam: &CameraUniform, arrays: &MeshArrays, visible: &[u32], x: f64, y: f64) -> f64 {
-    let mut best = f64::INFINITY;
-    for &f in visible {
-        let face = arrays.exterior_faces[f as usize];
-        let h = [face.v0, face.v1, face.v2].map(|v| {
-            let p = arrays.points[v as usize];
-            project(cam, glam::Vec3::new(p[0], p[1], p[2])).map(f64::from)
-        });
-        for k in 0..3 {
-            let (p, q) = (h[k], h[(k + 1) % 3]);
-            let l = [
-                p[1] * q[2] - p[2] * q[1],
-                p[2] * q[0] - p[0] * q[2],
-                p[0] * q[1] - p[1] * q[0],
-            ];
-            let norm = l[0].hypot(l[1]);
-            let d = if norm == 0.0 {
-                0.0
-            } else {
-                (l[0] * x + l[1] * y + l[2]).abs() / norm
-            };
-            best = best.min(d);
-        }
-    }
-    best
+/// The compute and the hardware (indirect) counts of one frame of `s`, its selection
+/// already run for `cam`.
+fn both_counts(
+    ctx: &GpuContext,
+    hw_pipeline: &HwCountPipeline,
+    s: &Scene,
+    cam: &CameraUniform,
+) -> (Vec<u32>, Vec<u32>) {
+    let (width, height) = (cam.width, cam.height);
+    let compute = ComputeCount::new(ctx, &s.gpu_mesh, &s.visible, width, height).expect("compute");
+    compute.run(ctx, cam).expect("compute count");
+    let hw = HwCount::new(
+        ctx,
+        hw_pipeline,
+        &s.gpu_mesh,
+        &s.visible,
+        width,
+        height,
+        HwAttachment::Full,
+    );
+    hw.run(ctx, cam, HwDraw::Indirect).expect("hw count");
+    (
+        compute.read_counts(ctx).expect("compute counts"),
+        hw.read_counts(ctx).expect("hw counts"),
+    )
 }
 
 fn orbits(kind: MeshKind) -> Vec<(String, Camera)> {
@@ -158,7 +156,7 @@ fn hardware_counts_match_compute_counts_away_from_edges() {
             for j in 0..height {
                 for i in 0..width {
                     let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
-                    let d = edge_distance(&cam, &s.arrays, &visible, x, y);
+                    let d = distance_to_projected_edges(&cam, &s.arrays, &visible, x, y);
                     let near = d <= EDGE_PX;
                     near_edge += usize::from(near);
                     let p = (j * width + i) as usize;
@@ -222,20 +220,7 @@ fn hardware_covers_exactly_placed_centres_once() {
     let size = 64u32;
     let cam = CameraUniform::new(&camera, size, size, s.arrays.origin);
     s.visible.run(&ctx, &cam).expect("selection");
-    let compute = ComputeCount::new(&ctx, &s.gpu_mesh, &s.visible, size, size).expect("compute");
-    compute.run(&ctx, &cam).expect("compute count");
-    let c = compute.read_counts(&ctx).expect("compute counts");
-    let hw = HwCount::new(
-        &ctx,
-        &hw_pipeline,
-        &s.gpu_mesh,
-        &s.visible,
-        size,
-        size,
-        HwAttachment::Full,
-    );
-    hw.run(&ctx, &cam, HwDraw::Indirect).expect("hw count");
-    let h = hw.read_counts(&ctx).expect("hw counts");
+    let (c, h) = both_counts(&ctx, &hw_pipeline, &s, &cam);
     // The square spans pixel x, y in [0.5, 64.5]: centres 1..=63 strictly inside, row
     // and column 0 on its silhouette (either way).
     let mut silhouette_differ = 0;
@@ -313,20 +298,7 @@ fn hardware_counts_match_the_twin_on_faces_beyond_the_loop_limit() {
     let cam = CameraUniform::new(&camera, size, size, s.arrays.origin);
     let visible = s.visible.select_visible(&ctx, &cam).expect("selection");
     let twin = rasterize(&cam, &s.arrays, &visible).counts;
-    let compute = ComputeCount::new(&ctx, &s.gpu_mesh, &s.visible, size, size).expect("compute");
-    compute.run(&ctx, &cam).expect("compute count");
-    let c = compute.read_counts(&ctx).expect("compute counts");
-    let hw = HwCount::new(
-        &ctx,
-        &hw_pipeline,
-        &s.gpu_mesh,
-        &s.visible,
-        size,
-        size,
-        HwAttachment::Full,
-    );
-    hw.run(&ctx, &cam, HwDraw::Indirect).expect("hw count");
-    let h = hw.read_counts(&ctx).expect("hw counts");
+    let (c, h) = both_counts(&ctx, &hw_pipeline, &s, &cam);
     let mut hw_differ = 0;
     for j in 0..size {
         for i in 0..size {
@@ -334,7 +306,7 @@ fn hardware_counts_match_the_twin_on_faces_beyond_the_loop_limit() {
             if h[p] != twin[p] {
                 hw_differ += 1;
                 let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
-                let d = edge_distance(&cam, &s.arrays, &visible, x, y);
+                let d = distance_to_projected_edges(&cam, &s.arrays, &visible, x, y);
                 assert!(
                     d <= EDGE_PX,
                     "pixel ({i}, {j}): hw {} twin {}, {d:.4} px from the nearest edge",

@@ -227,6 +227,27 @@ impl GpuContext {
         label: &str,
         source: &str,
     ) -> Result<wgpu::ComputePipeline, GpuError> {
+        self.pipeline_from_source(label, source, |module| {
+            self.device
+                .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(label),
+                    layout: None,
+                    module,
+                    entry_point: Some(ENTRY_POINT),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+        })
+    }
+
+    /// Whatever `build` makes from the shader module of resolved WGSL `source`, with the
+    /// validation errors of both (wgpu reports them asynchronously) as `Err`.
+    pub fn pipeline_from_source<T>(
+        &self,
+        label: &str,
+        source: &str,
+        build: impl FnOnce(&wgpu::ShaderModule) -> T,
+    ) -> Result<T, GpuError> {
         let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let module = self
             .device
@@ -234,18 +255,9 @@ impl GpuContext {
                 label: Some(label),
                 source: wgpu::ShaderSource::Wgsl(source.into()),
             });
-        let pipeline = self
-            .device
-            .create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some(label),
-                layout: None,
-                module: &module,
-                entry_point: Some(ENTRY_POINT),
-                compilation_options: Default::default(),
-                cache: None,
-            });
+        let built = build(&module);
         match pollster::block_on(scope.pop()) {
-            None => Ok(pipeline),
+            None => Ok(built),
             Some(error) => Err(GpuError::Pipeline {
                 label: label.to_string(),
                 message: error.to_string(),

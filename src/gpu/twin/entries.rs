@@ -92,6 +92,52 @@ pub fn project(camera: &CameraUniform, p: Vec3) -> [f32; 3] {
     }
 }
 
+/// For tests and benches that judge pixels near edges: the lines `(A, B, C)` of exterior
+/// face `face`'s three projected edges (v0→v1, v1→v2, v2→v0), in f64 from the f32
+/// homogeneous vertices, and its vertex ids.
+pub fn projected_edge_lines(
+    camera: &CameraUniform,
+    mesh: &MeshArrays,
+    face: u32,
+) -> ([u32; 3], [[f64; 3]; 3]) {
+    let f = mesh.exterior_faces[face as usize];
+    let ids = [f.v0, f.v1, f.v2];
+    let h = ids.map(|v| project(camera, v3(mesh.points[v as usize])).map(f64::from));
+    let line = |p: [f64; 3], q: [f64; 3]| {
+        [
+            p[1] * q[2] - p[2] * q[1],
+            p[2] * q[0] - p[0] * q[2],
+            p[0] * q[1] - p[1] * q[0],
+        ]
+    };
+    (ids, [line(h[0], h[1]), line(h[1], h[2]), line(h[2], h[0])])
+}
+
+/// The distance in pixels from `(x, y)` to the line `(A, B, C)` (0 for a degenerate line).
+pub fn line_distance(l: [f64; 3], x: f64, y: f64) -> f64 {
+    let norm = l[0].hypot(l[1]);
+    if norm == 0.0 {
+        return 0.0;
+    }
+    (l[0] * x + l[1] * y + l[2]).abs() / norm
+}
+
+/// The smallest distance in pixels from `(x, y)` to a projected edge of the `visible`
+/// exterior faces.
+pub fn distance_to_projected_edges(
+    camera: &CameraUniform,
+    mesh: &MeshArrays,
+    visible: &[u32],
+    x: f64,
+    y: f64,
+) -> f64 {
+    visible
+        .iter()
+        .flat_map(|&f| projected_edge_lines(camera, mesh, f).1)
+        .map(|l| line_distance(l, x, y))
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// `(A, B, C)` of `E = det[P; Q; (x, y, 1)]`.
 fn edge_coefficients(p: [f32; 3], q: [f32; 3]) -> [f32; 3] {
     [

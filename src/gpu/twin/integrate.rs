@@ -45,7 +45,8 @@ impl TfTable {
         Self { s, rgbt }
     }
 
-    /// (r, g, b, τ) at `s`, clamped outside the breakpoints.
+    /// (r, g, b, τ) at `s`, clamped outside the breakpoints: the definition that
+    /// [`TfCursor::value`] reproduces bit for bit and [`TfLut`] samples.
     pub fn at(&self, s: f32) -> [f32; 4] {
         let n = self.s.len();
         if n == 0 {
