@@ -39,7 +39,25 @@ struct Camera {
     /// Image size in pixels.
     width: u32,
     height: u32,
+    /// |F| / |π| at most over the image (raster_common.wgsl, the candidate margin).
+    raster_rho: f32,
+    /// A bound on |ray origin| over the image's rays (`plucker_error_bound`).
+    origin_bound: f32,
+    _pad0: u32,
+    _pad1: u32,
 }
+
+/// A bound on the f32 rounding error of a Plücker side value π = d·((a − o) × (b − a))
+/// (march.wgsl `edge_value`) for an edge from a (|a| = na) of length `len` and a ray
+/// origin of norm ≤ cam.origin_bound (|d| = 1): ~9u·(|a| + |o|)·len by a forward
+/// analysis, times PLUCKER_ERROR_ULPS / 9 (u = 2⁻²⁴). Twin: src/gpu/twin/plucker.rs
+/// `side_error_bound`, the same expression.
+fn plucker_error_bound(cam: Camera, na: f32, len: f32) -> f32 {
+    return PLUCKER_ERROR_ULPS * 5.9604645e-8 * ((na + cam.origin_bound) * len);
+}
+
+/// The factor of u in `plucker_error_bound` (src/gpu/twin/plucker.rs `PLUCKER_ERROR_ULPS`).
+const PLUCKER_ERROR_ULPS: f32 = 24.0;
 
 /// Sizes of a pass over `item_count` items in blocks of WORKGROUP_SIZE.
 /// Keep in sync with src/gpu/layout.rs `BlockParams`.

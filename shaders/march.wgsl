@@ -224,7 +224,6 @@ struct Ray {
     dir: vec3<f32>,
     t_near: f32,
     t_far: f32,
-    moment: vec3<f32>,
     /// (w, v) of the four tie-break orders, in order.
     tie_w0: vec3<f32>,
     tie_v0: vec3<f32>,
@@ -278,16 +277,14 @@ fn pixel_ray(i: u32, j: u32) -> Ray {
         ray.tie_v2 = cross3(u, d);
         ray.tie_v3 = cross3(u, r);
     }
-    ray.moment = cross3(ray.origin, ray.dir);
     return ray;
 }
 
 /// The side value of the ray against the edge a → b (a the smaller id); its sign
 /// decides unless 0, then edge_tie does.
 fn edge_value(ray: ptr<function, Ray>, a: vec3<f32>, b: vec3<f32>) -> f32 {
-    let ab = cross3(a, b);
-    let e = b - a;
-    return dot3((*ray).dir, ab) + dot3((*ray).moment, e);
+    // d · ((a − o) × (b − a)): rounding relative to |a − o| |b − a| (plucker.rs).
+    return dot3((*ray).dir, cross3(a - (*ray).origin, b - a));
 }
 
 /// The decided sign of an edge a → b (a the smaller id) whose side value is 0.
@@ -467,6 +464,17 @@ fn face_all_positive(positive: u32, f: u32) -> bool {
     let m = select(select(select(masks.w, masks.z, f == 2u), masks.y, f == 1u), masks.x, f == 0u);
     let must_set = m & 0xffu;
     let must_clear = m >> 8u;
+    return (positive & must_set) == must_set && (positive & must_clear) == 0u;
+}
+
+/// Whether the line enters through face f: its three edges, in the face's outward order,
+/// all have the line on their negative side (twin: `enters_through`). The one decision
+/// of which entries start a stretch: the raster only proposes candidates.
+fn face_all_negative(positive: u32, f: u32) -> bool {
+    let masks = vec4<u32>(0x1028u, 0x2204u, 0x0411u, 0x0902u);
+    let m = select(select(select(masks.w, masks.z, f == 2u), masks.y, f == 1u), masks.x, f == 0u);
+    let must_clear = m & 0xffu;
+    let must_set = m >> 8u;
     return (positive & must_set) == must_set && (positive & must_clear) == 0u;
 }
 
@@ -771,11 +779,15 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
         if px.done || entry_t >= ray.t_far {
             break;
         }
-        starts++;
         let face = faces[entry.x];
         let tet = face.tet_face >> 2u;
         let local = face.tet_face & 3u;
         var view = tet_view(&ray, tet);
+        // The raster proposes, the edge signs decide (src/gpu/twin/entries.rs).
+        if !face_all_negative(view.positive, local) {
+            continue;
+        }
+        starts++;
         // The field where the line crosses the entry face; its t is the entry's.
         let c = crossing(&view, &ray, local, -1.0);
         var s = c.y;

@@ -1,6 +1,6 @@
 //! Shared by the entry-list raster passes (raster_count.wgsl, raster_fill.wgsl): the
-//! homogeneous projection, the edge functions with the top-left rule, the pixel bounds
-//! and the entry depth — each expression in the order of its CPU twin,
+//! homogeneous projection, the oriented edge functions with their candidate margins, the
+//! pixel bounds and the entry depth — each expression in the order of its CPU twin,
 //! src/gpu/twin/entries.rs, so that the two agree wherever rounding cannot decide.
 //!
 //! A face is set up once per invocation (`raster_setup`) into private state, then
@@ -57,12 +57,16 @@ fn entry_before(a: PixelEntry, b: PixelEntry) -> bool {
     return ka < kb || (ka == kb && a.face < b.face);
 }
 
-/// `(A, B, C)` of each of the face's three edges, in canonical order (smaller vertex id
-/// first), and whether the face runs the edge the other way.
+/// Per edge v0→v1, v1→v2, v2→v0: the oriented edge function F = a x + b y + c (inside
+/// F ≥ 0 in either winding) and its candidate margin K (the twin's module notes: the
+/// raster proposes, the march's Plücker signs decide).
 var<private> raster_edges: array<vec3<f32>, 3>;
-var<private> raster_flip: array<bool, 3>;
+var<private> raster_margin: array<f32, 3>;
 /// Inclusive pixel ranges of the face: columns (x, y) and rows (z, w).
 var<private> raster_box: vec4<u32>;
+
+/// The factor of u in the raster's own error bound (twin: `RASTER_ERROR_ULPS`).
+const RASTER_ERROR_ULPS: f32 = 8.0;
 
 /// dot(a, b) summed left to right, as glam's `Vec3::dot` does.
 fn raster_dot(a: vec3<f32>, b: vec3<f32>) -> f32 {
@@ -92,15 +96,32 @@ fn raster_edge_coefficients(p: vec3<f32>, q: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(p.y * q.z - p.z * q.y, p.z * q.x - p.x * q.z, p.x * q.y - p.y * q.x);
 }
 
-/// Sets edge `k` of the face from its homogeneous vertices and ids.
-fn raster_set_edge(k: u32, hp: vec3<f32>, hq: vec3<f32>, ip: u32, iq: u32) {
+/// E of the edge p → q (ids ip, iq) in its direction, from the canonical coefficients.
+fn raster_directed(hp: vec3<f32>, hq: vec3<f32>, ip: u32, iq: u32) -> vec3<f32> {
     if ip < iq {
-        raster_edges[k] = raster_edge_coefficients(hp, hq);
-        raster_flip[k] = false;
-    } else {
-        raster_edges[k] = raster_edge_coefficients(hq, hp);
-        raster_flip[k] = true;
+        return raster_edge_coefficients(hp, hq);
     }
+    return -raster_edge_coefficients(hq, hp);
+}
+
+/// `|x| + |w| · s` per component (twin: `magnitudes`).
+fn raster_magnitudes(h: vec3<f32>, s: f32) -> vec3<f32> {
+    return vec3<f32>(abs(h.x) + abs(h.z) * s, abs(h.y) + abs(h.z) * s, abs(h.z));
+}
+
+/// The candidate margin of the edge P → Q (twin: `edge_margin`).
+fn raster_edge_margin(cam: Camera, p: vec3<f32>, q: vec3<f32>, a: vec3<f32>, b: vec3<f32>) -> f32 {
+    let s = f32(max(cam.width, cam.height));
+    let mp = raster_magnitudes(p, s);
+    let mq = raster_magnitudes(q, s);
+    let abs_det = s * (mp.y * mq.z + mp.z * mq.y) + s * (mp.z * mq.x + mp.x * mq.z)
+        + (mp.x * mq.y + mp.y * mq.x);
+    return cam.raster_rho * plucker_error_bound(cam, max(raster_norm(a), raster_norm(b)), raster_norm(b - a))
+        + RASTER_ERROR_ULPS * 5.9604645e-8 * abs_det;
+}
+
+fn raster_norm(p: vec3<f32>) -> f32 {
+    return sqrt(p.x * p.x + p.y * p.y + p.z * p.z);
 }
 
 /// Inclusive pixel range of three projected coordinates, with one pixel of margin (the
@@ -121,9 +142,18 @@ fn raster_setup(cam: Camera, ids: vec3<u32>, p0: vec3<f32>, p1: vec3<f32>, p2: v
     let h0 = raster_project(cam, p0);
     let h1 = raster_project(cam, p1);
     let h2 = raster_project(cam, p2);
-    raster_set_edge(0u, h0, h1, ids.x, ids.y);
-    raster_set_edge(1u, h1, h2, ids.y, ids.z);
-    raster_set_edge(2u, h2, h0, ids.z, ids.x);
+    let d0 = raster_directed(h0, h1, ids.x, ids.y);
+    let d1 = raster_directed(h1, h2, ids.y, ids.z);
+    let d2 = raster_directed(h2, h0, ids.z, ids.x);
+    // det[h0; h1; h2] = E(v0→v1) at h2: negative for a face that faces the camera.
+    let det = d0.x * h2.x + d0.y * h2.y + d0.z * h2.z;
+    let sign = select(-1.0, 1.0, det > 0.0);
+    raster_edges[0] = sign * d0;
+    raster_edges[1] = sign * d1;
+    raster_edges[2] = sign * d2;
+    raster_margin[0] = raster_edge_margin(cam, h0, h1, p0, p1);
+    raster_margin[1] = raster_edge_margin(cam, h1, h2, p1, p2);
+    raster_margin[2] = raster_edge_margin(cam, h2, h0, p2, p0);
     if cam.width == 0u || cam.height == 0u {
         return false;
     }
@@ -141,28 +171,17 @@ fn raster_setup(cam: Camera, ids: vec3<u32>, p0: vec3<f32>, p1: vec3<f32>, p2: v
     return true;
 }
 
-/// The inside test of edge `k` at (x, y): F = −E, top-left rule on ties (twin:
-/// `inside_edge`).
-fn raster_inside_edge(k: u32, x: f32, y: f32) -> bool {
-    let abc = raster_edges[k];
-    let e = abc.x * x + abc.y * y + abc.z;
-    var f = -e;
-    var fa = -abc.x;
-    var fb = -abc.y;
-    if raster_flip[k] {
-        f = e;
-        fa = abc.x;
-        fb = abc.y;
-    }
-    return f > 0.0 || (f == 0.0 && (fa > 0.0 || (fa == 0.0 && fb > 0.0)));
-}
-
-/// Whether the set-up face covers pixel (i, j)'s centre.
+/// Whether pixel (i, j)'s centre is a candidate of the set-up face: F ≥ −K on all three
+/// edges (twin: `covers`).
 fn raster_covers(i: u32, j: u32) -> bool {
     let x = f32(i) + 0.5;
     let y = f32(j) + 0.5;
-    return raster_inside_edge(0u, x, y) && raster_inside_edge(1u, x, y)
-        && raster_inside_edge(2u, x, y);
+    let e0 = raster_edges[0];
+    let e1 = raster_edges[1];
+    let e2 = raster_edges[2];
+    return e0.x * x + e0.y * y + e0.z >= -raster_margin[0]
+        && e1.x * x + e1.y * y + e1.z >= -raster_margin[1]
+        && e2.x * x + e2.y * y + e2.z >= -raster_margin[2];
 }
 
 /// The ray parameter where pixel (i, j)'s ray meets `plane` (twin: `entry_t` with

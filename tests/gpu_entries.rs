@@ -1,25 +1,24 @@
 //! The GPU's entry lists (src/gpu/entries.rs) against the CPU twin's
-//! (src/gpu/twin/entries.rs), both drawing the GPU's visible faces: equal lists, in order,
-//! wherever the pixel centre is more than 1e-3 px from every projected edge of the faces
-//! involved and the face is not edge-on; at the edges, the watertight property instead
-//! (no pixel gets two faces that share an edge; a face lost at an edge is taken by a face
-//! across that edge). Also: exactly placed centres on a Kuhn grid's axis view are covered
-//! exactly once, runs are bitwise identical, and the stage is timed on the forebody.
+//! (src/gpu/twin/entries.rs), both drawing the GPU's visible faces, and both against the
+//! march's own decisions: every exterior face through which a pixel's decision line
+//! enters the mesh (brute force, `line_enters_face`) is among the pixel's candidates on
+//! both (watertight); the two lists may differ only by candidates the march rejects (near
+//! F = −K) and in the order of nearly equal t; t agrees. Also: exactly placed centres on
+//! a Kuhn grid's axis view are entered exactly once, runs are bitwise identical.
 
 mod support;
 
 use glam::DVec3;
-use std::collections::HashMap;
 use std::time::Instant;
 use tetcast::camera::Camera;
 use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::entries::{Entries, EntriesPipelines};
 use tetcast::gpu::entries::{EntriesError, MAX_IMAGE_SIZE, MAX_PIXEL_ENTRIES};
 use tetcast::gpu::layout::CameraUniform;
-use tetcast::gpu::twin::entries::{
-    line_distance, project, projected_edge_lines, rasterize, EntryLists,
-};
-use tetcast::gpu::visible_faces::{is_edge_on, VisibleFaces, VisibleFacesPipelines};
+use tetcast::gpu::twin::entries::{entry_t, project, rasterize, EntryLists};
+use tetcast::gpu::twin::march::line_enters_face;
+use tetcast::gpu::twin::pixel_ray;
+use tetcast::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
 use tetcast::gpu::{GpuMesh, MeshArrays};
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
 use tetcast::mesh::{Field, FieldKind, FieldSource, MeshReport, TetMesh};
@@ -27,8 +26,6 @@ use tetcast::topology::Topology;
 
 use support::{context, data_dir};
 
-/// How close (px) to a projected edge a centre may be decided differently.
-const EDGE_PX: f64 = 1e-3;
 /// Relative tolerance of t (relative to max(|t|, 1% of the mesh's diagonal)).
 const T_REL: f32 = 1e-5;
 
@@ -82,6 +79,45 @@ fn look(position: [f64; 3], focal: [f64; 3], up: [f64; 3], parallel: bool) -> Ca
     c
 }
 
+/// Per pixel, every exterior face (visible or not) through which the pixel's decision
+/// line enters the mesh as the march decides it (`line_enters_face`), by brute force over
+/// each face's projected box grown by 2 px (the whole image for a face reaching behind a
+/// perspective eye).
+fn entered_faces(cam: &CameraUniform, arrays: &MeshArrays) -> Vec<Vec<u32>> {
+    let (w, h) = (cam.width, cam.height);
+    let mut out = vec![Vec::new(); (w * h) as usize];
+    for (f, face) in arrays.exterior_faces.iter().enumerate() {
+        let hp = [face.v0, face.v1, face.v2].map(|v| {
+            let p = arrays.points[v as usize];
+            project(cam, glam::Vec3::new(p[0], p[1], p[2]))
+        });
+        let (cols, rows) = if hp.iter().all(|p| p[2] > 0.0) {
+            let range = |k: usize, n: u32| {
+                let v = hp.map(|p| (p[k] / p[2]) as f64);
+                let lo = (v[0].min(v[1]).min(v[2]) - 2.0).floor().max(0.0);
+                let hi = (v[0].max(v[1]).max(v[2]) + 2.0).ceil().min(n as f64 - 1.0);
+                (lo as u32, hi as i64)
+            };
+            (range(0, w), range(1, h))
+        } else {
+            ((0, w as i64 - 1), (0, h as i64 - 1))
+        };
+        for j in rows.0 as i64..=rows.1 {
+            for i in cols.0 as i64..=cols.1 {
+                let (i, j) = (i as u32, j as u32);
+                let line = pixel_ray(cam, i, j).decision_line();
+                // A perspective ray is the half line in front of the eye.
+                let ahead = cam.is_orthographic() || entry_t(cam, arrays, f as u32, i, j) > 0.0;
+                if ahead && line_enters_face(arrays, &line, face.tet(), face.local_face() as usize)
+                {
+                    out[(j * w + i) as usize].push(f as u32);
+                }
+            }
+        }
+    }
+    out
+}
+
 /// What one comparison found.
 #[derive(Debug, Default)]
 struct Outcome {
@@ -123,39 +159,7 @@ fn check(g: &Gpu, s: &Scene, camera: &Camera, size: (u32, u32), what: &str) -> O
     let (lo, hi) = s.mesh.bounds();
     let t_floor = 0.01 * (hi - lo).length() as f32;
     let t_close = |a: f32, b: f32| (a - b).abs() <= T_REL * b.abs().max(t_floor);
-
-    // Visible faces' edge lines, edge-on flags, and which visible faces share each edge.
-    let mut lines = HashMap::new();
-    let mut shared: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
-    for &f in &visible {
-        let (ids, l) = projected_edge_lines(&cam, &s.arrays, f);
-        let plane = s.arrays.planes[s.arrays.exterior_faces[f as usize].tet_face as usize];
-        lines.insert(f, (ids, l, is_edge_on(&cam, plane)));
-        for k in 0..3 {
-            let (a, b) = (ids[k], ids[(k + 1) % 3]);
-            shared.entry((a.min(b), a.max(b))).or_default().push(f);
-        }
-    }
-    // The visible faces across the edges of `f` that pass within EDGE_PX of (x, y), and
-    // whether every such edge is shared (not a silhouette).
-    let near_neighbours = |f: u32, x: f64, y: f64| -> (bool, Vec<u32>, bool) {
-        let (ids, l, edge_on) = lines[&f];
-        let (mut near, mut across, mut all_shared) = (false, Vec::new(), true);
-        for k in 0..3 {
-            if line_distance(l[k], x, y) <= EDGE_PX {
-                near = true;
-                let (a, b) = (ids[k], ids[(k + 1) % 3]);
-                let others: Vec<u32> = shared[&(a.min(b), a.max(b))]
-                    .iter()
-                    .copied()
-                    .filter(|&o| o != f)
-                    .collect();
-                all_shared &= !others.is_empty();
-                across.extend(others);
-            }
-        }
-        (near || edge_on, across, all_shared && !edge_on)
-    };
+    let truth = entered_faces(&cam, &s.arrays);
 
     let mut out = Outcome {
         entries: lists.total,
@@ -164,73 +168,22 @@ fn check(g: &Gpu, s: &Scene, camera: &Camera, size: (u32, u32), what: &str) -> O
     assert_eq!(lists.width, size.0);
     for j in 0..size.1 {
         for i in 0..size.0 {
-            let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
             let (gl, tl) = (lists.pixel(i, j), twin.pixel(i, j));
             let at = format!("{what}: pixel ({i}, {j})");
-            // No double hit: two faces sharing an edge never both take a centre.
-            for list in [gl, tl] {
-                for (a, ea) in list.iter().enumerate() {
-                    for eb in &list[a + 1..] {
-                        let (ia, _, oa) = lines[&ea.face];
-                        let (ib, _, ob) = lines[&eb.face];
-                        let common = ia.iter().filter(|v| ib.contains(v)).count();
-                        assert!(
-                            common < 2 || oa || ob,
-                            "{at}: faces {} and {} share an edge and both cover it",
-                            ea.face,
-                            eb.face
-                        );
-                    }
-                }
-            }
             let gf: Vec<u32> = gl.iter().map(|e| e.face).collect();
             let tf: Vec<u32> = tl.iter().map(|e| e.face).collect();
-            if gf == tf {
-                for (a, b) in gl.iter().zip(tl) {
-                    assert!(
-                        t_close(a.t, b.t),
-                        "{at}: face {} t {} vs {}",
-                        a.face,
-                        a.t,
-                        b.t
-                    );
-                }
-                continue;
+            // Watertight: every face the march's signs enter was proposed, on both.
+            for f in &truth[(j * size.0 + i) as usize] {
+                assert!(
+                    gf.contains(f) && tf.contains(f),
+                    "{at}: the march enters face {f}, not proposed (GPU {gf:?}, twin {tf:?})"
+                );
             }
-            let (mut gs, mut ts) = (gf.clone(), tf.clone());
-            gs.sort_unstable();
-            ts.sort_unstable();
-            if gs == ts {
-                // Same faces, order swapped: only between (nearly) equal t.
-                for (a, b) in gl.iter().zip(tl) {
-                    assert!(
-                        t_close(a.t, b.t),
-                        "{at}: order {gf:?} vs twin {tf:?} with t {} vs {}",
-                        a.t,
-                        b.t
-                    );
-                }
+            if gf != tf {
+                // The two may differ only where F ≈ −K, by candidates the march rejects
+                // (an entered face is in both, by the check above), or in the order of
+                // (nearly) equal t.
                 out.edge_pixels += 1;
-                continue;
-            }
-            out.edge_pixels += 1;
-            for (mine, other, who) in [(&gf, &tf, "GPU"), (&tf, &gf, "twin")] {
-                for &f in mine.iter().filter(|f| !other.contains(f)) {
-                    let (near, across, all_shared) = near_neighbours(f, x, y);
-                    assert!(
-                        near,
-                        "{at}: only the {who} has face {f} (GPU {gf:?}, twin {tf:?}), \
-                         more than {EDGE_PX} px from its edges"
-                    );
-                    // Watertight: the other side took the centre with a face across.
-                    if all_shared {
-                        assert!(
-                            across.iter().any(|a| other.contains(a)),
-                            "{at}: the {who} alone has face {f}, no face across its near \
-                             edges took the centre (GPU {gf:?}, twin {tf:?})"
-                        );
-                    }
-                }
             }
             for e in gl {
                 if let Some(t) = tl.iter().find(|t| t.face == e.face) {
@@ -275,9 +228,9 @@ const SIZES: [(u32, u32); 2] = [(64, 48), (96, 96)];
 
 /// An orthographic view down a unit Kuhn grid with its vertices, edges and diagonals on
 /// pixel centres exactly (f32-exact arithmetic): every centre inside the square is
-/// covered exactly once, on GPU and twin alike, and the two agree everywhere.
+/// entered exactly once, and GPU and twin lists agree everywhere.
 #[test]
-fn kuhn_axis_view_covers_exactly_placed_centres_once() {
+fn kuhn_axis_view_enters_exactly_placed_centres_once() {
     let g = gpu();
     let s = scene(&g, grid(MeshKind::Kuhn, 4, (DVec3::ZERO, DVec3::ONE)));
     // Shift half a pixel (1/128 of the unit square at 64 px) so lines hit centres.
@@ -298,13 +251,22 @@ fn kuhn_axis_view_covers_exactly_placed_centres_once() {
     let mut entries =
         Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, 64, 64).expect("buffers");
     let (lists, _) = gpu_lists(&g, &s, &mut entries, &cam);
-    // The square spans pixel x, y in [0.5, 64.5]: centres 1..=63 strictly inside.
+    // The square spans pixel x, y in [0.5, 64.5]: centres 1..=63 strictly inside. A
+    // centre on a projected edge is a candidate of both faces; the march enters one.
     for j in 0..64 {
         for i in 0..64 {
-            let c = lists.counts[(j * 64 + i) as usize];
-            assert!(c <= 1, "pixel ({i}, {j}) covered {c} times");
+            let line = pixel_ray(&cam, i, j).decision_line();
+            let entered = lists
+                .pixel(i, j)
+                .iter()
+                .filter(|e| {
+                    let f = s.arrays.exterior_faces[e.face as usize];
+                    line_enters_face(&s.arrays, &line, f.tet(), f.local_face() as usize)
+                })
+                .count();
+            assert!(entered <= 1, "pixel ({i}, {j}) entered {entered} times");
             if i >= 1 && j >= 1 {
-                assert_eq!(c, 1, "pixel ({i}, {j}) not covered");
+                assert_eq!(entered, 1, "pixel ({i}, {j}) not entered");
             }
         }
     }
@@ -720,14 +682,18 @@ fn too_many_entries_at_a_pixel_is_an_error() {
     match entries.build(&g.ctx, &s.visible, &cam) {
         Err(e @ EntriesError::TooManyPixelEntries { .. }) => {
             let message = e.to_string();
-            assert!(message.contains(&layers.to_string()), "{message}");
+            assert!(
+                message.contains(&MAX_PIXEL_ENTRIES.to_string()),
+                "{message}"
+            );
             println!("{message}");
         }
         Err(e) => panic!("{e}"),
         Ok(total) => panic!("accepted, {total} entries"),
     }
-    // Within the limit, the same stage draws the stack.
-    let layers = MAX_PIXEL_ENTRIES;
+    // Within the limit, the same stage draws the stack (a centre on the projection of
+    // a shared edge, as some are here, is a candidate of both faces: two per layer).
+    let layers = MAX_PIXEL_ENTRIES / 2;
     let s = scene(&g, stacked_tets(layers));
     let cam = CameraUniform::new(&stack_camera(layers), 8, 8, s.arrays.origin);
     let mut entries =
@@ -739,7 +705,7 @@ fn too_many_entries_at_a_pixel_is_an_error() {
     let visible = s.visible.select_visible(&g.ctx, &cam).expect("visible");
     let twin = rasterize(&cam, &s.arrays, &visible);
     assert_eq!(lists.counts, twin.counts);
-    assert_eq!(lists.counts.iter().max(), Some(&layers));
+    assert_eq!(lists.counts.iter().max(), Some(&(2 * layers)));
     for j in 0..8 {
         for i in 0..8 {
             let faces = |l: &EntryLists| l.pixel(i, j).iter().map(|e| e.face).collect::<Vec<_>>();

@@ -1,9 +1,9 @@
 //! The hardware count pass (src/gpu/raster_hw.rs, the measured alternative) against the
-//! compute count pass it would replace, on generated meshes from orbit views: equal
-//! counts at every pixel whose centre is more than `EDGE_PX` from every projected edge
-//! of the visible faces (the hardware snaps vertices to its sub-pixel grid and breaks
-//! ties with its own top-left rule, so centres on or near an edge may go either way),
-//! and totals within the number of near-edge pixels. Also: the compute count alone is
+//! compute count pass it would replace, on generated meshes from orbit views: the compute
+//! pass proposes candidates with an error-bound margin (the march decides which it
+//! enters), so its counts are the hardware's (which snaps vertices to its sub-pixel grid
+//! and breaks ties with its own top-left rule) or more, and more only within
+//! `CANDIDATE_PX` of a projected edge. Also: the compute count alone is
 //! the count of the renderer's raster stage, both hardware draws (indirect and flat)
 //! agree exactly, the hardware's tie rule covers exactly placed centres once, a 1 × 1
 //! dummy attachment only rasterizes pixel (0, 0), and on faces beyond lavapipe's loop
@@ -29,6 +29,9 @@ use support::context;
 /// ≈ 0.003 px on an edge) and the f32 clip-space mapping, with margin. Vulkan only
 /// guarantees 4 sub-pixel bits (1/32 px); a device with fewer than 6 may fail this.
 const EDGE_PX: f64 = 1.0 / 64.0;
+/// How far from a projected edge the compute raster's candidate margin reaches at most on
+/// these small meshes and images (the margin is an error bound, ~1e-3 px here; generous).
+const CANDIDATE_PX: f64 = 0.5;
 
 /// The generated meshes' box.
 const BOX: (DVec3, DVec3) = (DVec3::splat(-1.0), DVec3::ONE);
@@ -163,11 +166,15 @@ fn hardware_counts_match_compute_counts_away_from_edges() {
                     if c[p] != h[p] {
                         differ += 1;
                         worst = worst.max(d);
+                        // The compute raster proposes candidates with a margin (the
+                        // march decides): a superset of the hardware's coverage, larger
+                        // only beside edges.
                         assert!(
-                            near,
+                            c[p] > h[p] && d <= CANDIDATE_PX,
                             "{what}: pixel ({i}, {j}) compute {} hw {}, {d:.4} px from the \
-                             nearest edge (more than {EDGE_PX})",
-                            c[p], h[p]
+                             nearest edge (more than {CANDIDATE_PX})",
+                            c[p],
+                            h[p]
                         );
                     }
                 }
@@ -177,10 +184,7 @@ fn hardware_counts_match_compute_counts_away_from_edges() {
                 h.iter().map(|&v| v as u64).sum::<u64>(),
             );
             assert!(tc > 0, "{what}: nothing drawn");
-            assert!(
-                tc.abs_diff(th) <= near_edge as u64,
-                "{what}: totals {tc} vs {th}, {near_edge} near-edge pixels"
-            );
+            assert!(tc >= th, "{what}: totals {tc} vs {th}");
             println!(
                 "{what} {width}x{height}: {} visible faces, total {tc} compute vs {th} hw, \
                  {differ} pixels differ (farthest {worst:.2e} px from an edge), \
@@ -230,7 +234,7 @@ fn hardware_covers_exactly_placed_centres_once() {
             assert!(h[p] <= 1, "pixel ({i}, {j}) covered {} times", h[p]);
             if i >= 1 && j >= 1 {
                 assert_eq!(h[p], 1, "pixel ({i}, {j}) not covered");
-                assert_eq!(c[p], 1, "pixel ({i}, {j}) compute");
+                assert!(c[p] >= 1, "pixel ({i}, {j}) compute");
             } else {
                 silhouette_differ += usize::from(h[p] != c[p]);
             }
@@ -308,7 +312,7 @@ fn hardware_counts_match_the_twin_on_faces_beyond_the_loop_limit() {
                 let (x, y) = (i as f64 + 0.5, j as f64 + 0.5);
                 let d = distance_to_projected_edges(&cam, &s.arrays, &visible, x, y);
                 assert!(
-                    d <= EDGE_PX,
+                    h[p] < twin[p] && d <= CANDIDATE_PX,
                     "pixel ({i}, {j}): hw {} twin {}, {d:.4} px from the nearest edge",
                     h[p],
                     twin[p]

@@ -96,8 +96,10 @@ fn kuhn_grid_along_an_axis_matches_reference() {
         axis_camera(DVec3::NEG_Z, DVec3::Y),
     );
     let stats = check("gpu-render-kuhn-axis", context(), &s, &s.camera, 64);
-    // The silhouette is outside the image: every pixel enters the grid once.
-    assert_eq!((stats.rays, stats.entries), (64 * 64, 64 * 64));
+    // The silhouette is outside the image: every pixel enters the grid once (candidates
+    // the march rejects aside).
+    assert_eq!((stats.rays, stats.starts), (64 * 64, 64 * 64));
+    assert!(stats.entries >= stats.starts);
 }
 
 #[test]
@@ -137,7 +139,7 @@ fn constant_tau_on_an_oblique_kuhn_grid_is_watertight() {
         let (image, stats, back) = gpu_frame(ctx.take().expect("context"), &s, &camera, size);
         ctx = Some(back);
         // A convex box: each covered pixel enters exactly once (no double hit, no crack).
-        assert_eq!(stats.entries, stats.rays, "{name}: {stats:?}");
+        assert_eq!(stats.starts, stats.rays, "{name}: {stats:?}");
         let rays = camera.rays(size, size);
         let mut covered = 0;
         let mut worst = 0.0f64;

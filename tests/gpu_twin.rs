@@ -11,7 +11,8 @@ use glam::DVec3;
 use std::sync::OnceLock;
 use tetcast::camera::Camera;
 use tetcast::film::{assert_images_close, compare, Image};
-use tetcast::gpu::twin::{render_twin, Integrator, TwinOptions, TwinScene, TwinStats};
+use tetcast::gpu::twin::march::line_enters_face;
+use tetcast::gpu::twin::{pixel_ray, render_twin, Integrator, TwinOptions, TwinScene, TwinStats};
 use tetcast::mesh::generate::MeshKind;
 use tetcast::transfer::TransferFunction;
 
@@ -172,7 +173,16 @@ fn constant_tau_on_a_kuhn_grid_is_watertight() {
                     "{name}: pixel ({i}, {j}): alpha {got} vs 1 − exp(−τL) = {want}"
                 );
                 // A convex box: one entry where the ray crosses it, never two.
-                let count = frame.entries.pixel(i, j).len();
+                let line = pixel_ray(&frame.camera, i, j).decision_line();
+                let count = frame
+                    .entries
+                    .pixel(i, j)
+                    .iter()
+                    .filter(|e| {
+                        let f = scene.arrays.exterior_faces[e.face as usize];
+                        line_enters_face(&scene.arrays, &line, f.tet(), f.local_face() as usize)
+                    })
+                    .count();
                 assert!(count <= 1, "{name}: pixel ({i}, {j}) entered {count} times");
                 if chord > 1e-4 {
                     assert_eq!(count, 1, "{name}: crack at pixel ({i}, {j})");
@@ -285,6 +295,16 @@ fn entry_lists_are_the_visible_faces_each_ray_crosses_sorted_by_t() {
                 continue;
             }
             want.sort_by(|a, b| a.0.total_cmp(&b.0));
+            // The candidates the march enters (the raster proposes with a margin).
+            let line = pixel_ray(&frame.camera, i, j).decision_line();
+            let got: Vec<_> = got
+                .iter()
+                .copied()
+                .filter(|e| {
+                    let f = scene.arrays.exterior_faces[e.face as usize];
+                    line_enters_face(&scene.arrays, &line, f.tet(), f.local_face() as usize)
+                })
+                .collect();
             let ids: Vec<u32> = got.iter().map(|e| e.face).collect();
             let want_ids: Vec<u32> = want.iter().map(|e| e.1).collect();
             assert_eq!(ids, want_ids, "pixel ({i}, {j})");

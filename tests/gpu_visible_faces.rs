@@ -10,7 +10,8 @@ use tetcast::camera::Camera;
 use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::layout::CameraUniform;
 use tetcast::gpu::visible_faces::{
-    cpu_flags, cpu_visible_faces, is_edge_on, VisibleFaces, VisibleFacesPipelines, EDGE_ON_EPS,
+    cpu_flags, cpu_visible_faces, facing, facing_scale, facing_slack, is_edge_on, VisibleFaces,
+    VisibleFacesPipelines, EDGE_ON_EPS,
 };
 use tetcast::gpu::{GpuMesh, MeshArrays};
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
@@ -52,8 +53,9 @@ fn uniform(scene: &Scene, camera: &Camera) -> CameraUniform {
     CameraUniform::new(camera, SIZE.0, SIZE.1, scene.arrays.origin)
 }
 
-/// GPU == twin outside the edge-on band; twin == f64 truth outside it too. Returns the
-/// GPU's visible ids.
+/// GPU == twin except near the candidate threshold; twin == f64 truth outside the band
+/// from the threshold to the edge-on band: every face that faces the camera is a
+/// candidate, no face beyond the slack is. Returns the faces that face the camera (f64).
 fn check(ctx: &GpuContext, scene: &Scene, camera: &Camera, what: &str) -> Vec<u32> {
     let cam = uniform(scene, camera);
     let gpu = scene
@@ -69,15 +71,22 @@ fn check(ctx: &GpuContext, scene: &Scene, camera: &Camera, what: &str) -> Vec<u3
     );
     let mut edge_on = 0;
     let mut differ = 0;
+    let mut front = Vec::new();
     let (origin, b) = (scene.arrays.origin, camera.basis());
     for (i, face) in scene.arrays.exterior_faces.iter().enumerate() {
         let plane = scene.arrays.planes[face.tet_face as usize];
         let band = is_edge_on(&cam, plane);
         edge_on += usize::from(band);
+        // Candidates reach below zero by the slack: GPU and twin may differ in the band
+        // around that threshold.
+        let points = [face.v0, face.v1, face.v2].map(|v| scene.arrays.points[v as usize]);
+        let eps = EDGE_ON_EPS * facing_scale(&cam, plane);
+        let threshold = eps + facing_slack(&cam, points);
+        let at_threshold = (facing(&cam, plane) + threshold).abs() <= eps;
         if gpu_flags[i] != twin_flags[i] {
             differ += 1;
             assert!(
-                band,
+                at_threshold,
                 "{what}: face {i} GPU {} twin {}",
                 gpu_flags[i], twin_flags[i]
             );
@@ -93,7 +102,11 @@ fn check(ctx: &GpuContext, scene: &Scene, camera: &Camera, what: &str) -> Vec<u3
                 (camera.position - origin).length() + offset_local.abs(),
             )
         };
-        if s.abs() > EDGE_ON_EPS as f64 * scale {
+        let eps64 = EDGE_ON_EPS as f64 * scale;
+        if s > eps64 {
+            front.push(i as u32);
+        }
+        if s > eps64 || s < -(threshold as f64 + eps64) {
             assert_eq!(
                 twin_flags[i],
                 u32::from(s > 0.0),
@@ -109,11 +122,14 @@ fn check(ctx: &GpuContext, scene: &Scene, camera: &Camera, what: &str) -> Vec<u3
         assert_eq!(gpu, twin, "{what}");
     }
     println!(
-        "{what}: {} of {} faces visible, {edge_on} edge-on, {differ} differ",
+        "{what}: {} of {} faces candidates, {} facing, {edge_on} edge-on, {differ} differ",
         gpu.len(),
-        gpu_flags.len()
+        gpu_flags.len(),
+        front.len()
     );
-    gpu
+    // Every face that faces the camera is a candidate.
+    assert!(front.iter().all(|f| gpu.binary_search(f).is_ok()), "{what}");
+    front
 }
 
 fn look(position: [f64; 3], focal: [f64; 3], up: [f64; 3], parallel: bool) -> Camera {

@@ -81,7 +81,7 @@ pub enum EntriesError {
     )]
     ImageTooLarge { width: u32, height: u32, max: u32 },
     #[error(
-        "a pixel's ray crosses {entries} visible boundary faces, more than the {limit} \
+        "a pixel has {entries} candidate boundary faces, more than the {limit} \
          entries a pixel's list may hold (the per-pixel sort's limit)"
     )]
     TooManyPixelEntries { entries: u32, limit: u32 },

@@ -35,6 +35,15 @@ pub struct CameraUniform {
     pub far: f32,
     pub width: u32,
     pub height: u32,
+    /// |F| / |π| at most, over the image: how a Plücker side value (world²) scales to the
+    /// raster's edge function (pixel units), for the raster's candidate margin
+    /// (shaders/raster_common.wgsl, src/gpu/twin/entries.rs).
+    pub raster_rho: f32,
+    /// A bound on |ray origin| over the image's rays (mesh-local), for the error bound of
+    /// the Plücker side values ([`crate::gpu::twin::plucker::side_error_bound`]).
+    pub origin_bound: f32,
+    pub _pad0: u32,
+    pub _pad1: u32,
 }
 
 impl CameraUniform {
@@ -46,6 +55,23 @@ impl CameraUniform {
         let v3 = |v: DVec3| [v.x as f32, v.y as f32, v.z as f32];
         let finite = |x: f64| (x as f32).clamp(-f32::MAX, f32::MAX);
         let (near, far) = camera.clipping_range;
+        let aspect = width as f64 / height.max(1) as f64;
+        let (half_w, half_h) = (0.5 * width as f64, 0.5 * height as f64);
+        let origin = camera.position - mesh_origin;
+        // ρ = |F| / |π| (see the raster's module notes): half_w · half_h · |d0| / (T² ·
+        // aspect), T the parallel scale or tan(angle / 2), |d0| ≤ √(1 + T²(aspect² + 1))
+        // the unnormalised pixel direction (1 for parallel rays).
+        let (rho, origin_bound) = if camera.parallel {
+            let h = camera.parallel_scale;
+            (
+                half_w * half_h / (h * h * aspect),
+                origin.length() + h * (aspect * aspect + 1.0).sqrt(),
+            )
+        } else {
+            let tan = (camera.view_angle.to_radians() * 0.5).tan();
+            let d0 = (1.0 + tan * tan * (aspect * aspect + 1.0)).sqrt();
+            (half_w * half_h * d0 / (tan * tan * aspect), origin.length())
+        };
         Self {
             origin: v3(camera.position - mesh_origin),
             mode: if camera.parallel {
@@ -56,13 +82,17 @@ impl CameraUniform {
             forward: v3(basis.forward),
             tan_half: (camera.view_angle.to_radians() * 0.5).tan() as f32,
             right: v3(basis.right),
-            aspect: (width as f64 / height.max(1) as f64) as f32,
+            aspect: aspect as f32,
             up: v3(basis.up),
             parallel_scale: camera.parallel_scale as f32,
             near: finite(near),
             far: finite(far),
             width,
             height,
+            raster_rho: finite(rho * (1.0 + 1e-6)),
+            origin_bound: finite(origin_bound * (1.0 + 1e-6)),
+            _pad0: 0,
+            _pad1: 0,
         }
     }
 
@@ -204,7 +234,11 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
                 near,
                 far,
                 width,
-                height
+                height,
+                raster_rho,
+                origin_bound,
+                _pad0,
+                _pad1
             ]
         ),
         mirrored!(

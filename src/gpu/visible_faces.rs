@@ -14,8 +14,13 @@
 //! - perspective: `s = dot(n, eye) − d`, the eye's signed distance from the plane;
 //! - orthographic: `s = −dot(n, forward)`;
 //!
-//! and the face is visible when `s > 0`. Nothing is culled at `near`: rays may start
-//! inside the mesh. **The edge-on band**: a face is *edge-on* when
+//! and the face is a *candidate* when `s > −(EDGE_ON_EPS · scale + slack)`: the march's
+//! Plücker signs decide which candidates a ray enters (src/gpu/twin/entries.rs,
+//! watertightness), and they may enter a face whose f32 facing says it turns away by up
+//! to `slack = Σ side_error_bound / (2A) · reach` (the three side values sum to
+//! `2A · d·n`; `reach` is 1 orthographic, `origin_bound + max |p|` perspective), so the
+//! pass keeps those too. Nothing is culled at `near`: rays may start inside the mesh.
+//! **The edge-on band**: a face is *edge-on* when
 //! `|s| ≤ EDGE_ON_EPS · scale`, with `scale = |eye| + |d|` (perspective) or `1`
 //! (orthographic, unit vectors). `EDGE_ON_EPS = 1e-5` is about 80 f32 ulps, far above
 //! the rounding of the three-term dot product under any evaluation order or FMA
@@ -27,6 +32,9 @@
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::{BlockParams, CameraUniform, WORKGROUP_SIZE};
 use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays};
+use crate::gpu::twin::entries::norm;
+use crate::gpu::twin::plucker::side_error_bound;
+use crate::gpu::twin::v3;
 use bytemuck::Zeroable;
 
 /// Relative width of the edge-on band (see the module notes).
@@ -58,11 +66,38 @@ pub fn is_edge_on(camera: &CameraUniform, plane: [f32; 4]) -> bool {
     facing(camera, plane).abs() <= EDGE_ON_EPS * facing_scale(camera, plane)
 }
 
-/// CPU twin of visible_faces.wgsl: the flag (1 visible, 0 not) of every exterior face.
+/// How far a face's f32 facing may be below zero while the march's signs can still
+/// enter it (see the module notes), exactly as visible_faces.wgsl computes it.
+pub fn facing_slack(camera: &CameraUniform, p: [[f32; 4]; 3]) -> f32 {
+    let p = p.map(v3);
+    let n = p.map(norm);
+    let bound = camera.origin_bound;
+    let err = side_error_bound(bound, n[0].max(n[1]), norm(p[1] - p[0]))
+        + side_error_bound(bound, n[1].max(n[2]), norm(p[2] - p[1]))
+        + side_error_bound(bound, n[2].max(n[0]), norm(p[0] - p[2]));
+    let two_area = norm((p[1] - p[0]).cross(p[2] - p[0]));
+    let reach = if camera.is_orthographic() {
+        1.0
+    } else {
+        bound + n[0].max(n[1]).max(n[2])
+    };
+    if two_area > 0.0 {
+        err / two_area * reach
+    } else {
+        f32::MAX
+    }
+}
+
+/// CPU twin of visible_faces.wgsl: the flag (1 candidate, 0 not) of every exterior face.
 pub fn cpu_flags(camera: &CameraUniform, mesh: &MeshArrays) -> Vec<u32> {
     mesh.exterior_faces
         .iter()
-        .map(|face| u32::from(facing(camera, mesh.planes[face.tet_face as usize]) > 0.0))
+        .map(|face| {
+            let plane = mesh.planes[face.tet_face as usize];
+            let p = [face.v0, face.v1, face.v2].map(|v| mesh.points[v as usize]);
+            let band = EDGE_ON_EPS * facing_scale(camera, plane) + facing_slack(camera, p);
+            u32::from(facing(camera, plane) > -band)
+        })
         .collect()
 }
 
@@ -147,6 +182,7 @@ impl VisibleFaces {
                 &mesh.planes,
                 &flags,
                 &block_sums,
+                &mesh.points,
             ],
         );
         let scan_group = ctx.bind_group(

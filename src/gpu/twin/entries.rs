@@ -8,17 +8,32 @@
 //! `P → Q` at pixel `(x, y)` is `E = det[P; Q; (x, y, 1)] = A x + B y + C` (Olano & Greer
 //! 1997): it needs no clipping, so a face that reaches behind a perspective eye is drawn
 //! exactly where rays in front of the eye cross it, and nothing is culled at `near`.
-//! For a face that faces the camera, the pixel's ray crosses it in front of the eye
-//! exactly when `F = −E ≥ 0` on its three edges (outward vertex order).
+//! A face's three edge functions are oriented by the sign of `det[h0; h1; h2]` (negative
+//! for a face that faces the camera, positive for one drawn from the edge-on band of the
+//! visible-face pass), so that `F ≥ 0` on all three is inside, in either winding.
 //!
-//! **Fill rule (top-left).** A pixel centre with `F = 0` on an edge is inside when the
-//! edge's `A > 0`, or `A = 0` and `B > 0`: the sign of `F` at the centre moved right by ε
-//! and down by ε². `(A, B, C)` are computed once per edge in canonical order (smaller
-//! vertex id first) and negated for the face that runs the edge the other way, so the two
-//! visible faces of a shared edge get exactly opposite `F` and exactly one takes a centre
-//! on it: watertight, whatever the evaluation order of the one formula. (Where several
-//! faces meet at a vertex, rounding can still split a centre within ~1e-7 px of the
-//! vertex two ways; exactly placed centres — axis views — are covered once.)
+//! **Watertightness: the raster proposes, the march decides.** Which face a ray enters
+//! the mesh by is decided in one place only: the march's Plücker edge signs
+//! (`plucker.rs`; march.rs `enters_through`), the same bits that decide every tet-to-tet
+//! step. A shared edge gets one sign, from one canonical evaluation, in every face and
+//! tet that has it, so of two boundary faces across an edge at most one can be entered,
+//! and a ray that crosses the boundary near their edge is entered by the one its signs
+//! say — the face the march then steps out of is the same bit for bit. The raster only
+//! has to propose a superset: a pixel centre is a *candidate* of a face when
+//! `F ≥ −K` on each edge, where the margin `K` bounds everything by which the two
+//! computations can differ:
+//! - `ρ · side_error_bound(max(|a|, |b|), |b − a|)`: the Plücker value's f32 error for the edge, scaled
+//!   to edge-function units by `ρ = |F| / |π|` at most over the image
+//!   (`CameraUniform::raster_rho`: `half_w · half_h · |d0| / (T² · aspect)`, `T` the
+//!   parallel scale or tan of half the view angle);
+//! - `RASTER_ERROR_ULPS · u · |det|`: the raster's own rounding, its projected vertices'
+//!   included, bounded by the same determinant in absolute values (each homogeneous
+//!   component taken as `|x| + |w| · s`, `s` the image's larger side).
+//!
+//! A candidate the signs do not take is skipped by the march (a few per face edge);
+//! no top-left rule is needed, since no centre has to be given to exactly one face here.
+//! Before this rule the raster decided entries by its own top-left rule, and rays that
+//! graze the forebody's cavity lost their re-entry (stress case `fb-axis-x-256`).
 //!
 //! **Entry depth.** `t` is recomputed from the pixel's ray and the face's plane, not
 //! interpolated; each pixel's entries are sorted by `t`, ties by face id.
@@ -32,6 +47,7 @@
 //! frame ([`locate_eye`], brute force, here; [`EyeLocator`], the same answer through a
 //! BVH, on the host for the GPU) and every ray starts there too, counted as an entry.
 
+use super::plucker::side_error_bound;
 use super::{pixel_ray, v3};
 use crate::gpu::layout::CameraUniform;
 use crate::gpu::mesh_buffers::MeshArrays;
@@ -147,35 +163,73 @@ fn edge_coefficients(p: [f32; 3], q: [f32; 3]) -> [f32; 3] {
     ]
 }
 
-/// The inside test of one directed edge, `F = −E` with `(A, B, C)` the canonical edge's
-/// and `flip` set when the face runs it from the larger id to the smaller.
-fn inside_edge(canonical: [f32; 3], flip: bool, x: f32, y: f32) -> bool {
-    let [a, b, c] = canonical;
-    let e = a * x + b * y + c;
-    // F = −E for the canonical direction, +E for the flipped one.
-    let (f, fa, fb) = if flip { (e, a, b) } else { (-e, -a, -b) };
-    f > 0.0 || (f == 0.0 && (fa > 0.0 || (fa == 0.0 && fb > 0.0)))
-}
+/// The factor of the unit roundoff in the raster's own error bound (shaders/raster_common.wgsl
+/// `RASTER_ERROR_ULPS`): the edge function's rounding, its projected vertices' included,
+/// is at most a few u times the same expression in absolute values.
+pub const RASTER_ERROR_ULPS: f32 = 8.0;
 
-/// A visible face ready to draw: its three canonical edges and its pixel bounds.
+/// A visible face ready to draw: per edge v0→v1, v1→v2, v2→v0 the oriented edge
+/// function `F = a x + b y + c` (inside `F ≥ 0`) and its margin `K`, and the pixel bounds.
 struct Raster {
-    edges: [([f32; 3], bool); 3],
+    edges: [([f32; 3], f32); 3],
     /// Inclusive pixel ranges (columns, rows).
     cols: (u32, u32),
     rows: (u32, u32),
 }
 
+/// |p|, summed in the shaders' order.
+pub fn norm(p: Vec3) -> f32 {
+    (p.x * p.x + p.y * p.y + p.z * p.z).sqrt()
+}
+
+/// `|x| + |w| · s` per homogeneous component: a bound on its magnitude and on what its
+/// rounding is relative to (the projection's terms cancel near the image's middle).
+fn magnitudes(h: [f32; 3], s: f32) -> [f32; 3] {
+    [
+        h[0].abs() + h[2].abs() * s,
+        h[1].abs() + h[2].abs() * s,
+        h[2].abs(),
+    ]
+}
+
+/// The candidate margin of the edge P → Q in edge-function units (see the module notes):
+/// the Plücker side's error bound scaled by ρ, plus the raster's own.
+fn edge_margin(camera: &CameraUniform, p: [f32; 3], q: [f32; 3], a: Vec3, b: Vec3) -> f32 {
+    let s = camera.width.max(camera.height) as f32;
+    let mp = magnitudes(p, s);
+    let mq = magnitudes(q, s);
+    // det[P; Q; (x, y, 1)] in absolute values, |x|, |y| ≤ s.
+    let abs_det = s * (mp[1] * mq[2] + mp[2] * mq[1])
+        + s * (mp[2] * mq[0] + mp[0] * mq[2])
+        + (mp[0] * mq[1] + mp[1] * mq[0]);
+    camera.raster_rho * side_error_bound(camera.origin_bound, norm(a).max(norm(b)), norm(b - a))
+        + RASTER_ERROR_ULPS * 5.960_464_5e-8 * abs_det
+}
+
 fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster> {
     let f = mesh.exterior_faces[face as usize];
     let ids = [f.v0, f.v1, f.v2];
-    let h = ids.map(|v| project(camera, v3(mesh.points[v as usize])));
-    let edges = [0usize, 1, 2].map(|k| {
+    let p = ids.map(|v| v3(mesh.points[v as usize]));
+    let h = p.map(|q| project(camera, q));
+    // E of each edge in its direction, from the canonical (smaller id first) coefficients.
+    let directed = [0usize, 1, 2].map(|k| {
         let (i, j) = (k, (k + 1) % 3);
         if ids[i] < ids[j] {
-            (edge_coefficients(h[i], h[j]), false)
+            edge_coefficients(h[i], h[j])
         } else {
-            (edge_coefficients(h[j], h[i]), true)
+            edge_coefficients(h[j], h[i]).map(|c| -c)
         }
+    });
+    // det[h0; h1; h2] = E(v0→v1) at h2: negative for a face that faces the camera.
+    let [a, b, c] = directed[0];
+    let det = a * h[2][0] + b * h[2][1] + c * h[2][2];
+    let sign = if det > 0.0 { 1.0 } else { -1.0 };
+    let edges = [0usize, 1, 2].map(|k| {
+        let (i, j) = (k, (k + 1) % 3);
+        (
+            directed[k].map(|c| sign * c),
+            edge_margin(camera, h[i], h[j], p[i], p[j]),
+        )
     });
     let (w, hgt) = (camera.width, camera.height);
     if w == 0 || hgt == 0 {
@@ -185,7 +239,8 @@ fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster>
     let (cols, rows) = if h.iter().all(|p| p[2] > 0.0) {
         let xs = h.map(|p| p[0] / p[2]);
         let ys = h.map(|p| p[1] / p[2]);
-        // One pixel of margin: the edge functions decide, the box only bounds the loop.
+        // One pixel of margin (beyond any edge margin that matters): the edge functions
+        // decide, the box only bounds the loop.
         let range = |v: [f32; 3], n: u32| -> Option<(u32, u32)> {
             let lo = (v[0].min(v[1]).min(v[2]) - 1.5).ceil().max(0.0);
             let hi = (v[0].max(v[1]).max(v[2]) + 0.5).floor().min(n as f32 - 1.0);
@@ -198,17 +253,21 @@ fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster>
     Some(Raster { edges, cols, rows })
 }
 
+/// Whether the pixel centre (x, y) is a candidate of the face: `F ≥ −K` on all three edges.
+fn covers(raster: &Raster, x: f32, y: f32) -> bool {
+    raster
+        .edges
+        .iter()
+        .all(|&([a, b, c], k)| a * x + b * y + c >= -k)
+}
+
 /// Calls `hit(pixel)` for each pixel centre the face covers.
 fn draw(raster: &Raster, width: u32, mut hit: impl FnMut(usize)) {
     for j in raster.rows.0..=raster.rows.1 {
         let y = j as f32 + 0.5;
         for i in raster.cols.0..=raster.cols.1 {
             let x = i as f32 + 0.5;
-            if raster
-                .edges
-                .iter()
-                .all(|&(e, flip)| inside_edge(e, flip, x, y))
-            {
+            if covers(raster, x, y) {
                 hit((j * width + i) as usize);
             }
         }
@@ -478,29 +537,5 @@ impl EyeLocator {
             }
         }
         (eye_start(mesh, best), tested)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_shared_edge_gives_each_centre_on_it_to_one_face() {
-        // Two triangles of the square [0, 4]² split along its diagonal, in pixel space
-        // (W = 1), the diagonal through the pixel centres (k + ½, k + ½).
-        let p = [
-            [0.5f32, 0.5, 1.0],
-            [4.5, 0.5, 1.0],
-            [4.5, 4.5, 1.0],
-            [0.5, 4.5, 1.0],
-        ];
-        let diagonal = edge_coefficients(p[0], p[2]);
-        for k in 0..5 {
-            let (x, y) = (k as f32 + 0.5, k as f32 + 0.5);
-            let one = inside_edge(diagonal, false, x, y);
-            let other = inside_edge(diagonal, true, x, y);
-            assert_ne!(one, other, "centre {k}");
-        }
     }
 }

@@ -100,6 +100,13 @@ impl TetView {
         [self.side(a, b), self.side(b, c), self.side(c, a)]
     }
 
+    /// Whether the line enters the tet through local face `face`: its three edges, run in
+    /// the face's outward order, all have the line on their negative side (the exit test
+    /// of the reversed line). The one decision of which entries start a stretch.
+    fn enters_through(&self, face: usize) -> bool {
+        self.face_sides(face).iter().all(|s| !s.positive)
+    }
+
     /// The exit face (never `entry`) and whether it came from the fallback.
     fn exit_face(&self, entry: usize) -> (usize, bool) {
         let mut best = (NO_LOCAL_FACE, f32::NEG_INFINITY);
@@ -144,6 +151,12 @@ impl TetView {
         }
         Some((t / sum, s / sum))
     }
+}
+
+/// Whether the decision line enters `tet` through its local face `face`, as the march
+/// decides it at a start (for tests that check the raster's candidates against it).
+pub fn line_enters_face(mesh: &MeshArrays, line: &DecisionLine, tet: u32, face: usize) -> bool {
+    TetView::new(mesh, line, tet).enters_through(face)
 }
 
 /// The local face of `tet` across which `from` lies, or [`NO_LOCAL_FACE`].
@@ -295,10 +308,14 @@ pub fn march_pixel(
         if state.done || entry.t >= ray.t_far {
             break;
         }
-        result.starts += 1;
         let face = mesh.exterior_faces[entry.face as usize];
         let (tet, local) = (face.tet(), face.local_face() as usize);
         let view = TetView::new(mesh, &line, tet);
+        // The raster proposes, the edge signs decide (see `entries.rs`, watertightness).
+        if !view.enters_through(local) {
+            continue;
+        }
+        result.starts += 1;
         // The field where the line crosses the entry face; its t is the entry's.
         let s = match view.crossing(mesh, ray, local, -1.0) {
             Some((_, s)) => s,

@@ -4,9 +4,14 @@
 //! in every tet and face that has the edge.
 //!
 //! The side of the line `o + t d` against the edge `a → b` is
-//! `π = d · (a × b) + (o × d) · (b − a)` (= `d · ((a − o) × (b − o))`). It is computed
-//! once per edge with the edge in *canonical* order (`a` the vertex with the smaller id);
-//! the reverse edge is its exact negation. Where `π` is exactly zero (rays along Kuhn-grid
+//! `π = d · (a × b) + (o × d) · (b − a)` (= `d · ((a − o) × (b − o))`), evaluated as
+//! `π = d · ((a − o) × (b − a))`: the same product, but its rounding is relative to
+//! `|a − o| · |b − a|` (the ray's distance times the edge's length) instead of
+//! `|a| · |b| + |o| · (|a| + |b|)` — 60 times less on the forebody's small cells, and
+//! what decides how well grazing crossings are placed (a crossing's t moves by the side's
+//! error over the sine of the grazing angle). It is computed once per edge with the edge
+//! in *canonical* order (`a` the vertex with the smaller id); the reverse edge is its
+//! exact negation. Where `π` is exactly zero (rays along Kuhn-grid
 //! edges, through vertices, inside faces) the sign is that of the first non-zero term of
 //! the expansion of `π` for the perturbed line, in powers of ε:
 //!
@@ -29,8 +34,6 @@ use glam::Vec3;
 pub struct DecisionLine {
     pub origin: Vec3,
     pub dir: Vec3,
-    /// `origin × dir`.
-    pub moment: Vec3,
     /// `(w, v)` of each tie-break order, `π_k = w · (a × b) + v · (b − a)`.
     pub ties: [(Vec3, Vec3); 4],
 }
@@ -54,13 +57,23 @@ impl DecisionLine {
                 (Vec3::ZERO, up.cross(right)),
             ]
         };
-        Self {
-            origin,
-            dir,
-            moment: origin.cross(dir),
-            ties,
-        }
+        Self { origin, dir, ties }
     }
+}
+
+/// The factor of the unit roundoff u = 2⁻²⁴ in [`side_error_bound`] (shaders/common.wgsl
+/// `PLUCKER_ERROR_ULPS`).
+pub const PLUCKER_ERROR_ULPS: f32 = 24.0;
+
+/// A bound on the f32 rounding error of [`edge_side`]'s value for an edge from `a`
+/// (`|a| = na`) of length `len` and a ray origin of norm at most `origin_bound`
+/// (|d| = 1): a forward analysis of `d · ((a − o) × (b − a))` gives about
+/// 9u·|a − o|·|b − a| ≤ 9u·(|a| + |o|)·len; the factor [`PLUCKER_ERROR_ULPS`] more than
+/// doubles it. The raster draws each face with this much
+/// margin, so that every entry the march's signs take is among its candidates
+/// (`entries.rs`). The same expression as shaders/common.wgsl `plucker_error_bound`.
+pub fn side_error_bound(origin_bound: f32, na: f32, len: f32) -> f32 {
+    PLUCKER_ERROR_ULPS * 5.960_464_5e-8 * ((na + origin_bound) * len)
 }
 
 /// The side of the line against one edge: the unperturbed product (the barycentric weight
@@ -83,15 +96,15 @@ impl Side {
 
 /// The side of `line` against the edge `a → b`, `a` having the smaller vertex id.
 pub fn edge_side(line: &DecisionLine, a: Vec3, b: Vec3) -> Side {
-    let ab = a.cross(b);
     let e = b - a;
-    let value = line.dir.dot(ab) + line.moment.dot(e);
+    let value = line.dir.dot((a - line.origin).cross(e));
     if value != 0.0 {
         return Side {
             value,
             positive: value > 0.0,
         };
     }
+    let ab = a.cross(b);
     for (w, v) in line.ties {
         let term = w.dot(ab) + v.dot(e);
         if term != 0.0 {
@@ -127,10 +140,17 @@ mod tests {
         );
         let (a, b) = (Vec3::new(0.1, 0.4, 0.0), Vec3::new(-0.3, 0.2, 0.5));
         let s = edge_side(&line, a, b);
-        let ab = a.cross(b);
-        let reverse = line.dir.dot(b.cross(a)) + line.moment.dot(a - b);
-        assert_eq!(reverse, -s.value);
-        assert_eq!(s.positive, line.dir.dot(ab) + line.moment.dot(b - a) > 0.0);
+        let r = edge_side(&line, b, a);
+        // Evaluated from its own first vertex the reverse edge's value need not be the
+        // exact negation: which is why every edge is evaluated in canonical order.
+        assert!((r.value + s.value).abs() <= 1e-6);
+        assert_eq!(s.reversed().value, -s.value);
+        assert_eq!(s.reversed().positive, !s.positive);
+        let exact = {
+            let (o, d) = (line.origin.as_dvec3(), line.dir.as_dvec3());
+            d.dot((a.as_dvec3() - o).cross(b.as_dvec3() - o))
+        };
+        assert_eq!(s.positive, exact > 0.0);
     }
 
     #[test]
