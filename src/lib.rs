@@ -2,7 +2,8 @@
 //! meshes. The modules follow the pipeline of Ma (1996): mesh I/O and cell split (`mesh`)
 //! → view-independent preprocessing (`topology`) → camera and transfer function
 //! (`camera`, `transfer`) → the optical model (`optics`) → the exact f64 reference
-//! renderer (`reference`) → images (`film`) → distribution over MPI ranks (`dist`).
+//! renderer (`reference`) → images (`film`) → partitioning for distribution (`partition`)
+//! → distribution over MPI ranks (`dist`).
 
 pub mod camera;
 #[cfg(feature = "mpi")]
@@ -12,6 +13,7 @@ pub mod gpu;
 pub mod info;
 pub mod mesh;
 pub mod optics;
+pub mod partition;
 pub mod reference;
 pub mod stats;
 pub mod topology;

@@ -30,6 +30,9 @@ enum Command {
     },
     /// Renders a mesh to an image (.png, .exr or .npy).
     Render(Box<cli::render::RenderArgs>),
+    /// Splits a mesh's tets into parts (METIS or RCB) and prints the partition's
+    /// statistics; writes the parts as a .vtu cell field and a bar chart on request.
+    Partition(cli::partition::PartitionArgs),
     /// Lists the built-in transfer-function presets.
     Presets,
     /// PSNR, RMSE and max abs error between two images (.exr, .npy, .png).
@@ -62,6 +65,7 @@ fn main() -> Result<()> {
     match Cli::parse().command {
         Command::Info { mesh, json } => cli::info(&mesh, json),
         Command::Render(args) => cli::render::run(&args),
+        Command::Partition(args) => cli::partition::run(&args),
         Command::Presets => {
             cli::presets();
             Ok(())

@@ -1,5 +1,6 @@
 //! The subcommands behind `src/main.rs`, each a thin layer over the library.
 
+pub mod partition;
 pub mod render;
 
 use anyhow::{Context, Result};
