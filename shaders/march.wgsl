@@ -29,6 +29,18 @@
 @group(0) @binding(11) var<storage, read_write> counters: array<atomic<u32>, 5>;
 /// Only this window's pixels are marched; their lists sit at offset − entry_base.
 @group(0) @binding(12) var<uniform> window: EntryWindow;
+/// Segment mode: one segment per start, two vec4 per slot — (r, g, b, alpha)
+/// premultiplied, and (t_in, t_out, optical depth, 1 if anything was integrated).
+/// Entry e's slot is e − entry_base, the eye start's params.segment_eye_base + p −
+/// pixel_begin; slots of entries not marched keep the cleared zeros (not live).
+/// A 32-byte dummy when not in segment mode.
+@group(0) @binding(13) var<storage, read_write> out_segments: array<vec4<f32>>;
+
+/// Whether this pipeline writes segments (src/gpu/march.rs rewrites this line): each
+/// start composites from zero into its own segment, termination is per segment, and
+/// nothing is merged across starts — a part cannot know what another part puts between
+/// them (src/composite/mod.rs merges them, sorted by depth).
+const MARCH_SEGMENTS: bool = false;
 
 /// The integrator this pipeline is built for: MARCH_EXACT or MARCH_FIXED, or
 /// MARCH_ANY_INTEGRATOR for `params.integrator`'s. src/gpu/march.rs rewrites this line
@@ -574,6 +586,11 @@ struct Pixel {
     cap_hit: bool,
     /// The TF cursor at the field where the ray is (exact only).
     cursor: TfCursor,
+    /// t of the first point integrated since the segment began, if any (segment mode).
+    seg_t_in: f32,
+    seg_live: bool,
+    /// The ray reached t_far (or has an empty range): no start may integrate more.
+    at_far: bool,
 }
 
 fn segment(px: ptr<function, Pixel>, ray: ptr<function, Ray>, t0: f32, t1: f32, s0: f32, s1: f32) {
@@ -583,6 +600,10 @@ fn segment(px: ptr<function, Pixel>, ray: ptr<function, Ray>, t0: f32, t1: f32, 
     if live && !(*px).has_depth {
         (*px).has_depth = true;
         (*px).depth = a;
+    }
+    if live && !(*px).seg_live {
+        (*px).seg_live = true;
+        (*px).seg_t_in = a;
     }
     // Whole variables to point at (WGSL passes no pointers into structs).
     var acc = (*px).acc;
@@ -661,7 +682,10 @@ fn march_step(px: ptr<function, Pixel>, ray: ptr<function, Ray>, walk: ptr<funct
         t_exit = c.x;
     }
     segment(px, ray, t, t_exit, s, c.y);
-    if (*px).done || t_exit >= (*ray).t_far {
+    if t_exit >= (*ray).t_far {
+        (*px).at_far = true;
+    }
+    if (*px).done || (*px).at_far {
         (*px).done = true;
         return false;
     }
@@ -747,6 +771,23 @@ fn march_stretch(
     }
 }
 
+/// Writes the segment of the start just marched into `slot` and begins the next one from
+/// zero (termination is per segment: only t_far ends the pixel).
+fn write_segment(px: ptr<function, Pixel>, slot: u32) {
+    let acc = (*px).acc;
+    out_segments[2u * slot] = vec4<f32>(acc.rgb, march_alpha(acc));
+    out_segments[2u * slot + 1u] = vec4<f32>(
+        (*px).seg_t_in,
+        (*px).t_done,
+        acc.depth,
+        select(0.0, 1.0, (*px).seg_live),
+    );
+    (*px).acc = MarchComposite(vec3<f32>(0.0), 0.0, 1.0);
+    (*px).seg_live = false;
+    (*px).seg_t_in = MARCH_F32_MAX;
+    (*px).done = (*px).at_far;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
     let pixel = block_index(wg, params.workgroups_x) * WORKGROUP_SIZE + lid;
@@ -764,6 +805,9 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
     px.has_depth = false;
     // Also refuses NaN ranges.
     px.done = !(ray.t_near <= ray.t_far);
+    px.at_far = px.done;
+    px.seg_live = false;
+    px.seg_t_in = MARCH_F32_MAX;
     px.steps = 0u;
     px.fallback_steps = 0u;
     px.cap_hit = false;
@@ -771,6 +815,9 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
     if params.eye_tet != MARCH_NO_TET && !px.done {
         starts++;
         march_stretch(&px, &ray, params.eye_tet, NO_LOCAL_FACE, 0.0, params.eye_s);
+        if MARCH_SEGMENTS {
+            write_segment(&px, params.segment_eye_base + pixel - window.pixel_begin);
+        }
     }
     let end = offsets[pixel + 1u];
     for (var e = offsets[pixel]; e < end; e++) {
@@ -797,6 +844,9 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
                 + field[face_vertex(local, 2u)]) / 3.0;
         }
         march_stretch(&px, &ray, tet, local, entry_t, s);
+        if MARCH_SEGMENTS {
+            write_segment(&px, e - window.entry_base);
+        }
     }
     out_rgba[pixel] = vec4<f32>(px.acc.rgb, march_alpha(px.acc));
     out_depth[pixel] = px.depth;

@@ -38,7 +38,8 @@ struct MarchParams {
     lut_s0: f32,
     lut_per_unit: f32,
     lut_count: u32,
-    _pad: u32,
+    /// Segment mode: pixel p's eye segment slot is this + p − window.pixel_begin.
+    segment_eye_base: u32,
 }
 
 /// Front-to-back compositing state: premultiplied colour and optical depth so far.

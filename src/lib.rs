@@ -6,6 +6,7 @@
 //! → distribution over MPI ranks (`dist`).
 
 pub mod camera;
+pub mod composite;
 #[cfg(feature = "mpi")]
 pub mod dist;
 pub mod film;

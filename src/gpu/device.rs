@@ -52,6 +52,8 @@ pub enum GpuError {
         needed: u64,
         max: u32,
     },
+    #[error("{what} needs {bytes} bytes, more than the {max} one storage binding allows")]
+    BufferTooLarge { what: String, bytes: u64, max: u64 },
 }
 
 /// Makes sure `XDG_RUNTIME_DIR` names a private folder before the Vulkan instance is
@@ -74,7 +76,9 @@ pub fn ensure_runtime_dir() {
     std::env::set_var("XDG_RUNTIME_DIR", &dir);
 }
 
-/// The device tetcast renders with, and what it was given.
+/// The device tetcast renders with, and what it was given. Clones share the device
+/// (wgpu's handles are reference counted): the parts of a partitioned frame use one.
+#[derive(Clone)]
 pub struct GpuContext {
     pub instance: wgpu::Instance,
     pub adapter: wgpu::Adapter,

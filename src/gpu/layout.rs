@@ -183,7 +183,9 @@ pub struct MarchParamsGpu {
     pub lut_s0: f32,
     pub lut_per_unit: f32,
     pub lut_count: u32,
-    pub _pad: u32,
+    /// Segment mode: the slot of pixel `p`'s eye-start segment is this plus
+    /// `p − window.pixel_begin` (the entries' slots come first).
+    pub segment_eye_base: u32,
 }
 
 /// The march's compositing state (function-local in WGSL; mirrored because it is a
@@ -263,7 +265,7 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
                 lut_s0,
                 lut_per_unit,
                 lut_count,
-                _pad
+                segment_eye_base
             ]
         ),
         mirrored!(

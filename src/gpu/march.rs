@@ -24,18 +24,34 @@ pub const SHADER: &str = "march.wgsl";
 /// The line of [`SHADER`] naming the integrator its pipeline is built for (any).
 const PIPELINE_INTEGRATOR_LINE: &str = "const MARCH_PIPELINE_INTEGRATOR: u32 = 2u;";
 
-/// The march pipeline with only `integrator`'s code (MARCH_EXACT or MARCH_FIXED):
-/// llvmpipe executes both sides of every branch, so the other integrator would cost.
-fn pipeline_for(ctx: &GpuContext, integrator: u32) -> Result<wgpu::ComputePipeline, GpuError> {
+/// The line of [`SHADER`] that turns segment mode on or off.
+const SEGMENTS_LINE: &str = "const MARCH_SEGMENTS: bool = false;";
+
+/// Bytes of one segment slot: (r, g, b, alpha) and (t_in, t_out, optical depth, live).
+pub const SEGMENT_BYTES: u64 = 32;
+
+/// The march pipeline with only `integrator`'s code (MARCH_EXACT or MARCH_FIXED), writing
+/// one segment per start when `segments`: llvmpipe executes both sides of every branch,
+/// so code a pipeline does not need would cost.
+fn pipeline_for(
+    ctx: &GpuContext,
+    integrator: u32,
+    segments: bool,
+) -> Result<wgpu::ComputePipeline, GpuError> {
     let source = shaders::resolve(SHADER)?;
     assert!(
-        source.contains(PIPELINE_INTEGRATOR_LINE),
-        "{SHADER} lacks its pipeline integrator line"
+        source.contains(PIPELINE_INTEGRATOR_LINE) && source.contains(SEGMENTS_LINE),
+        "{SHADER} lacks its pipeline integrator or segments line"
     );
-    let source = source.replace(
-        PIPELINE_INTEGRATOR_LINE,
-        &format!("const MARCH_PIPELINE_INTEGRATOR: u32 = {integrator}u;"),
-    );
+    let source = source
+        .replace(
+            PIPELINE_INTEGRATOR_LINE,
+            &format!("const MARCH_PIPELINE_INTEGRATOR: u32 = {integrator}u;"),
+        )
+        .replace(
+            SEGMENTS_LINE,
+            &format!("const MARCH_SEGMENTS: bool = {segments};"),
+        );
     ctx.compute_pipeline_from_source(SHADER, &source)
 }
 
@@ -139,6 +155,10 @@ pub struct MarchPass {
     rgba: wgpu::Buffer,
     depth: wgpu::Buffer,
     counters: wgpu::Buffer,
+    /// Segment mode's output (a 32-byte dummy otherwise), cleared before each window.
+    segments: wgpu::Buffer,
+    segment_mode: bool,
+    segment_eye_base: AtomicU32,
     width: u32,
     height: u32,
     grid: [u32; 2],
@@ -147,9 +167,24 @@ pub struct MarchPass {
 impl MarchPass {
     /// The pipeline and buffers for `width` × `height` images.
     pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Result<Self, GpuError> {
+        Self::with_mode(ctx, width, height, false)
+    }
+
+    /// A pass that writes one segment per start instead of compositing the pixel
+    /// ([`MarchPass::set_segment_slots`] sizes its output).
+    pub fn new_segments(ctx: &GpuContext, width: u32, height: u32) -> Result<Self, GpuError> {
+        Self::with_mode(ctx, width, height, true)
+    }
+
+    fn with_mode(
+        ctx: &GpuContext,
+        width: u32,
+        height: u32,
+        segment_mode: bool,
+    ) -> Result<Self, GpuError> {
         let pipelines = [
-            pipeline_for(ctx, MARCH_EXACT)?,
-            pipeline_for(ctx, MARCH_FIXED)?,
+            pipeline_for(ctx, MARCH_EXACT, segment_mode)?,
+            pipeline_for(ctx, MARCH_FIXED, segment_mode)?,
         ];
         let pixels = width as u64 * height as u64;
         let grid = ctx.dispatch_grid("march", pixels.div_ceil(WORKGROUP_SIZE as u64))?;
@@ -166,10 +201,45 @@ impl MarchPass {
             rgba: ctx.storage_buffer_zeroed("march rgba", pixels * 16),
             depth: ctx.storage_buffer_zeroed("march depth", pixels * 4),
             counters: ctx.storage_buffer_zeroed("march counters", COUNTERS as u64 * 4),
+            segments: ctx.storage_buffer_zeroed("march segments", SEGMENT_BYTES),
+            segment_mode,
+            segment_eye_base: AtomicU32::new(0),
             width,
             height,
             grid,
         })
+    }
+
+    /// Segment mode: room for `entry_slots` entry segments of one window, then one eye
+    /// segment per pixel of a window (`window_pixels`); grows the buffer when needed.
+    /// Call before [`MarchPass::set_frame`], which passes the eye slots' base on.
+    pub fn set_segment_slots(
+        &mut self,
+        ctx: &GpuContext,
+        entry_slots: u64,
+        window_pixels: u64,
+    ) -> Result<(), GpuError> {
+        assert!(self.segment_mode, "not a segment pass");
+        let bytes = (entry_slots + window_pixels).max(1) * SEGMENT_BYTES;
+        let max = ctx.limits.max_storage_buffer_binding_size;
+        if bytes > max || entry_slots > u32::MAX as u64 {
+            return Err(GpuError::BufferTooLarge {
+                what: "march segments".into(),
+                bytes,
+                max,
+            });
+        }
+        if self.segments.size() < bytes {
+            self.segments = ctx.storage_buffer_zeroed("march segments", bytes);
+        }
+        self.segment_eye_base
+            .store(entry_slots as u32, Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// The segment slots of the last window marched (segment mode).
+    pub fn segments(&self) -> &wgpu::Buffer {
+        &self.segments
     }
 
     /// Writes the uniforms of one march: `camera` must be of this pass's size.
@@ -202,7 +272,7 @@ impl MarchPass {
             lut_s0: tf.lut_s0,
             lut_per_unit: tf.lut_per_unit,
             lut_count: tf.lut_count,
-            _pad: 0,
+            segment_eye_base: self.segment_eye_base.load(Ordering::Relaxed),
         };
         self.integrator.store(integrator, Ordering::Relaxed);
         ctx.queue
@@ -257,10 +327,14 @@ impl MarchPass {
                 &self.depth,
                 &self.counters,
                 &lists.window,
+                &self.segments,
             ],
         );
         if clear_counters {
             encoder.clear_buffer(&self.counters, 0, None);
+        }
+        if self.segment_mode {
+            encoder.clear_buffer(&self.segments, 0, None);
         }
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("march"),

@@ -57,11 +57,30 @@ pub struct MeshArrays {
 }
 
 impl MeshArrays {
-    /// The arrays of `mesh` with `topology` and one point `field`.
+    /// The arrays of `mesh` with `topology` and one point `field`, relative to the
+    /// centre of the mesh's box.
     pub fn new(
         mesh: &TetMesh,
         topology: &Topology,
         field: &[f64],
+    ) -> Result<Self, MeshBuffersError> {
+        let (lo, hi) = mesh.bounds();
+        let origin = if mesh.tets.is_empty() {
+            DVec3::ZERO
+        } else {
+            (lo + hi) * 0.5
+        };
+        Self::new_at(mesh, topology, field, origin)
+    }
+
+    /// The arrays relative to `origin`: the parts of a partitioned mesh all use the
+    /// whole mesh's, so that a point or a plane shared by two parts is the same f32
+    /// bits in both, and a ray's decisions at a cut face agree on either side.
+    pub fn new_at(
+        mesh: &TetMesh,
+        topology: &Topology,
+        field: &[f64],
+        origin: DVec3,
     ) -> Result<Self, MeshBuffersError> {
         if let Some(point) = field.iter().position(|v| !v.is_finite()) {
             return Err(MeshBuffersError::NonFiniteField {
@@ -82,12 +101,6 @@ impl MeshArrays {
                 count: mesh.tets.len() * 4,
             });
         }
-        let (lo, hi) = mesh.bounds();
-        let origin = if mesh.tets.is_empty() {
-            DVec3::ZERO
-        } else {
-            (lo + hi) * 0.5
-        };
         let points = mesh
             .points
             .iter()

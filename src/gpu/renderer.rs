@@ -12,7 +12,9 @@ use crate::film::Image;
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::entries::{Entries, EntriesError, EntriesPipelines};
 use crate::gpu::layout::CameraUniform;
-use crate::gpu::march::{GpuEntryLists, GpuTf, MarchCounters, MarchPass, MarchSettings, COUNTERS};
+use crate::gpu::march::{
+    GpuEntryLists, GpuTf, MarchCounters, MarchPass, MarchSettings, COUNTERS, SEGMENT_BYTES,
+};
 use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays, MeshBuffersError};
 use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::integrate::TfTable;
@@ -99,6 +101,43 @@ struct SizedFrame {
     staging: wgpu::Buffer,
 }
 
+/// What the parts of one partitioned mesh share, so that partitioning moves no sample and
+/// no decision: the whole mesh's origin for every f32 array, its Δt and its step cap.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PartGlobals {
+    pub origin: glam::DVec3,
+    pub base_dt: f32,
+    pub step_cap: u32,
+}
+
+impl PartGlobals {
+    /// The globals of the whole `mesh` (what a one-part renderer uses).
+    pub fn of(mesh: &TetMesh) -> Self {
+        let (lo, hi) = mesh.bounds();
+        Self {
+            origin: if mesh.tets.is_empty() {
+                glam::DVec3::ZERO
+            } else {
+                (lo + hi) * 0.5
+            },
+            base_dt: base_dt(mesh),
+            step_cap: step_cap(mesh.tets.len()),
+        }
+    }
+}
+
+/// One segment of a ray through one part (src/composite/mod.rs composites them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RaySegment {
+    pub pixel: u32,
+    pub part: u32,
+    /// t of the first and last points integrated.
+    pub t_in: f32,
+    pub t_out: f32,
+    /// Premultiplied RGB and alpha of the segment alone.
+    pub rgba: [f32; 4],
+}
+
 /// A mesh, field and transfer function on one device, ready to render any camera.
 pub struct GpuRenderer {
     ctx: GpuContext,
@@ -120,6 +159,8 @@ pub struct GpuRenderer {
     frame: Option<SizedFrame>,
     /// Seconds of one empty submit and wait, subtracted from each instrumented stage.
     submit_overhead: f64,
+    /// A part of a partitioned mesh: it renders segments ([`GpuRenderer::render_segments`]).
+    segment_mode: bool,
 }
 
 impl GpuRenderer {
@@ -132,7 +173,32 @@ impl GpuRenderer {
         field: &[f64],
         tf: &TransferFunction,
     ) -> Result<Self, GpuRenderError> {
-        let arrays = MeshArrays::new(mesh, topology, field)?;
+        Self::build(ctx, mesh, topology, field, tf, PartGlobals::of(mesh), false)
+    }
+
+    /// One part of a partitioned mesh, with the whole mesh's `globals`: it renders
+    /// segments, one per start ([`GpuRenderer::render_segments`]).
+    pub fn new_part(
+        ctx: GpuContext,
+        mesh: &TetMesh,
+        topology: &Topology,
+        field: &[f64],
+        tf: &TransferFunction,
+        globals: PartGlobals,
+    ) -> Result<Self, GpuRenderError> {
+        Self::build(ctx, mesh, topology, field, tf, globals, true)
+    }
+
+    fn build(
+        ctx: GpuContext,
+        mesh: &TetMesh,
+        topology: &Topology,
+        field: &[f64],
+        tf: &TransferFunction,
+        globals: PartGlobals,
+        segment_mode: bool,
+    ) -> Result<Self, GpuRenderError> {
+        let arrays = MeshArrays::new_at(mesh, topology, field, globals.origin)?;
         let eye_box = padded_box(&arrays);
         let gpu_mesh = GpuMesh::from_arrays(&ctx, &arrays)?;
         let gpu_tf = GpuTf::new(&ctx, &TfTable::new(tf));
@@ -147,13 +213,19 @@ impl GpuRenderer {
             eye_box,
             mesh: gpu_mesh,
             tf: gpu_tf,
-            base_dt: base_dt(mesh),
-            step_cap: step_cap(mesh.tets.len()),
+            base_dt: globals.base_dt,
+            step_cap: globals.step_cap,
             entries_pipelines,
             visible,
             frame: None,
             submit_overhead,
+            segment_mode,
         })
+    }
+
+    /// The host's copy of the arrays (mesh-local f32, as uploaded).
+    pub fn arrays(&self) -> &MeshArrays {
+        &self.arrays
     }
 
     pub fn context(&self) -> &GpuContext {
@@ -181,7 +253,7 @@ impl GpuRenderer {
             return Ok(());
         }
         let ctx = &self.ctx;
-        let entries = Entries::new(
+        let mut entries = Entries::new(
             ctx,
             &self.entries_pipelines,
             &self.mesh,
@@ -189,7 +261,20 @@ impl GpuRenderer {
             width,
             height,
         )?;
-        let march = MarchPass::new(ctx, width, height)?;
+        let march = if self.segment_mode {
+            // A segment slot per entry, 4 times an entry's bytes: tiles come 4 times
+            // sooner, so that one window's segments fit one binding.
+            let binding = ctx
+                .limits
+                .max_storage_buffer_binding_size
+                .min(ctx.limits.max_buffer_size);
+            let pixels = width as u64 * height as u64;
+            let room = binding.saturating_sub(pixels * SEGMENT_BYTES) / (SEGMENT_BYTES / 8);
+            entries.set_entry_limit(ctx, room.max(8));
+            MarchPass::new_segments(ctx, width, height)?
+        } else {
+            MarchPass::new(ctx, width, height)?
+        };
         let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame readback"),
             size: readback_bytes(width, height),
@@ -421,6 +506,152 @@ impl GpuRenderer {
             seconds,
         };
         Ok((image, stats))
+    }
+}
+
+impl GpuRenderer {
+    /// The eye's start for a perspective `camera` whose eye lies in this mesh (the BVH
+    /// over the tets, built the first time it is needed); `None` orthographic or outside.
+    pub fn locate_eye(&mut self, camera: &Camera, width: u32, height: u32) -> Option<EyeStart> {
+        let uniform = CameraUniform::new(camera, width, height, self.mesh.origin);
+        let eye_at = v3(uniform.origin);
+        let (lo, hi) = self.eye_box;
+        if uniform.is_orthographic() || !(eye_at.cmpge(lo).all() && eye_at.cmple(hi).all()) {
+            return None;
+        }
+        let arrays = &self.arrays;
+        self.eye_locator
+            .get_or_insert_with(|| EyeLocator::new(arrays))
+            .locate(arrays, eye_at)
+    }
+
+    /// One frame of a part ([`GpuRenderer::new_part`]): every start's segment, read back
+    /// window by window. `eye` is the eye start, given by the caller to the one part that
+    /// holds the eye's tet (as a tet of this part).
+    pub fn render_segments(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        eye: Option<EyeStart>,
+        part: u32,
+    ) -> Result<(Vec<RaySegment>, GpuFrameStats), GpuRenderError> {
+        assert!(self.segment_mode, "render_segments needs a part renderer");
+        self.prepare(width, height)?;
+        let start = Instant::now();
+        let uniform = CameraUniform::new(camera, width, height, self.mesh.origin);
+        let settings = MarchSettings {
+            integrator: options.integrator,
+            dt: match options.integrator {
+                Integrator::Exact => 0.0,
+                Integrator::Fixed { dt_scale } => self.base_dt * dt_scale,
+            },
+            termination: options.termination,
+            step_cap: self.step_cap,
+        };
+        let ctx = &self.ctx;
+        let frame = self.frame.as_mut().expect("prepared above");
+        let pixels = width as u64 * height as u64;
+        self.visible.write_camera(ctx, &uniform);
+        frame.entries.write_camera(ctx, &uniform);
+        let encoder = |label| {
+            ctx.device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
+        };
+        let mut enc = encoder("part count");
+        self.visible.encode(&mut enc);
+        frame.entries.encode_count(&mut enc);
+        ctx.queue.submit([enc.finish()]);
+        let total = frame.entries.read_total(ctx)?;
+        frame
+            .march
+            .set_segment_slots(ctx, frame.entries.capacity(), pixels)?;
+        frame
+            .march
+            .set_frame(ctx, &uniform, &self.tf, eye, &settings);
+        let offsets = ctx.read_u32s(
+            "entry offsets",
+            frame.entries.offsets(),
+            pixels as usize + 1,
+        )?;
+        let lists = GpuEntryLists {
+            offsets: frame.entries.offsets().clone(),
+            entries: frame.entries.entries().clone(),
+            window: frame.entries.window().clone(),
+            width,
+            height,
+        };
+        let windows = frame.entries.windows().to_vec();
+        let eye_base = frame.entries.capacity();
+        let mut segments = Vec::new();
+        for (tile, window) in windows.iter().enumerate() {
+            if tile > 0 {
+                frame.entries.set_window(ctx, tile);
+            }
+            let mut enc = encoder("part march");
+            frame.entries.encode_fill(&mut enc);
+            frame
+                .march
+                .encode_window(ctx, &mut enc, &self.mesh, &self.tf, &lists, tile == 0);
+            ctx.submit_and_wait(enc)?;
+            let (begin, end) = (window.pixel_begin as usize, window.pixel_end as usize);
+            let base = window.entry_base as u64;
+            let used = offsets[end] as u64 - base;
+            // Entry slots, then the eye slots (read only when there is an eye start).
+            let slots = if eye.is_some() {
+                eye_base + (end - begin) as u64
+            } else {
+                used
+            };
+            if slots == 0 {
+                continue;
+            }
+            let bytes = ctx.read_buffer(
+                "march segments",
+                frame.march.segments(),
+                slots * SEGMENT_BYTES,
+            )?;
+            let words: &[[f32; 8]] = bytemuck::cast_slice(&bytes);
+            let mut take = |p: usize, slot: u64| {
+                let w = words[slot as usize];
+                if w[7] != 0.0 {
+                    segments.push(RaySegment {
+                        pixel: p as u32,
+                        part,
+                        t_in: w[4],
+                        t_out: w[5],
+                        rgba: [w[0], w[1], w[2], w[3]],
+                    });
+                }
+            };
+            for p in begin..end {
+                if eye.is_some() {
+                    take(p, eye_base + (p - begin) as u64);
+                }
+                for e in offsets[p] as u64..offsets[p + 1] as u64 {
+                    take(p, e - base);
+                }
+            }
+        }
+        let counters = frame.march.read_counters(ctx)?;
+        let stats = GpuFrameStats {
+            pixels,
+            rays: counters.rays,
+            entries: total as u64,
+            starts: counters.starts,
+            tet_steps: counters.tet_steps,
+            step_cap_hits: counters.step_cap_hits,
+            fallback_steps: counters.fallback_steps,
+            entry_retries: 0,
+            entry_tiles: windows.len() as u64,
+            eye_inside: eye.is_some(),
+            seconds: GpuStageSeconds {
+                frame: start.elapsed().as_secs_f64(),
+                ..GpuStageSeconds::default()
+            },
+        };
+        Ok((segments, stats))
     }
 }
 

@@ -1,0 +1,74 @@
+//! Deep compositing of ray segments (Ma 1996, §3.5): the segments that the parts of a
+//! partitioned mesh give one pixel, sorted by depth and composited front to back.
+//!
+//! **Why segments, and why sorted here.** A graph partition gives saw-toothed, non-convex
+//! parts, so one pixel's segments from different parts interleave in depth: no part can
+//! composite another's, and no order of whole part images is right. Each part writes one
+//! segment per start (`t_in`, `t_out`, premultiplied RGB, alpha — src/gpu/march.rs) and
+//! never merges across a gap; this module sorts a pixel's segments on `(t_in, part)` —
+//! deterministic whatever order they arrive in — and composites them with the optical
+//! model's *over* (src/optics.rs: premultiplied colour over black, `A = 1 − T`):
+//! `C ← C + (1 − A) · c`, `A ← A + (1 − A) · a`.
+//!
+//! **Exactness.** With termination off, a ray's segments in depth order composite to the
+//! unpartitioned ray's value up to f32 rounding: *over* is associative, so splitting a
+//! ray where it crosses a part boundary changes only the rounding (≤ a few ulps per
+//! segment; tests/composite.rs bounds it by 1e-6 per segment). With termination on, a
+//! part stops a segment at the threshold but the next segment still starts, so a pixel
+//! differs from the unpartitioned one by at most `1 − threshold` (what is left behind a
+//! terminated segment).
+
+use crate::gpu::renderer::RaySegment;
+
+/// A pixel's composited value: premultiplied RGBA and the depth of its first segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Composited {
+    pub rgba: [f32; 4],
+    /// `t_in` of the first segment (+∞ for none).
+    pub depth: f32,
+}
+
+/// The order of one pixel's segments: by `t_in` (f32 total order), ties by part.
+pub fn depth_order(a: &RaySegment, b: &RaySegment) -> std::cmp::Ordering {
+    a.t_in.total_cmp(&b.t_in).then(a.part.cmp(&b.part))
+}
+
+/// Front-to-back *over* of one pixel's segments, already in [`depth_order`]; stops early
+/// once the pixel is opaque (alpha exactly 1: nothing behind can show).
+pub fn composite_sorted(segments: &[RaySegment]) -> Composited {
+    let mut rgba = [0.0f32; 4];
+    let mut depth = f32::INFINITY;
+    for s in segments {
+        if depth == f32::INFINITY {
+            depth = s.t_in;
+        }
+        let keep = 1.0 - rgba[3];
+        if keep <= 0.0 {
+            break;
+        }
+        for (c, v) in rgba.iter_mut().zip(s.rgba) {
+            *c += keep * v;
+        }
+    }
+    Composited { rgba, depth }
+}
+
+/// Sorts one pixel's segments into [`depth_order`] and composites them.
+pub fn composite_pixel(segments: &mut [RaySegment]) -> Composited {
+    segments.sort_by(depth_order);
+    composite_sorted(segments)
+}
+
+/// Composites segments of any pixels, in any order, into a `width` × `height` image:
+/// premultiplied RGBA, depth +∞ where no segment lies.
+pub fn composite_image(width: u32, height: u32, segments: &mut [RaySegment]) -> crate::film::Image {
+    let mut image = crate::film::Image::new(width, height);
+    segments.sort_by(|a, b| a.pixel.cmp(&b.pixel).then(depth_order(a, b)));
+    for run in segments.chunk_by(|a, b| a.pixel == b.pixel) {
+        let p = run[0].pixel as usize;
+        let c = composite_sorted(run);
+        image.rgba[p] = c.rgba;
+        image.depth[p] = c.depth;
+    }
+    image
+}

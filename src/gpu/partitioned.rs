@@ -1,0 +1,214 @@
+//! The paper's algorithm in one process: a mesh split into parts (src/partition), each
+//! part on the device as its own arrays with the whole mesh's origin, Δt and step cap
+//! ([`PartGlobals`]), each ray-cast into segments ([`GpuRenderer::render_segments`]),
+//! and the segments of all parts composited by depth (src/composite). The same
+//! algorithm the MPI ranks run, with the parts marched one after another on one GPU.
+//!
+//! **P-independence.** A point shared by two parts is the same f32 bits in both (one
+//! origin), and a part's local vertex ids keep the whole mesh's order
+//! (src/partition/subdomain.rs), so every edge's canonical direction, and with it every
+//! Plücker sign, is the same on either side of a cut: the face a ray leaves one part by
+//! is the face the next part's march enters by. The eye start goes only to the part
+//! that holds the eye's tet, located once in the whole mesh.
+
+use crate::camera::Camera;
+use crate::composite::composite_image;
+use crate::film::Image;
+use crate::gpu::device::GpuContext;
+use crate::gpu::layout::CameraUniform;
+use crate::gpu::mesh_buffers::MeshArrays;
+use crate::gpu::renderer::{
+    GpuFrameStats, GpuRenderError, GpuRenderOptions, GpuRenderer, PartGlobals, RaySegment,
+};
+use crate::gpu::twin::entries::{EyeLocator, EyeStart};
+use crate::gpu::twin::v3;
+use crate::mesh::TetMesh;
+use crate::partition::subdomain::split;
+use crate::partition::Partition;
+use crate::topology::Topology;
+use crate::transfer::TransferFunction;
+use std::time::Instant;
+
+/// Counts and times of one partitioned frame.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PartitionedStats {
+    /// Per part, its own counters and the time of its (synchronised) frame.
+    pub parts: Vec<GpuFrameStats>,
+    /// Segments of all parts.
+    pub segments: u64,
+    /// Pixels with at least one segment.
+    pub rays: u64,
+    /// Pixels whose segments come from 3 or more parts, interleaved in depth (a part's
+    /// segments not all contiguous in the sorted order).
+    pub interleaved_pixels: u64,
+    /// Seconds: ray casting (all parts), compositing, and the whole frame.
+    pub cast_seconds: f64,
+    pub composite_seconds: f64,
+    pub frame_seconds: f64,
+    pub eye_inside: bool,
+}
+
+impl PartitionedStats {
+    pub fn tet_steps(&self) -> u64 {
+        self.parts.iter().map(|p| p.tet_steps).sum()
+    }
+
+    pub fn step_cap_hits(&self) -> u64 {
+        self.parts.iter().map(|p| p.step_cap_hits).sum()
+    }
+
+    /// The paper's load imbalance 1 − avg / max (its Equation 2) of the parts' tet steps:
+    /// independent of machine noise.
+    pub fn imbalance_steps(&self) -> f64 {
+        imbalance(self.parts.iter().map(|p| p.tet_steps as f64))
+    }
+
+    /// The same of the parts' frame times.
+    pub fn imbalance_time(&self) -> f64 {
+        imbalance(self.parts.iter().map(|p| p.seconds.frame))
+    }
+}
+
+/// 1 − avg / max of `values` (0 for none or all zero).
+pub fn imbalance(values: impl Iterator<Item = f64>) -> f64 {
+    let v: Vec<f64> = values.collect();
+    let max = v.iter().copied().fold(0.0, f64::max);
+    if v.is_empty() || max <= 0.0 {
+        return 0.0;
+    }
+    1.0 - v.iter().sum::<f64>() / v.len() as f64 / max
+}
+
+/// A partitioned mesh on one device, ready to render any camera.
+pub struct PartitionedRenderer {
+    parts: Vec<GpuRenderer>,
+    /// The whole mesh's arrays (host only), where the eye is located.
+    whole: MeshArrays,
+    eye_locator: Option<EyeLocator>,
+    /// Per global tet: its part and its index there.
+    part_of: Vec<u32>,
+    local_of: Vec<u32>,
+}
+
+impl PartitionedRenderer {
+    /// Splits `mesh` by `partition` and uploads every part to `ctx`'s device.
+    pub fn new(
+        ctx: GpuContext,
+        mesh: &TetMesh,
+        topology: &Topology,
+        field: &[f64],
+        tf: &TransferFunction,
+        partition: &Partition,
+    ) -> Result<Self, GpuRenderError> {
+        let globals = PartGlobals::of(mesh);
+        let whole = MeshArrays::new_at(mesh, topology, field, globals.origin)?;
+        let subdomains = split(mesh, topology, partition);
+        let mut local_of = vec![0u32; mesh.tets.len()];
+        let mut parts = Vec::with_capacity(subdomains.len());
+        for sub in &subdomains {
+            for (local, &global) in sub.global_tet.iter().enumerate() {
+                local_of[global as usize] = local as u32;
+            }
+            let part_field: Vec<f64> = sub
+                .global_point
+                .iter()
+                .map(|&g| field[g as usize])
+                .collect();
+            parts.push(GpuRenderer::new_part(
+                ctx.clone(),
+                &sub.mesh,
+                &sub.topology,
+                &part_field,
+                tf,
+                globals,
+            )?);
+        }
+        Ok(Self {
+            parts,
+            whole,
+            eye_locator: None,
+            part_of: partition.part_of.clone(),
+            local_of,
+        })
+    }
+
+    pub fn part_count(&self) -> usize {
+        self.parts.len()
+    }
+
+    /// The eye's tet in the whole mesh, as (part, start in that part's tets).
+    fn eye_start(&mut self, camera: &Camera, width: u32, height: u32) -> Option<(u32, EyeStart)> {
+        let uniform = CameraUniform::new(camera, width, height, self.whole.origin);
+        if uniform.is_orthographic() {
+            return None;
+        }
+        let whole = &self.whole;
+        let eye = self
+            .eye_locator
+            .get_or_insert_with(|| EyeLocator::new(whole))
+            .locate(whole, v3(uniform.origin))?;
+        let tet = eye.tet as usize;
+        Some((
+            self.part_of[tet],
+            EyeStart {
+                tet: self.local_of[tet],
+                s: eye.s,
+            },
+        ))
+    }
+
+    /// One frame: every part's segments, then the depth-sorted composite.
+    pub fn render(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+    ) -> Result<(Image, PartitionedStats), GpuRenderError> {
+        let start = Instant::now();
+        let eye = self.eye_start(camera, width, height);
+        let mut segments: Vec<RaySegment> = Vec::new();
+        let mut stats = PartitionedStats {
+            eye_inside: eye.is_some(),
+            ..PartitionedStats::default()
+        };
+        for (k, part) in self.parts.iter_mut().enumerate() {
+            let part_eye = eye.filter(|(p, _)| *p as usize == k).map(|(_, e)| e);
+            let (mut s, st) =
+                part.render_segments(camera, width, height, options, part_eye, k as u32)?;
+            segments.append(&mut s);
+            stats.parts.push(st);
+        }
+        stats.cast_seconds = start.elapsed().as_secs_f64();
+        let composite_start = Instant::now();
+        stats.segments = segments.len() as u64;
+        let image = composite_image(width, height, &mut segments);
+        stats.composite_seconds = composite_start.elapsed().as_secs_f64();
+        let (rays, interleaved) = count_pixels(&segments);
+        stats.rays = rays;
+        stats.interleaved_pixels = interleaved;
+        stats.frame_seconds = start.elapsed().as_secs_f64();
+        Ok((image, stats))
+    }
+}
+
+/// Pixels with segments, and pixels whose segments (sorted by pixel, then depth) come from
+/// 3 or more parts with some part's segments not contiguous in depth.
+fn count_pixels(sorted: &[RaySegment]) -> (u64, u64) {
+    let (mut rays, mut interleaved) = (0, 0);
+    for run in sorted.chunk_by(|a, b| a.pixel == b.pixel) {
+        rays += 1;
+        let mut seen: Vec<u32> = Vec::new();
+        let mut broken = false;
+        for (k, s) in run.iter().enumerate() {
+            if k > 0 && run[k - 1].part != s.part && seen.contains(&s.part) {
+                broken = true;
+            }
+            if !seen.contains(&s.part) {
+                seen.push(s.part);
+            }
+        }
+        interleaved += u64::from(broken && seen.len() >= 3);
+    }
+    (rays, interleaved)
+}

@@ -1,0 +1,139 @@
+//! The partitioned renderer (src/gpu/partitioned.rs) in one process: P parts, segments
+//! per start, depth-sorted compositing. With termination off its image is the
+//! unpartitioned GPU image to max abs ≤ 1e-4 for P = 2, 4, 8 (METIS and RCB), on the
+//! cube and the non-convex forebody, from the demo view, an axis view and an eye inside
+//! the mesh; with the default termination the difference stays within 1 − threshold;
+//! and pixels whose segments from 3 or more parts interleave in depth exist.
+
+mod support;
+
+use glam::DVec3;
+use tetcast::camera::Camera;
+use tetcast::film::{assert_images_close, compare, Image};
+use tetcast::gpu::partitioned::PartitionedRenderer;
+use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
+use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
+use tetcast::partition::{partition, Partitioner};
+
+use support::{context, forebody_eye_inside, load_shared, reference, Shared};
+
+const SIZE: u32 = 64;
+const OFF: GpuRenderOptions = GpuRenderOptions {
+    integrator: Integrator::Exact,
+    termination: 1.0,
+};
+
+fn max_abs(a: &Image, b: &Image) -> f32 {
+    a.rgba
+        .iter()
+        .zip(&b.rgba)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs()))
+        .fold(0.0, f32::max)
+}
+
+fn axis_x() -> Camera {
+    Camera {
+        parallel: true,
+        parallel_scale: 1.2,
+        ..Camera::new(DVec3::new(-6.0, 0.0, 0.0), DVec3::ZERO, DVec3::Z)
+    }
+}
+
+/// Renders `views` with P = 1 (the plain renderer) and with P parts by `method`; checks
+/// the images agree to 1e-4 (termination off) and returns the most interleaved pixels.
+fn check(
+    name: &str,
+    s: &Shared,
+    views: &[(&str, Camera)],
+    ps: &[usize],
+    method: Partitioner,
+) -> u64 {
+    let ctx = context();
+    let mut whole =
+        GpuRenderer::new(ctx.clone(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    let singles: Vec<Image> = views
+        .iter()
+        .map(|(_, c)| whole.render(c, SIZE, SIZE, &OFF).expect("P = 1").0)
+        .collect();
+    let mut most_interleaved = 0;
+    for &p in ps {
+        let parts = partition(&s.mesh, &s.topology, p, method, None).expect("partition");
+        let mut renderer =
+            PartitionedRenderer::new(ctx.clone(), &s.mesh, &s.topology, &s.field, &s.tf, &parts)
+                .expect("partitioned renderer");
+        for ((view, camera), single) in views.iter().zip(&singles) {
+            let (image, stats) = renderer.render(camera, SIZE, SIZE, &OFF).expect("frame");
+            let d = max_abs(&image, single);
+            println!(
+                "{name} {view} P={p} {method}: max abs {d:.2e} vs P = 1, {} segments, \
+                 {} interleaved pixels, imbalance (steps) {:.3}",
+                stats.segments,
+                stats.interleaved_pixels,
+                stats.imbalance_steps()
+            );
+            assert!(d <= 1e-4, "{name} {view} P={p} {method}: max abs {d:.2e}");
+            assert_eq!(stats.step_cap_hits(), 0, "{name} {view} P={p}");
+            most_interleaved = most_interleaved.max(stats.interleaved_pixels);
+        }
+    }
+    most_interleaved
+}
+
+#[test]
+fn forebody_parts_give_the_unpartitioned_image() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let views = [
+        ("demo", s.camera.clone()),
+        ("axis +x", axis_x()),
+        ("eye inside", forebody_eye_inside()),
+    ];
+    let interleaved = check("forebody", &s, &views, &[2, 4, 8], Partitioner::Metis);
+    assert!(
+        interleaved > 0,
+        "no pixel has segments of 3 parts interleaved"
+    );
+    check("forebody", &s, &views[..2], &[4], Partitioner::Rcb);
+}
+
+#[test]
+fn cube_parts_give_the_unpartitioned_image() {
+    let s = load_shared("cube.vtu", "cam_cube.json", "tf_cube.json");
+    let axis = Camera {
+        parallel: true,
+        parallel_scale: 1.2,
+        ..Camera::new(DVec3::new(0.0, 0.0, 5.0), DVec3::ZERO, DVec3::Y)
+    };
+    let views = [("demo", s.camera.clone()), ("axis -z", axis)];
+    check("cube", &s, &views, &[2, 4, 8], Partitioner::Metis);
+    check("cube", &s, &views, &[4], Partitioner::Rcb);
+}
+
+/// Against the f64 reference too, and with the default termination within 1 − threshold
+/// of the unpartitioned frame (a terminated segment stops, the next one still starts).
+#[test]
+fn forebody_parts_match_the_reference_and_bound_termination() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let ctx = context();
+    let parts = partition(&s.mesh, &s.topology, 4, Partitioner::Metis, None).expect("parts");
+    let mut renderer =
+        PartitionedRenderer::new(ctx.clone(), &s.mesh, &s.topology, &s.field, &s.tf, &parts)
+            .expect("renderer");
+    let (image, _) = renderer.render(&s.camera, SIZE, SIZE, &OFF).expect("frame");
+    let expected = reference(&s, &s.camera, SIZE);
+    println!(
+        "P = 4 vs reference: {}",
+        compare(&image, &expected).unwrap()
+    );
+    assert_images_close("forebody P=4", &image, &expected, 60.0, 2e-3);
+
+    let on = GpuRenderOptions {
+        integrator: Integrator::Exact,
+        termination: DEFAULT_TERMINATION,
+    };
+    let mut whole = GpuRenderer::new(ctx, &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    let (single, _) = whole.render(&s.camera, SIZE, SIZE, &on).expect("P = 1");
+    let (split, _) = renderer.render(&s.camera, SIZE, SIZE, &on).expect("P = 4");
+    let d = max_abs(&single, &split);
+    println!("termination {DEFAULT_TERMINATION}: max abs {d:.2e} vs P = 1");
+    assert!(d <= 1.0 - DEFAULT_TERMINATION + 1e-5, "max abs {d:.2e}");
+}
