@@ -49,6 +49,64 @@ pub struct RenderStatsJson {
     /// exceed one storage binding).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub entry_tiles: Option<u64>,
+    /// Partitioned frames (`--partitions P`, or the parts `render` chose): the distributed
+    /// algorithm's keys. Top-level counts are then sums over the parts.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub distributed: Option<DistributedStats>,
+}
+
+/// The distributed algorithm's keys (Ma 1996, §4): per rank and per part, and the load
+/// imbalance 1 − avg / max (the paper's Equation 2).
+#[derive(Debug, Clone, Serialize)]
+pub struct DistributedStats {
+    pub partitions: usize,
+    pub partitioner: String,
+    /// In one process every part is a virtual rank (segments are not sent).
+    pub ranks: Vec<RankStats>,
+    pub parts: Vec<PartStats>,
+    /// From the ranks' ray-casting times (`null` where they cannot be taken).
+    pub imbalance_time: Option<f64>,
+    /// From the ranks' tet steps: independent of machine noise.
+    pub imbalance_steps: f64,
+    pub segments: u64,
+    /// Pixels whose segments from 3 or more parts interleave in depth.
+    pub interleaved_pixels: u64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RankStats {
+    pub rank: usize,
+    pub tet_steps: u64,
+    pub segments_sent: u64,
+    pub segments_received: u64,
+    pub bytes_sent: u64,
+    pub seconds: RankSeconds,
+}
+
+/// A rank's stage times; view-dependent prep is the visible faces and the raster, ray
+/// casting the march (`null` where a stage is not timed apart).
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RankSeconds {
+    pub view_indep_prep: Option<f64>,
+    pub view_dep_prep: Option<f64>,
+    pub ray_casting: Option<f64>,
+    pub segment_deliver: Option<f64>,
+    pub segment_sort: Option<f64>,
+    pub segment_merge: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct PartStats {
+    pub part: usize,
+    pub tets: usize,
+    pub rays: u64,
+    pub entries: u64,
+    pub starts: u64,
+    pub tet_steps: u64,
+    pub step_cap_hits: u64,
+    /// The part's frame, its submits waited on one after another (CPU clock: lavapipe's
+    /// timestamps do not time compute).
+    pub seconds: f64,
 }
 
 /// The median of a non-empty list of seconds (`None` when empty).

@@ -137,3 +137,71 @@ fn forebody_parts_match_the_reference_and_bound_termination() {
     println!("termination {DEFAULT_TERMINATION}: max abs {d:.2e} vs P = 1");
     assert!(d <= 1.0 - DEFAULT_TERMINATION + 1e-5, "max abs {d:.2e}");
 }
+
+/// `tetcast render` splits a mesh that does not fit the adapter's bindings by itself
+/// (forced here by lowering the limit the host plans with to a third of the planes'
+/// bytes), says so with -v, writes the partition keys into --stats, and the image
+/// matches the f64 reference (`--backend cpu`) to 60 dB.
+#[test]
+fn render_splits_a_mesh_beyond_one_binding_by_itself() {
+    use std::process::Command;
+    let dir = std::env::temp_dir().join(format!("tetcast-autosplit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let mesh = support::data_dir().join("cube.vtu");
+    let (gpu, cpu, stats) = (dir.join("gpu.npy"), dir.join("cpu.npy"), dir.join("s.json"));
+    let tets = 148_453u64;
+    let limit = tets * 64 / 3;
+    let run = |backend: &str, out: &std::path::Path, extra: &[&str]| {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_tetcast"));
+        cmd.args([
+            "render",
+            mesh.to_str().unwrap(),
+            "--size",
+            "48x48",
+            "--termination",
+            "1",
+        ])
+        .args(["--backend", backend, "-o", out.to_str().unwrap(), "-v"])
+        .args(extra)
+        .env("TETCAST_MAX_BINDING_BYTES", limit.to_string());
+        let o = cmd.output().expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        assert!(o.status.success(), "{backend}: {err}");
+        err
+    };
+    let err = run("gpu", &gpu, &["--stats", stats.to_str().unwrap()]);
+    println!("{err}");
+    assert!(err.contains("does not fit one storage binding"), "{err}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let parts = json["partitions"].as_u64().expect("partitions key");
+    assert!(parts >= 4, "{parts} parts for a third of the bytes");
+    assert_eq!(json["ranks"].as_array().unwrap().len() as u64, parts);
+    assert!(json["imbalance_steps"].as_f64().is_some());
+    run("cpu", &cpu, &[]);
+    let (a, b) = (
+        tetcast::film::read_npy(&gpu).unwrap(),
+        tetcast::film::read_npy(&cpu).unwrap(),
+    );
+    assert_images_close("auto-split cube", &a, &b, 60.0, 2e-3);
+    // Asking for fewer parts than fit is a clear error.
+    let o = Command::new(env!("CARGO_BIN_EXE_tetcast"))
+        .args([
+            "render",
+            mesh.to_str().unwrap(),
+            "--size",
+            "8x8",
+            "--partitions",
+            "2",
+        ])
+        .args(["-o", gpu.to_str().unwrap()])
+        .env("TETCAST_MAX_BINDING_BYTES", limit.to_string())
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("need at least"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -10,10 +10,15 @@ use std::time::{Duration, Instant};
 use tetcast::camera::{parse_orbit, Camera, DEFAULT_ORBIT};
 use tetcast::film::{render_metadata, write_exr, write_npy, write_png, Image, PngOptions};
 use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::partitioned::{binding_bytes, parts_fit, parts_needed, PartitionedRenderer};
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
+use tetcast::partition::{partition, Partitioner};
 use tetcast::reference::{RenderOptions, Scene};
-use tetcast::stats::{median, AdapterStats, RenderStatsJson, StageSeconds};
+use tetcast::stats::{
+    median, AdapterStats, DistributedStats, PartStats, RankSeconds, RankStats, RenderStatsJson,
+    StageSeconds,
+};
 use tetcast::topology::Topology;
 use tetcast::transfer::{
     default_unit_distance, load_transfer_function, parse_range, preset, TfContext, DEFAULT_PRESET,
@@ -102,7 +107,24 @@ pub struct RenderArgs {
     /// on the CPU reference.
     #[arg(long, value_name = "A")]
     pub termination: Option<f64>,
+    /// GPU: render in P parts, the paper's algorithm in one process (each part ray-cast
+    /// into segments, all composited by depth). Default: 1, or the fewest parts that fit
+    /// the device's bindings when the whole mesh does not (-v says so).
+    #[arg(long, value_name = "P")]
+    pub partitions: Option<usize>,
+    /// How to partition: metis (dual graph, fewest cut faces) or rcb (coordinate
+    /// bisection).
+    #[arg(long, default_value = "metis", value_parser = parse_partitioner)]
+    pub partitioner: Partitioner,
 }
+
+fn parse_partitioner(s: &str) -> Result<Partitioner, String> {
+    s.parse()
+}
+
+/// Lowers the binding limit the host plans with (never what the device allows): how CI
+/// forces automatic splitting on a small mesh.
+const BINDING_LIMIT_VAR: &str = "TETCAST_MAX_BINDING_BYTES";
 
 /// What the stats report of a frame, from either backend.
 struct FrameCounts {
@@ -244,6 +266,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         counts: stats,
         mut seconds,
         adapter,
+        distributed,
     } = rendered;
     seconds.load = Some(load_seconds);
     let frame = seconds.frame.unwrap_or(0.0);
@@ -327,6 +350,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             step_cap_hits: stats.step_cap_hits,
             entry_retries: (args.backend == Backend::Gpu).then_some(0),
             entry_tiles: stats.entry_tiles,
+            distributed,
         };
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("writing {}", path.display()))?;
@@ -341,6 +365,8 @@ struct Rendered {
     /// Everything but `load`.
     seconds: StageSeconds,
     adapter: Option<AdapterStats>,
+    /// Partitioned GPU frames only.
+    distributed: Option<DistributedStats>,
 }
 
 /// The f64 reference: topology and scene once, then `frames` frames (the first a
@@ -408,6 +434,7 @@ fn render_cpu(
             ..StageSeconds::default()
         },
         adapter: None,
+        distributed: None,
     })
 }
 
@@ -429,10 +456,17 @@ fn render_gpu(
 ) -> Result<Rendered> {
     let (width, height) = args.size;
     ensure_runtime_dir();
-    let ctx = GpuContext::new(args.adapter.as_deref()).context(
+    let mut ctx = GpuContext::new(args.adapter.as_deref()).context(
         "no usable Vulkan adapter (install Mesa's lavapipe: apt-get install mesa-vulkan-drivers; \
          or render on the CPU with --backend cpu)",
     )?;
+    if let Ok(text) = std::env::var(BINDING_LIMIT_VAR) {
+        let bytes: u64 = text
+            .parse()
+            .with_context(|| format!("{BINDING_LIMIT_VAR}={text}: not a byte count"))?;
+        let limits = &mut ctx.limits;
+        limits.max_storage_buffer_binding_size = limits.max_storage_buffer_binding_size.min(bytes);
+    }
     if args.verbose {
         eprintln!("adapter: {}", ctx.describe());
     }
@@ -443,6 +477,34 @@ fn render_gpu(
     let start = Instant::now();
     let topology = Topology::build(mesh);
     let prep_seconds = start.elapsed().as_secs_f64();
+    let needed = parts_needed(mesh.tets.len(), &ctx.limits);
+    let parts = match args.partitions {
+        Some(0) => bail!("--partitions 0: at least one part"),
+        Some(p) if p < needed => bail!(
+            "--partitions {p}: {} tets need at least {needed} parts to fit the adapter's \
+             {} bytes per storage binding",
+            mesh.tets.len(),
+            binding_bytes(&ctx.limits)
+        ),
+        Some(p) => p,
+        None => needed,
+    };
+    if parts > 1 {
+        if args.partitions.is_none() && args.verbose {
+            eprintln!(
+                "the mesh does not fit one storage binding ({} bytes): rendering it in \
+                 {parts} parts",
+                binding_bytes(&ctx.limits)
+            );
+        }
+        let setup = PartitionedSetup {
+            parts,
+            topology: &topology,
+            prep_seconds,
+            adapter,
+        };
+        return render_partitioned(args, ctx, mesh, field, tf, camera, options, frames, setup);
+    }
     let start = Instant::now();
     let cpu_adapter = ctx.info.device_type == wgpu::DeviceType::Cpu;
     let mut renderer = GpuRenderer::new(ctx, mesh, &topology, field, tf)?;
@@ -520,6 +582,135 @@ fn render_gpu(
             ..StageSeconds::default()
         },
         adapter: Some(adapter),
+        distributed: None,
+    })
+}
+
+/// What `render_gpu` hands the partitioned path.
+struct PartitionedSetup<'a> {
+    parts: usize,
+    topology: &'a Topology,
+    prep_seconds: f64,
+    adapter: AdapterStats,
+}
+
+/// `parts` parts on one device (src/gpu/partitioned.rs): partition, split and upload
+/// once, then `frames` frames.
+#[allow(clippy::too_many_arguments)]
+fn render_partitioned(
+    args: &RenderArgs,
+    ctx: GpuContext,
+    mesh: &tetcast::mesh::TetMesh,
+    field: &[f64],
+    tf: &tetcast::transfer::TransferFunction,
+    camera: &Camera,
+    options: GpuRenderOptions,
+    frames: usize,
+    setup: PartitionedSetup,
+) -> Result<Rendered> {
+    let (width, height) = args.size;
+    let start = Instant::now();
+    let mut partition = partition(mesh, setup.topology, setup.parts, args.partitioner, None)?;
+    // METIS balances within 3 %: past a binding, add parts until each fits.
+    while !parts_fit(&partition, &ctx.limits) {
+        let more = partition.parts + 1 + partition.parts / 8;
+        partition =
+            tetcast::partition::partition(mesh, setup.topology, more, args.partitioner, None)?;
+    }
+    let partition_seconds = start.elapsed().as_secs_f64();
+    let mut renderer = PartitionedRenderer::new(ctx, mesh, setup.topology, field, tf, &partition)?;
+    let upload_seconds = start.elapsed().as_secs_f64() - partition_seconds;
+    if args.verbose {
+        eprintln!(
+            "{} parts by {} in {partition_seconds:.3} s, split and uploaded in \
+             {upload_seconds:.3} s",
+            partition.parts, args.partitioner
+        );
+    }
+    let mut frame_seconds = Vec::new();
+    let mut last = None;
+    for frame in 0..frames {
+        let (image, stats) = renderer.render(camera, width, height, &options)?;
+        if frames == 1 || frame > 0 {
+            frame_seconds.push(stats.frame_seconds);
+        }
+        last = Some((image, stats));
+    }
+    let (image, stats) = last.expect("at least one frame");
+    if stats.step_cap_hits() > 0 {
+        eprintln!(
+            "warning: {} rays stopped at the step cap before leaving a part",
+            stats.step_cap_hits()
+        );
+    }
+    let counts = partition.counts();
+    let sum = |f: fn(&tetcast::gpu::renderer::GpuFrameStats) -> u64| -> u64 {
+        stats.parts.iter().map(f).sum()
+    };
+    let view_indep = setup.prep_seconds + partition_seconds + upload_seconds;
+    let ranks = stats
+        .parts
+        .iter()
+        .enumerate()
+        .map(|(rank, p)| RankStats {
+            rank,
+            tet_steps: p.tet_steps,
+            segments_sent: 0,
+            segments_received: 0,
+            bytes_sent: 0,
+            seconds: RankSeconds {
+                view_indep_prep: Some(view_indep / stats.parts.len() as f64),
+                view_dep_prep: None,
+                ray_casting: Some(p.seconds.frame),
+                segment_deliver: Some(0.0),
+                segment_sort: Some(stats.sort_seconds),
+                segment_merge: Some(stats.merge_seconds),
+            },
+        })
+        .collect();
+    let parts = stats
+        .parts
+        .iter()
+        .enumerate()
+        .map(|(part, p)| PartStats {
+            part,
+            tets: counts[part],
+            rays: p.rays,
+            entries: p.entries,
+            starts: p.starts,
+            tet_steps: p.tet_steps,
+            step_cap_hits: p.step_cap_hits,
+            seconds: p.seconds.frame,
+        })
+        .collect();
+    Ok(Rendered {
+        image,
+        counts: FrameCounts {
+            pixels: width as u64 * height as u64,
+            rays: stats.rays,
+            entries: sum(|p| p.entries),
+            tet_steps: stats.tet_steps(),
+            step_cap_hits: stats.step_cap_hits(),
+            entry_tiles: Some(sum(|p| p.entry_tiles)),
+        },
+        seconds: StageSeconds {
+            view_indep_prep: Some(setup.prep_seconds + partition_seconds),
+            upload: Some(upload_seconds),
+            march: Some(stats.cast_seconds),
+            frame: median(&frame_seconds),
+            ..StageSeconds::default()
+        },
+        adapter: Some(setup.adapter),
+        distributed: Some(DistributedStats {
+            partitions: partition.parts,
+            partitioner: args.partitioner.to_string(),
+            ranks,
+            parts,
+            imbalance_time: Some(stats.imbalance_time()),
+            imbalance_steps: stats.imbalance_steps(),
+            segments: stats.segments,
+            interleaved_pixels: stats.interleaved_pixels,
+        }),
     })
 }
 

@@ -62,8 +62,22 @@ pub fn composite_pixel(segments: &mut [RaySegment]) -> Composited {
 /// Composites segments of any pixels, in any order, into a `width` × `height` image:
 /// premultiplied RGBA, depth +∞ where no segment lies.
 pub fn composite_image(width: u32, height: u32, segments: &mut [RaySegment]) -> crate::film::Image {
+    sort_segments(segments);
+    composite_sorted_image(width, height, segments)
+}
+
+/// Sorts segments of any pixels by pixel, then [`depth_order`].
+pub fn sort_segments(segments: &mut [RaySegment]) {
+    segments.sort_unstable_by(|a, b| a.pixel.cmp(&b.pixel).then(depth_order(a, b)));
+}
+
+/// [`composite_image`] of segments already sorted by [`sort_segments`].
+pub fn composite_sorted_image(
+    width: u32,
+    height: u32,
+    segments: &[RaySegment],
+) -> crate::film::Image {
     let mut image = crate::film::Image::new(width, height);
-    segments.sort_by(|a, b| a.pixel.cmp(&b.pixel).then(depth_order(a, b)));
     for run in segments.chunk_by(|a, b| a.pixel == b.pixel) {
         let p = run[0].pixel as usize;
         let c = composite_sorted(run);

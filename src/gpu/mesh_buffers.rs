@@ -22,7 +22,7 @@ use glam::DVec3;
 pub enum MeshBuffersError {
     #[error(
         "the {array} array needs {bytes} bytes, but the device allows {limit} per \
-         {limit_name}; the mesh must be split (partitions come in a later version)"
+         {limit_name}; render it in parts (--partitions P; `render` picks P itself)"
     )]
     ArrayTooLarge {
         array: &'static str,

@@ -12,7 +12,7 @@
 //! that holds the eye's tet, located once in the whole mesh.
 
 use crate::camera::Camera;
-use crate::composite::composite_image;
+use crate::composite::{composite_sorted_image, sort_segments};
 use crate::film::Image;
 use crate::gpu::device::GpuContext;
 use crate::gpu::layout::CameraUniform;
@@ -41,9 +41,11 @@ pub struct PartitionedStats {
     /// Pixels whose segments come from 3 or more parts, interleaved in depth (a part's
     /// segments not all contiguous in the sorted order).
     pub interleaved_pixels: u64,
-    /// Seconds: ray casting (all parts), compositing, and the whole frame.
+    /// Seconds: ray casting (all parts, one after another), the depth sort, the merge
+    /// (front-to-back over), and the whole frame.
     pub cast_seconds: f64,
-    pub composite_seconds: f64,
+    pub sort_seconds: f64,
+    pub merge_seconds: f64,
     pub frame_seconds: f64,
     pub eye_inside: bool,
 }
@@ -77,6 +79,37 @@ pub fn imbalance(values: impl Iterator<Item = f64>) -> f64 {
         return 0.0;
     }
     1.0 - v.iter().sum::<f64>() / v.len() as f64 / max
+}
+
+/// Device bytes per tet of the largest per-tet array (the planes: 4 × vec4<f32>).
+const PLANE_BYTES_PER_TET: u64 = 64;
+
+/// The largest array one binding may hold on `limits`' device.
+pub fn binding_bytes(limits: &wgpu::Limits) -> u64 {
+    limits
+        .max_storage_buffer_binding_size
+        .min(limits.max_buffer_size)
+}
+
+/// The fewest parts whose per-tet arrays each fit one binding, for a mesh of `tets`:
+/// the planes' bytes over the binding, with 10 % for METIS's imbalance (≤ 3 %) and the
+/// parts' cut-face overhead. 1 when the whole mesh fits.
+pub fn parts_needed(tets: usize, limits: &wgpu::Limits) -> usize {
+    let bytes = tets as u64 * PLANE_BYTES_PER_TET;
+    let binding = binding_bytes(limits).max(1);
+    if bytes <= binding {
+        return 1;
+    }
+    ((bytes as f64 * 1.1 / binding as f64).ceil() as usize).clamp(2, tets.max(2))
+}
+
+/// Whether every part of `partition` fits one binding (its planes being the largest).
+pub fn parts_fit(partition: &Partition, limits: &wgpu::Limits) -> bool {
+    let binding = binding_bytes(limits);
+    partition
+        .counts()
+        .iter()
+        .all(|&n| n as u64 * PLANE_BYTES_PER_TET <= binding)
 }
 
 /// A partitioned mesh on one device, ready to render any camera.
@@ -180,10 +213,13 @@ impl PartitionedRenderer {
             stats.parts.push(st);
         }
         stats.cast_seconds = start.elapsed().as_secs_f64();
-        let composite_start = Instant::now();
         stats.segments = segments.len() as u64;
-        let image = composite_image(width, height, &mut segments);
-        stats.composite_seconds = composite_start.elapsed().as_secs_f64();
+        let sort_start = Instant::now();
+        sort_segments(&mut segments);
+        stats.sort_seconds = sort_start.elapsed().as_secs_f64();
+        let merge_start = Instant::now();
+        let image = composite_sorted_image(width, height, &segments);
+        stats.merge_seconds = merge_start.elapsed().as_secs_f64();
         let (rays, interleaved) = count_pixels(&segments);
         stats.rays = rays;
         stats.interleaved_pixels = interleaved;
