@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/setup.sh
-cargo build --profile ci --bin tetcast
+cargo build --profile ci --bin tetcast --features mpi
 tetcast=target/ci/tetcast
 mkdir -p demo-output
 "$tetcast" info data/forebody.vtu

@@ -2,6 +2,7 @@
 
 pub mod partition;
 pub mod render;
+pub mod render_mpi;
 
 use anyhow::{Context, Result};
 use glam::DVec3;

@@ -3,11 +3,13 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
+use glam::DVec3;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use tetcast::camera::{parse_orbit, Camera, DEFAULT_ORBIT};
+use tetcast::composite::ownership::Ownership;
 use tetcast::film::{render_metadata, write_exr, write_npy, write_png, Image, PngOptions};
 use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
 use tetcast::gpu::partitioned::{binding_bytes, parts_fit, parts_needed, PartitionedRenderer};
@@ -21,7 +23,8 @@ use tetcast::stats::{
 };
 use tetcast::topology::Topology;
 use tetcast::transfer::{
-    default_unit_distance, load_transfer_function, parse_range, preset, TfContext, DEFAULT_PRESET,
+    default_unit_distance, load_transfer_function, parse_range, preset, LoadedTf, TfContext,
+    DEFAULT_PRESET,
 };
 
 use super::load_with_progress;
@@ -116,6 +119,10 @@ pub struct RenderArgs {
     /// bisection).
     #[arg(long, default_value = "metis", value_parser = parse_partitioner)]
     pub partitioner: Partitioner,
+    /// Under mpirun: which rank composites which pixels — strips (bands of rows),
+    /// interleaved (row r on rank r mod P) or tiles (16 × 16 tiles dealt round-robin).
+    #[arg(long, value_enum, default_value = "interleaved")]
+    pub ownership: Ownership,
 }
 
 fn parse_partitioner(s: &str) -> Result<Partitioner, String> {
@@ -127,17 +134,27 @@ fn parse_partitioner(s: &str) -> Result<Partitioner, String> {
 const BINDING_LIMIT_VAR: &str = "TETCAST_MAX_BINDING_BYTES";
 
 /// What the stats report of a frame, from either backend.
-struct FrameCounts {
-    pixels: u64,
-    rays: u64,
-    entries: u64,
-    tet_steps: u64,
-    step_cap_hits: u64,
+pub(crate) struct FrameCounts {
+    pub pixels: u64,
+    pub rays: u64,
+    pub entries: u64,
+    pub tet_steps: u64,
+    pub step_cap_hits: u64,
     /// GPU only.
-    entry_tiles: Option<u64>,
+    pub entry_tiles: Option<u64>,
 }
 
-pub fn run(args: &RenderArgs) -> Result<()> {
+/// What the arguments alone decide, checked before anything is loaded.
+pub(crate) struct Settings {
+    pub ext: String,
+    pub termination: f64,
+    pub integrator: Integrator,
+    /// Frames rendered (a warm-up first when --repeat is given) and the repeats timed.
+    pub frames: usize,
+    pub repeat: usize,
+}
+
+pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     let ext = extension(&args.output);
     if !matches!(ext.as_str(), "png" | "exr" | "npy") {
         bail!(
@@ -166,9 +183,22 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             Integrator::Fixed { dt_scale: k as f32 }
         }
     };
-    let (width, height) = args.size;
-    let (mesh, load_seconds) = load_with_progress(&args.mesh)?;
+    let repeat = args.repeat.unwrap_or(1).max(1);
+    let frames = if args.repeat.is_some() { repeat + 1 } else { 1 };
+    Ok(Settings {
+        ext,
+        termination,
+        integrator,
+        frames,
+        repeat,
+    })
+}
 
+/// The field to render: --field, else the default; refused if not finite.
+pub(crate) fn select_field<'m>(
+    args: &RenderArgs,
+    mesh: &'m tetcast::mesh::TetMesh,
+) -> Result<&'m tetcast::mesh::Field> {
     let field = match &args.field {
         Some(name) => mesh.field(name).with_context(|| {
             let names: Vec<&str> = mesh.fields.iter().map(|f| f.name.as_str()).collect();
@@ -186,7 +216,6 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             format!("{}: the mesh has no fields to render", args.mesh.display())
         })?,
     };
-
     // Both renderers integrate finite fields only: a NaN or infinity would give each its
     // own silent answer.
     let bad: Vec<usize> = (0..field.values.len())
@@ -202,23 +231,51 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             field.values[first]
         );
     }
-    let (lo, hi) = mesh.bounds();
+    Ok(field)
+}
+
+/// What the transfer function and the default camera need of the mesh: the whole
+/// mesh's box, the field's name and range, and the tet count (sent to every MPI rank).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct SceneSummary {
+    pub lo: DVec3,
+    pub hi: DVec3,
+    pub field_name: String,
+    pub field_range: (f64, f64),
+    pub tets: usize,
+}
+
+impl SceneSummary {
+    pub fn of(mesh: &tetcast::mesh::TetMesh, field: &tetcast::mesh::Field) -> Self {
+        let (lo, hi) = mesh.bounds();
+        Self {
+            lo,
+            hi,
+            field_name: field.name.clone(),
+            field_range: mesh.field_range(field),
+            tets: mesh.tets.len(),
+        }
+    }
+}
+
+/// The transfer function and the camera from the arguments and the scene's summary.
+pub(crate) fn tf_and_camera(
+    args: &RenderArgs,
+    summary: &SceneSummary,
+) -> Result<(LoadedTf, Camera)> {
+    let (lo, hi) = (summary.lo, summary.hi);
     let ctx = TfContext {
-        field_range: mesh.field_range(field),
+        field_range: summary.field_range,
         range: args.range.as_deref().map(parse_range).transpose()?,
         unit_distance: args
             .unit_distance
-            .unwrap_or_else(|| default_unit_distance((hi - lo).length(), mesh.tets.len())),
+            .unwrap_or_else(|| default_unit_distance((hi - lo).length(), summary.tets)),
     };
     let loaded_tf = match (&args.tf, &args.preset) {
         (Some(path), _) => load_transfer_function(path, &ctx)?,
         (None, Some(name)) => preset(name, &ctx)?,
         (None, None) => preset(DEFAULT_PRESET, &ctx)?,
     };
-    for w in &loaded_tf.warnings {
-        eprintln!("warning: {w}");
-    }
-
     let camera = match (&args.camera, &args.orbit) {
         (Some(path), _) => {
             let (camera, warnings) = Camera::from_json_file(path)?;
@@ -235,18 +292,30 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             Camera::orbit(lo, hi, az, el)
         }
     };
+    Ok((loaded_tf, camera))
+}
 
-    let repeat = args.repeat.unwrap_or(1).max(1);
-    let frames = if args.repeat.is_some() { repeat + 1 } else { 1 };
+pub fn run(args: &RenderArgs) -> Result<()> {
+    if let Some(launch) = super::render_mpi::launched()? {
+        return super::render_mpi::run(args, launch);
+    }
+    let settings = settings(args)?;
+    let (mesh, load_seconds) = load_with_progress(&args.mesh)?;
+    let field = select_field(args, &mesh)?;
+    let summary = SceneSummary::of(&mesh, field);
+    let (loaded_tf, camera) = tf_and_camera(args, &summary)?;
+    for w in &loaded_tf.warnings {
+        eprintln!("warning: {w}");
+    }
     let rendered = match args.backend {
         Backend::Cpu => render_cpu(
             &mesh,
             &field.values,
             &loaded_tf.tf,
             &camera,
-            (width, height),
-            termination,
-            frames,
+            args.size,
+            settings.termination,
+            settings.frames,
         )?,
         Backend::Gpu => render_gpu(
             args,
@@ -255,12 +324,36 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             &loaded_tf.tf,
             &camera,
             GpuRenderOptions {
-                integrator,
-                termination: termination as f32,
+                integrator: settings.integrator,
+                termination: settings.termination as f32,
             },
-            frames,
+            settings.frames,
         )?,
     };
+    finish(
+        args,
+        &settings,
+        &summary,
+        &loaded_tf,
+        &camera,
+        rendered,
+        load_seconds,
+    )
+}
+
+/// Writes the image (with its metadata), the summary line, -v's counts and --stats.
+pub(crate) fn finish(
+    args: &RenderArgs,
+    settings: &Settings,
+    summary: &SceneSummary,
+    loaded_tf: &LoadedTf,
+    camera: &Camera,
+    rendered: Rendered,
+    load_seconds: f64,
+) -> Result<()> {
+    let (width, height) = args.size;
+    let (ext, termination, integrator) = (&settings.ext, settings.termination, settings.integrator);
+    let (frames, repeat) = (settings.frames, settings.repeat);
     let Rendered {
         image,
         counts: stats,
@@ -286,7 +379,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             format!("fixed (GPU f32: paper's dt x {dt_scale}, one global lattice, trapezoid rule)")
         }
     };
-    let metadata = render_metadata(&camera, &loaded_tf.metadata().to_string(), &integrator_text);
+    let metadata = render_metadata(camera, &loaded_tf.metadata().to_string(), &integrator_text);
     match ext.as_str() {
         "png" => write_png(
             &args.output,
@@ -303,7 +396,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     println!(
         "{}: {width}x{height}, field \"{}\", {}, frame {:.3} s{}",
         args.output.display(),
-        field.name,
+        summary.field_name,
         loaded_tf.source,
         frame,
         if frames > 1 {
@@ -337,7 +430,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             },
             adapter,
             mesh: args.mesh.display().to_string(),
-            field: field.name.clone(),
+            field: summary.field_name.clone(),
             size: [width, height],
             integrator: integrator_name,
             termination,
@@ -359,14 +452,14 @@ pub fn run(args: &RenderArgs) -> Result<()> {
 }
 
 /// One backend's last frame and its medians.
-struct Rendered {
-    image: Image,
-    counts: FrameCounts,
+pub(crate) struct Rendered {
+    pub image: Image,
+    pub counts: FrameCounts,
     /// Everything but `load`.
-    seconds: StageSeconds,
-    adapter: Option<AdapterStats>,
+    pub seconds: StageSeconds,
+    pub adapter: Option<AdapterStats>,
     /// Partitioned GPU frames only.
-    distributed: Option<DistributedStats>,
+    pub distributed: Option<DistributedStats>,
 }
 
 /// The f64 reference: topology and scene once, then `frames` frames (the first a

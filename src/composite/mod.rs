@@ -18,6 +18,8 @@
 //! differs from the unpartitioned one by at most `1 − threshold` (what is left behind a
 //! terminated segment).
 
+pub mod ownership;
+
 use crate::gpu::renderer::RaySegment;
 
 /// A pixel's composited value: premultiplied RGBA and the depth of its first segment.

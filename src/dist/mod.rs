@@ -1,5 +1,8 @@
-//! Distribution of a mesh to MPI ranks (the paper's step 2), behind the `mpi` feature.
-//! For now the whole mesh goes to every rank; partitioning comes in a later issue.
+//! Distribution over MPI ranks, behind the `mpi` feature: the distributed frame
+//! (`render`: scatter of the parts, segment delivery, compositing by owner, the image
+//! gathered on rank 0) and, for the MPI self-check, a broadcast of a whole mesh.
+
+pub mod render;
 
 use crate::mesh::{Field, FieldKind, FieldSource, TetMesh};
 use glam::DVec3;

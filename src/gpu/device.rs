@@ -152,10 +152,17 @@ impl GpuContext {
     /// (case-insensitive), else on the one named by `WGPU_ADAPTER_NAME`, else the best:
     /// discrete, integrated, virtual, then CPU (lavapipe).
     pub fn new(adapter_name: Option<&str>) -> Result<Self, GpuError> {
-        pollster::block_on(Self::new_async(adapter_name))
+        pollster::block_on(Self::new_async(adapter_name, 0))
     }
 
-    async fn new_async(adapter_name: Option<&str>) -> Result<Self, GpuError> {
+    /// As [`GpuContext::new`], on the `nth` (modulo their number) of the best adapters of
+    /// equal kind: MPI rank `local_rank` of a node opens `local_rank mod n_adapters`, so
+    /// a multi-GPU node uses them all.
+    pub fn new_nth(adapter_name: Option<&str>, nth: usize) -> Result<Self, GpuError> {
+        pollster::block_on(Self::new_async(adapter_name, nth))
+    }
+
+    async fn new_async(adapter_name: Option<&str>, nth: usize) -> Result<Self, GpuError> {
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
             backends: wgpu::Backends::VULKAN,
             ..wgpu::InstanceDescriptor::new_without_display_handle()
@@ -187,7 +194,12 @@ impl GpuContext {
         }
         // Stable: among equals, the driver's order decides.
         adapters.sort_by_key(|a| rank(a.get_info().device_type));
-        let adapter = adapters.swap_remove(0);
+        let best = rank(adapters[0].get_info().device_type);
+        let equals = adapters
+            .iter()
+            .take_while(|a| rank(a.get_info().device_type) == best)
+            .count();
+        let adapter = adapters.swap_remove(nth % equals);
         let info = adapter.get_info();
         let limits = required_limits(&info, &adapter.limits())?;
         let (device, queue) = adapter

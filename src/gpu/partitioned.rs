@@ -112,15 +112,53 @@ pub fn parts_fit(partition: &Partition, limits: &wgpu::Limits) -> bool {
         .all(|&n| n as u64 * PLANE_BYTES_PER_TET <= binding)
 }
 
-/// A partitioned mesh on one device, ready to render any camera.
-pub struct PartitionedRenderer {
-    parts: Vec<GpuRenderer>,
-    /// The whole mesh's arrays (host only), where the eye is located.
+/// Where a perspective eye is, as a start in one part: located in the whole mesh's
+/// arrays (host only, the parts' origin), so that exactly one part gets it.
+pub struct PartEye {
     whole: MeshArrays,
-    eye_locator: Option<EyeLocator>,
+    locator: Option<EyeLocator>,
     /// Per global tet: its part and its index there.
     part_of: Vec<u32>,
     local_of: Vec<u32>,
+}
+
+impl PartEye {
+    /// `local_of[t]` is global tet t's index in its part `partition.part_of[t]`.
+    pub fn new(whole: MeshArrays, partition: &Partition, local_of: Vec<u32>) -> Self {
+        Self {
+            whole,
+            locator: None,
+            part_of: partition.part_of.clone(),
+            local_of,
+        }
+    }
+
+    /// The eye's part and its start there (`None` orthographic or outside the mesh).
+    pub fn locate(&mut self, camera: &Camera, width: u32, height: u32) -> Option<(u32, EyeStart)> {
+        let uniform = CameraUniform::new(camera, width, height, self.whole.origin);
+        if uniform.is_orthographic() {
+            return None;
+        }
+        let whole = &self.whole;
+        let eye = self
+            .locator
+            .get_or_insert_with(|| EyeLocator::new(whole))
+            .locate(whole, v3(uniform.origin))?;
+        let tet = eye.tet as usize;
+        Some((
+            self.part_of[tet],
+            EyeStart {
+                tet: self.local_of[tet],
+                s: eye.s,
+            },
+        ))
+    }
+}
+
+/// A partitioned mesh on one device, ready to render any camera.
+pub struct PartitionedRenderer {
+    parts: Vec<GpuRenderer>,
+    eye: PartEye,
 }
 
 impl PartitionedRenderer {
@@ -158,36 +196,12 @@ impl PartitionedRenderer {
         }
         Ok(Self {
             parts,
-            whole,
-            eye_locator: None,
-            part_of: partition.part_of.clone(),
-            local_of,
+            eye: PartEye::new(whole, partition, local_of),
         })
     }
 
     pub fn part_count(&self) -> usize {
         self.parts.len()
-    }
-
-    /// The eye's tet in the whole mesh, as (part, start in that part's tets).
-    fn eye_start(&mut self, camera: &Camera, width: u32, height: u32) -> Option<(u32, EyeStart)> {
-        let uniform = CameraUniform::new(camera, width, height, self.whole.origin);
-        if uniform.is_orthographic() {
-            return None;
-        }
-        let whole = &self.whole;
-        let eye = self
-            .eye_locator
-            .get_or_insert_with(|| EyeLocator::new(whole))
-            .locate(whole, v3(uniform.origin))?;
-        let tet = eye.tet as usize;
-        Some((
-            self.part_of[tet],
-            EyeStart {
-                tet: self.local_of[tet],
-                s: eye.s,
-            },
-        ))
     }
 
     /// One frame: every part's segments, then the depth-sorted composite.
@@ -199,7 +213,7 @@ impl PartitionedRenderer {
         options: &GpuRenderOptions,
     ) -> Result<(Image, PartitionedStats), GpuRenderError> {
         let start = Instant::now();
-        let eye = self.eye_start(camera, width, height);
+        let eye = self.eye.locate(camera, width, height);
         let mut segments: Vec<RaySegment> = Vec::new();
         let mut stats = PartitionedStats {
             eye_inside: eye.is_some(),

@@ -1,0 +1,426 @@
+//! `tetcast render` under `mpirun -n P`: one part per rank (src/dist/render.rs). Rank 0
+//! reads the mesh, partitions it and scatters the parts; every rank casts its part and
+//! delivers its segments to their pixels' owners; rank 0 gathers the image and writes
+//! the output and the stats. A binary built without the `mpi` feature refuses to run
+//! under a launcher with more than one rank, so that P ranks never race to write one file.
+
+use anyhow::Result;
+
+/// Environment variables by which MPI launchers tell a process the number of ranks
+/// (MPICH / Hydra, Open MPI, PMIx).
+const SIZE_VARS: [&str; 3] = ["PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE"];
+
+/// The number of ranks a launcher started this process among (1 without one).
+fn launcher_ranks() -> usize {
+    SIZE_VARS
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.parse::<usize>().ok())
+        .unwrap_or(1)
+}
+
+/// An MPI launch with more than one rank.
+pub(crate) struct Launch {
+    #[cfg(feature = "mpi")]
+    universe: mpi::environment::Universe,
+}
+
+/// `Some` when this process is one of several MPI ranks (MPI is then initialised).
+pub(crate) fn launched() -> Result<Option<Launch>> {
+    let ranks = launcher_ranks();
+    if ranks <= 1 {
+        return Ok(None);
+    }
+    #[cfg(not(feature = "mpi"))]
+    {
+        anyhow::bail!(
+            "this tetcast was built without MPI, but an MPI launcher started it as one of \
+             {ranks} ranks: each would render the whole mesh and write the same output. \
+             Build it with `cargo build --release --features mpi` (scripts/demo.sh does), \
+             or run it without mpirun: `--partitions {ranks}` renders the same parts in \
+             one process"
+        );
+    }
+    #[cfg(feature = "mpi")]
+    {
+        let universe =
+            mpi::initialize().ok_or_else(|| anyhow::anyhow!("MPI was initialised twice"))?;
+        Ok(Some(Launch { universe }))
+    }
+}
+
+#[cfg(not(feature = "mpi"))]
+pub(crate) fn run(_args: &super::render::RenderArgs, _launch: Launch) -> Result<()> {
+    unreachable!("launched() refuses MPI launches without the mpi feature")
+}
+
+#[cfg(feature = "mpi")]
+pub(crate) use with_mpi::run;
+
+#[cfg(feature = "mpi")]
+mod with_mpi {
+    use super::super::load_with_progress;
+    use super::super::render::{
+        finish, select_field, settings, tf_and_camera, Backend, FrameCounts, RenderArgs, Rendered,
+        SceneSummary,
+    };
+    use super::Launch;
+    use anyhow::{anyhow, bail, Context, Result};
+    use glam::DVec3;
+    use mpi::topology::SimpleCommunicator;
+    use mpi::traits::*;
+    use std::time::Instant;
+    use tetcast::dist::render::{
+        broadcast_eye, composite_owned, exchange_segments, gather_image, gather_reports,
+        scatter_parts,
+    };
+    use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+    use tetcast::gpu::mesh_buffers::MeshArrays;
+    use tetcast::gpu::partitioned::{imbalance, PartEye};
+    use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer, PartGlobals};
+    use tetcast::partition::partition;
+    use tetcast::partition::subdomain::split;
+    use tetcast::stats::{
+        median, AdapterStats, DistributedStats, PartStats, RankSeconds, RankStats, StageSeconds,
+    };
+    use tetcast::topology::Topology;
+
+    const ROOT: i32 = 0;
+
+    /// What rank 0 prepares from the whole mesh before anything is scattered.
+    struct RootScene {
+        summary: SceneSummary,
+        parts: Vec<(tetcast::partition::subdomain::Subdomain, Vec<f64>)>,
+        globals: PartGlobals,
+        /// Where the eye is located, in the whole mesh.
+        eye: PartEye,
+        part_tets: Vec<usize>,
+        load_seconds: f64,
+        partition_seconds: f64,
+    }
+
+    fn prepare_root(args: &RenderArgs, ranks: usize) -> Result<RootScene> {
+        let (mesh, load_seconds) = load_with_progress(&args.mesh)?;
+        let field = select_field(args, &mesh)?;
+        let summary = SceneSummary::of(&mesh, field);
+        let start = Instant::now();
+        let topology = Topology::build(&mesh);
+        let partition = partition(&mesh, &topology, ranks, args.partitioner, None)?;
+        let subdomains = split(&mesh, &topology, &partition);
+        let partition_seconds = start.elapsed().as_secs_f64();
+        let globals = PartGlobals::of(&mesh);
+        let whole = MeshArrays::new_at(&mesh, &topology, &field.values, globals.origin)?;
+        let mut local_of = vec![0u32; mesh.tets.len()];
+        let parts = subdomains
+            .into_iter()
+            .map(|sub| {
+                for (local, &g) in sub.global_tet.iter().enumerate() {
+                    local_of[g as usize] = local as u32;
+                }
+                let values = sub
+                    .global_point
+                    .iter()
+                    .map(|&g| field.values[g as usize])
+                    .collect();
+                (sub, values)
+            })
+            .collect();
+        Ok(RootScene {
+            summary,
+            parts,
+            globals,
+            eye: PartEye::new(whole, &partition, local_of),
+            part_tets: partition.counts(),
+            load_seconds,
+            partition_seconds,
+        })
+    }
+
+    /// Rank 0's verdict to every rank: go on, or stop (rank 0 reports why).
+    fn agree(world: &SimpleCommunicator, ok: bool) -> bool {
+        let mut flag = u8::from(ok);
+        world.process_at_rank(ROOT).broadcast_into(&mut flag);
+        flag == 1
+    }
+
+    fn broadcast_summary(
+        world: &SimpleCommunicator,
+        summary: Option<&SceneSummary>,
+    ) -> SceneSummary {
+        let root = world.process_at_rank(ROOT);
+        let mut numbers = summary.map_or([0.0; 9], |s| {
+            [
+                s.lo.x,
+                s.lo.y,
+                s.lo.z,
+                s.hi.x,
+                s.hi.y,
+                s.hi.z,
+                s.field_range.0,
+                s.field_range.1,
+                s.tets as f64,
+            ]
+        });
+        root.broadcast_into(&mut numbers[..]);
+        let mut len = summary.map_or(0u64, |s| s.field_name.len() as u64);
+        root.broadcast_into(&mut len);
+        let mut name = summary.map_or_else(
+            || vec![0u8; len as usize],
+            |s| s.field_name.clone().into_bytes(),
+        );
+        root.broadcast_into(&mut name[..]);
+        SceneSummary {
+            lo: DVec3::new(numbers[0], numbers[1], numbers[2]),
+            hi: DVec3::new(numbers[3], numbers[4], numbers[5]),
+            field_name: String::from_utf8_lossy(&name).into_owned(),
+            field_range: (numbers[6], numbers[7]),
+            tets: numbers[8] as usize,
+        }
+    }
+
+    /// The rank's index among the ranks of its node (MPICH, Open MPI), else its rank.
+    fn local_rank(rank: usize) -> usize {
+        ["MPI_LOCALRANKID", "OMPI_COMM_WORLD_LOCAL_RANK"]
+            .iter()
+            .find_map(|v| std::env::var(v).ok()?.parse().ok())
+            .unwrap_or(rank)
+    }
+
+    /// Per-rank report, gathered on rank 0 (indices below).
+    const R_STEPS: usize = 0;
+    const R_RAYS: usize = 1;
+    const R_ENTRIES: usize = 2;
+    const R_STARTS: usize = 3;
+    const R_CAP: usize = 4;
+    const R_SENT: usize = 5;
+    const R_RECEIVED: usize = 6;
+    const R_BYTES: usize = 7;
+    const R_PREP: usize = 8;
+    const R_CAST: usize = 9;
+    const R_DELIVER: usize = 10;
+    const R_SORT: usize = 11;
+    const R_MERGE: usize = 12;
+    const R_SCATTER_BYTES: usize = 13;
+    const R_TILES: usize = 14;
+    const REPORT: usize = 15;
+
+    pub(crate) fn run(args: &RenderArgs, launch: Launch) -> Result<()> {
+        let world = launch.universe.world();
+        let (rank, ranks) = (world.rank(), world.size() as usize);
+        if args.backend != Backend::Gpu {
+            bail!("under mpirun tetcast renders with --backend gpu (the f64 reference runs in one process)");
+        }
+        if args.partitions.is_some_and(|p| p != ranks) {
+            bail!("--partitions under mpirun is the number of ranks ({ranks})");
+        }
+        // Ranks share the cores: lavapipe's threads per rank, unless the user set them.
+        if std::env::var_os("LP_NUM_THREADS").is_none() {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            std::env::set_var("LP_NUM_THREADS", (cores / ranks).max(1).to_string());
+        }
+        let settings = settings(args)?;
+        let frame_start = Instant::now();
+        let root_scene = if rank == ROOT {
+            match prepare_root(args, ranks) {
+                Ok(scene) => Some(scene),
+                Err(e) => {
+                    agree(&world, false);
+                    return Err(e);
+                }
+            }
+        } else {
+            None
+        };
+        if !agree(&world, true) {
+            bail!("rank {rank}: rank 0 could not prepare the frame (its message says why)");
+        }
+        let summary = broadcast_summary(&world, root_scene.as_ref().map(|s| &s.summary));
+        let (loaded_tf, camera) = tf_and_camera(args, &summary)?;
+        if rank == ROOT {
+            for w in &loaded_tf.warnings {
+                eprintln!("warning: {w}");
+            }
+        }
+        // Scatter (the paper leaves this step out of its timings; we report it).
+        let scatter_start = Instant::now();
+        let (mut root_scene, parts) = match root_scene {
+            Some(mut s) => {
+                let parts = std::mem::take(&mut s.parts);
+                (Some(s), Some(parts))
+            }
+            None => (None, None),
+        };
+        let globals = root_scene.as_ref().map(|s| s.globals);
+        let local = scatter_parts(&world, ROOT, parts.zip(globals), &summary.field_name);
+        let scatter_seconds = scatter_start.elapsed().as_secs_f64();
+        // View-independent preprocessing of the part, on its rank.
+        let prep_start = Instant::now();
+        ensure_runtime_dir();
+        let topology = Topology::build(&local.mesh);
+        let ctx = GpuContext::new_nth(args.adapter.as_deref(), local_rank(rank as usize))
+            .with_context(|| format!("rank {rank}: no usable Vulkan adapter"))?;
+        let adapter = AdapterStats {
+            name: ctx.info.name.clone(),
+            backend: format!("{:?}", ctx.info.backend),
+        };
+        if args.verbose {
+            eprintln!(
+                "rank {rank}: {} tets, adapter {}",
+                local.mesh.tets.len(),
+                ctx.describe()
+            );
+        }
+        let mut renderer = GpuRenderer::new_part(
+            ctx,
+            &local.mesh,
+            &topology,
+            &local.field,
+            &loaded_tf.tf,
+            local.globals,
+        )?;
+        renderer.prepare(args.size.0, args.size.1)?;
+        let prep_seconds = prep_start.elapsed().as_secs_f64();
+        // The eye, located once in the whole mesh by rank 0.
+        let eye = root_scene
+            .as_mut()
+            .and_then(|s| s.eye.locate(&camera, args.size.0, args.size.1));
+        let eye = broadcast_eye(&world, ROOT, eye);
+        let my_eye = eye.filter(|(p, _)| *p == local.part).map(|(_, e)| e);
+        let options = GpuRenderOptions {
+            integrator: settings.integrator,
+            termination: settings.termination as f32,
+        };
+        let setup_seconds = frame_start.elapsed().as_secs_f64();
+
+        let mut frame_seconds = Vec::new();
+        let mut last = None;
+        for frame in 0..settings.frames {
+            world.barrier();
+            let start = Instant::now();
+            let (segments, stats) = renderer.render_segments(
+                &camera,
+                args.size.0,
+                args.size.1,
+                &options,
+                my_eye,
+                local.part,
+            )?;
+            let cast = start.elapsed().as_secs_f64();
+            let deliver_start = Instant::now();
+            let (owned, delivery) = exchange_segments(&world, &segments, args.ownership, args.size);
+            let deliver = deliver_start.elapsed().as_secs_f64();
+            let (pixels, sort, merge) = composite_owned(owned);
+            let image = gather_image(&world, ROOT, &pixels, args.size);
+            if settings.frames == 1 || frame > 0 {
+                frame_seconds.push(start.elapsed().as_secs_f64());
+            }
+            let mut report = [0.0f64; REPORT];
+            report[R_STEPS] = stats.tet_steps as f64;
+            report[R_RAYS] = stats.rays as f64;
+            report[R_ENTRIES] = stats.entries as f64;
+            report[R_STARTS] = stats.starts as f64;
+            report[R_CAP] = stats.step_cap_hits as f64;
+            report[R_SENT] = delivery.segments_sent as f64;
+            report[R_RECEIVED] = delivery.segments_received as f64;
+            report[R_BYTES] = delivery.bytes_sent as f64;
+            report[R_PREP] = prep_seconds;
+            report[R_CAST] = cast;
+            report[R_DELIVER] = deliver;
+            report[R_SORT] = sort;
+            report[R_MERGE] = merge;
+            report[R_SCATTER_BYTES] = local.scatter_bytes as f64;
+            report[R_TILES] = stats.entry_tiles as f64;
+            last = Some((image, report));
+        }
+        let (image, report) = last.ok_or_else(|| anyhow!("no frame rendered"))?;
+        let reports = gather_reports(&world, ROOT, report);
+        let (Some(scene), Some(image), Some(reports)) = (root_scene, image, reports) else {
+            return Ok(());
+        };
+        let sum = |k: usize| reports.iter().map(|r| r[k]).sum::<f64>() as u64;
+        let ranks_json = reports
+            .iter()
+            .enumerate()
+            .map(|(r, rep)| RankStats {
+                rank: r,
+                tet_steps: rep[R_STEPS] as u64,
+                segments_sent: rep[R_SENT] as u64,
+                segments_received: rep[R_RECEIVED] as u64,
+                bytes_sent: rep[R_BYTES] as u64,
+                seconds: RankSeconds {
+                    view_indep_prep: Some(rep[R_PREP]),
+                    view_dep_prep: None,
+                    ray_casting: Some(rep[R_CAST]),
+                    segment_deliver: Some(rep[R_DELIVER]),
+                    segment_sort: Some(rep[R_SORT]),
+                    segment_merge: Some(rep[R_MERGE]),
+                },
+            })
+            .collect();
+        let parts_json = reports
+            .iter()
+            .enumerate()
+            .map(|(p, rep)| PartStats {
+                part: p,
+                tets: scene.part_tets[p],
+                rays: rep[R_RAYS] as u64,
+                entries: rep[R_ENTRIES] as u64,
+                starts: rep[R_STARTS] as u64,
+                tet_steps: rep[R_STEPS] as u64,
+                step_cap_hits: rep[R_CAP] as u64,
+                seconds: rep[R_CAST],
+            })
+            .collect();
+        let rays = image
+            .rgba
+            .iter()
+            .zip(&image.depth)
+            .filter(|(_, d)| d.is_finite())
+            .count();
+        if args.verbose {
+            eprintln!(
+                "{ranks} ranks: partition {:.3} s, scatter {scatter_seconds:.3} s ({} bytes), \
+                 set-up {setup_seconds:.3} s",
+                scene.partition_seconds,
+                sum(R_SCATTER_BYTES)
+            );
+        }
+        let rendered = Rendered {
+            image,
+            counts: FrameCounts {
+                pixels: args.size.0 as u64 * args.size.1 as u64,
+                rays: rays as u64,
+                entries: sum(R_ENTRIES),
+                tet_steps: sum(R_STEPS),
+                step_cap_hits: sum(R_CAP),
+                entry_tiles: Some(sum(R_TILES)),
+            },
+            seconds: StageSeconds {
+                view_indep_prep: Some(scene.partition_seconds + prep_seconds),
+                upload: None,
+                march: median(&reports.iter().map(|r| r[R_CAST]).collect::<Vec<_>>()),
+                frame: median(&frame_seconds),
+                ..StageSeconds::default()
+            },
+            adapter: Some(adapter),
+            distributed: Some(DistributedStats {
+                partitions: ranks,
+                partitioner: args.partitioner.to_string(),
+                ranks: ranks_json,
+                parts: parts_json,
+                imbalance_time: Some(imbalance(reports.iter().map(|r| r[R_CAST]))),
+                imbalance_steps: imbalance(reports.iter().map(|r| r[R_STEPS])),
+                segments: sum(R_SENT) + sum(R_RECEIVED),
+                interleaved_pixels: 0,
+            }),
+        };
+        finish(
+            args,
+            &settings,
+            &summary,
+            &loaded_tf,
+            &camera,
+            rendered,
+            scene.load_seconds,
+        )
+    }
+}

@@ -1,0 +1,180 @@
+//! `mpiexec -n P tetcast render` (one part per rank, segments delivered to their pixels'
+//! owners over MPI, composited there, gathered on rank 0) gives the one-process image:
+//! max abs ≤ 1e-4 with termination off, for P = 2 and 4, every ownership, on the cube and
+//! the non-convex forebody from the demo view, an axis view and an eye inside the mesh.
+//! Runs with `LP_NUM_THREADS=1` (4 ranks on this 2-core machine). Only with the `mpi`
+//! feature (CI enables it); MPICH's `mpiexec` must then be installed.
+#![cfg(feature = "mpi")]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use tetcast::film::read_npy;
+
+fn data(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("data")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tetcast-mpi-render-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir.join(name)
+}
+
+/// Runs `tetcast render` (under `mpiexec -n ranks` when ranks > 1) and returns stderr.
+fn render(ranks: u32, view: &[String], out: &Path, extra: &[&str]) -> String {
+    let bin = env!("CARGO_BIN_EXE_tetcast");
+    let mut cmd = if ranks > 1 {
+        let mut c = Command::new("mpiexec");
+        c.args(["-n", &ranks.to_string(), bin]);
+        c
+    } else {
+        Command::new(bin)
+    };
+    cmd.arg("render")
+        .args(view)
+        .args([
+            "--size",
+            "48x48",
+            "--termination",
+            "1",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .args(extra)
+        .env("LP_NUM_THREADS", "1");
+    let o = cmd
+        .output()
+        .expect("mpiexec must be installed (Debian: mpich)");
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert!(
+        o.status.success(),
+        "{ranks} ranks {view:?} {extra:?}: {err}"
+    );
+    err
+}
+
+fn max_abs(a: &Path, b: &Path) -> f32 {
+    let (a, b) = (read_npy(a).unwrap(), read_npy(b).unwrap());
+    a.rgba
+        .iter()
+        .zip(&b.rgba)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs()))
+        .fold(0.0, f32::max)
+}
+
+fn camera_file(name: &str, json: &str) -> String {
+    let path = scratch(name);
+    std::fs::write(&path, json).unwrap();
+    path.display().to_string()
+}
+
+fn views() -> Vec<(&'static str, Vec<String>)> {
+    let axis = camera_file(
+        "axis.json",
+        r#"{"position": [-6, 0, 0], "focal_point": [0, 0, 0], "up": [0, 0, 1],
+            "parallel": true, "parallel_scale": 1.2}"#,
+    );
+    let inside = camera_file(
+        "inside.json",
+        r#"{"position": [-2, -1.5, 1], "focal_point": [0.75, 0, 0], "up": [0, 0, 1],
+            "view_angle": 60}"#,
+    );
+    let fb = |camera: String| {
+        vec![
+            data("forebody.vtu"),
+            "--tf".into(),
+            data("tf_fb.json"),
+            "--camera".into(),
+            camera,
+        ]
+    };
+    vec![
+        ("forebody demo", fb(data("cam_fb.json"))),
+        ("forebody axis +x", fb(axis)),
+        ("forebody eye inside", fb(inside)),
+        (
+            "cube demo",
+            vec![
+                data("cube.vtu"),
+                "--tf".into(),
+                data("tf_cube.json"),
+                "--camera".into(),
+                data("cam_cube.json"),
+            ],
+        ),
+    ]
+}
+
+#[test]
+fn mpi_ranks_give_the_one_process_image() {
+    for (name, view) in views() {
+        let single = scratch(&format!("{}-1.npy", name.replace(' ', "_")));
+        render(1, &view, &single, &[]);
+        for (ranks, ownership) in [
+            (2, "interleaved"),
+            (4, "interleaved"),
+            (4, "strips"),
+            (4, "tiles"),
+        ] {
+            if ownership != "interleaved" && name != "forebody demo" {
+                continue;
+            }
+            let out = scratch(&format!(
+                "{}-{ranks}-{ownership}.npy",
+                name.replace(' ', "_")
+            ));
+            let stats = scratch("stats.json");
+            render(
+                ranks,
+                &view,
+                &out,
+                &["--ownership", ownership, "--stats", stats.to_str().unwrap()],
+            );
+            let d = max_abs(&out, &single);
+            let json: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+            println!(
+                "{name}: mpiexec -n {ranks} --ownership {ownership}: max abs {d:.2e}, \
+                 imbalance (steps) {:.3}, segments sent {}",
+                json["imbalance_steps"],
+                json["ranks"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|r| r["segments_sent"].as_u64().unwrap())
+                    .sum::<u64>()
+            );
+            assert!(
+                d <= 1e-4,
+                "{name} {ranks} ranks {ownership}: max abs {d:.2e}"
+            );
+            assert_eq!(json["partitions"].as_u64(), Some(ranks as u64));
+            assert_eq!(json["ranks"].as_array().unwrap().len(), ranks as usize);
+            assert_eq!(json["step_cap_hits"].as_u64(), Some(0));
+        }
+    }
+}
+
+/// A rank's failure on rank 0 (a missing mesh) stops every rank with the file's name.
+#[test]
+fn a_bad_mesh_under_mpi_fails_every_rank_with_its_name() {
+    let o = Command::new("mpiexec")
+        .args([
+            "-n",
+            "2",
+            env!("CARGO_BIN_EXE_tetcast"),
+            "render",
+            "/nonexistent/mesh.vtu",
+        ])
+        .args(["-o", scratch("x.png").to_str().unwrap()])
+        .env("LP_NUM_THREADS", "1")
+        .output()
+        .expect("mpiexec");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("/nonexistent/mesh.vtu"), "{err}");
+}
