@@ -1,6 +1,10 @@
 //! The `tetcast` binary end to end: `generate` then `info --json`, errors on bad input,
-//! and — when the shared data folder is present — `info` on every shared mesh and twin
-//! against the counts its generator recorded.
+//! and `info` on every shipped mesh and its twins in the other formats against the counts
+//! its generator recorded.
+
+#[allow(dead_code)]
+#[path = "data/twins.rs"]
+mod twins;
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -122,78 +126,68 @@ fn bad_input_fails_with_the_file_name_and_no_panic() {
     );
 }
 
-/// Every shared mesh and every twin must report the counts, bounds and scalar range its
-/// generator recorded in NAME.json. Runs only where the shared data folder exists.
+/// Every shipped mesh (data/*.vtu) and every twin of it (written by tests/data/twins.rs)
+/// must report the counts, bounds, scalar range and volume its generator recorded in
+/// data/NAME.json: bounds and range as float32, as the shipped files store them.
 #[test]
-fn shared_meshes_and_twins_match_their_recorded_facts() {
-    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if !shared.is_dir() {
-        eprintln!(
-            "note: {} absent, shared-mesh checks not run",
-            shared.display()
-        );
-        return;
-    }
-    for (name, twins, euler) in [
-        (
-            "cube",
-            &["cube.vtu", "cube.bin.vtk", "cube.msh", "cube.off"][..],
-            2,
-        ),
-        (
-            "forebody",
-            &["forebody.vtu", "forebody.bin.vtk", "forebody.msh"][..],
-            4,
-        ),
-    ] {
-        let facts: Value = serde_json::from_str(
-            &std::fs::read_to_string(shared.join(format!("{name}.json"))).unwrap(),
-        )
-        .unwrap();
-        for twin in twins {
-            let info = info_json(&shared.join(twin));
-            assert_eq!(info["tets"], facts["tets"], "{twin}");
-            assert_eq!(info["points"], facts["points"], "{twin}");
+fn shipped_meshes_and_twins_match_their_recorded_facts() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("data");
+    let dir = twins::scratch_dir("cli");
+    for (name, euler) in [("cube", 2), ("forebody", 4)] {
+        let (mesh, facts) = twins::shipped(name);
+        let scalar = mesh
+            .field(twins::scalar_name(&facts))
+            .expect("the recorded scalar");
+        let mut files = vec![data.join(format!("{name}.vtu"))];
+        files.push(dir.join(format!("{name}.bin.vtk")));
+        twins::write_vtk_binary(files.last().unwrap(), &mesh, name);
+        files.push(dir.join(format!("{name}.msh")));
+        twins::write_msh(files.last().unwrap(), &mesh);
+        if name == "cube" {
+            files.push(dir.join(format!("{name}.off")));
+            twins::write_off(files.last().unwrap(), &mesh, scalar);
+        }
+        for file in &files {
+            let what = file.display();
+            let info = info_json(file);
+            assert_eq!(info["tets"], facts["tets"], "{what}");
+            assert_eq!(info["points"], facts["points"], "{what}");
             assert_eq!(
                 info["report"]["inverted_reoriented"], facts["tets_flipped_to_positive"],
-                "{twin}"
+                "{what}"
             );
             assert_eq!(
                 info["topology"]["boundary_euler_characteristic"], euler,
-                "{twin}"
+                "{what}"
             );
-            assert_eq!(info["topology"]["non_manifold_faces"], 0, "{twin}");
-            let b = facts["bounds"].as_array().unwrap();
+            assert_eq!(info["topology"]["non_manifold_faces"], 0, "{what}");
+            let number = |v: &Value| v.as_f64().unwrap_or_else(|| panic!("{what}: {v}"));
             for axis in 0..3 {
-                let lo = info["bounds"][0][axis].as_f64().unwrap();
-                let hi = info["bounds"][1][axis].as_f64().unwrap();
-                assert!(
-                    (lo - b[2 * axis].as_f64().unwrap()).abs() < 1e-6,
-                    "{twin} axis {axis}"
-                );
-                assert!(
-                    (hi - b[2 * axis + 1].as_f64().unwrap()).abs() < 1e-6,
-                    "{twin} axis {axis}"
-                );
+                for end in 0..2 {
+                    assert_eq!(
+                        number(&info["bounds"][end][axis]),
+                        twins::to_f32(twins::fact_at(&facts, "bounds", 2 * axis + end)),
+                        "{what}: axis {axis}"
+                    );
+                }
             }
             let field = &info["fields"][0];
-            let range = facts["scalar_range"].as_array().unwrap();
+            for (key, end) in [("min", 0), ("max", 1)] {
+                assert_eq!(
+                    number(&field[key]),
+                    twins::to_f32(twins::fact_at(&facts, "scalar_range", end)),
+                    "{what}: field {key}"
+                );
+            }
+            let volume = number(&info["total_volume"]);
+            let expected = twins::fact(&facts, "total_volume");
             assert!(
-                (field["min"].as_f64().unwrap() - range[0].as_f64().unwrap()).abs() < 1e-6,
-                "{twin}"
-            );
-            assert!(
-                (field["max"].as_f64().unwrap() - range[1].as_f64().unwrap()).abs() < 1e-6,
-                "{twin}"
-            );
-            let volume = info["total_volume"].as_f64().unwrap();
-            let expected = facts["total_volume"].as_f64().unwrap();
-            assert!(
-                (volume - expected).abs() < 1e-5 * expected,
-                "{twin}: volume {volume} vs {expected}"
+                (volume - expected).abs() < 1e-6 * expected,
+                "{what}: volume {volume} vs {expected}"
             );
         }
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

@@ -9,7 +9,6 @@
 mod support;
 
 use glam::DVec3;
-use std::time::Instant;
 use tetcast::camera::Camera;
 use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::entries::{Entries, EntriesPipelines};
@@ -375,87 +374,6 @@ fn forebody_matches_the_twin() {
             let out = check(&g, &s, camera, size, what);
             assert!(out.entries > 0, "{what}");
         }
-    }
-}
-
-/// CPU-timed around submit and poll, minus the empty-submit cost of the stage's two
-/// waits (the count submission's readback, then the fill); the selection runs before
-/// and is not timed.
-#[test]
-fn forebody_raster_stage_timing() {
-    let g = gpu();
-    let (s, camera) = forebody(&g);
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let empty = median(
-        (0..9)
-            .map(|_| {
-                let t = Instant::now();
-                let encoder = g.ctx.device.create_command_encoder(&Default::default());
-                g.ctx.submit_and_wait(encoder).expect("empty submit");
-                t.elapsed().as_secs_f64()
-            })
-            .collect(),
-    );
-    let mut zoomed = camera.clone();
-    zoomed.view_angle /= 4.0;
-    for (view, camera, size) in [
-        ("cam_fb", &camera, 256u32),
-        ("cam_fb", &camera, 512),
-        ("cam_fb zoom 4", &zoomed, 512),
-    ] {
-        let cam = CameraUniform::new(camera, size, size, s.arrays.origin);
-        let mut entries = Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, size, size)
-            .expect("raster buffers");
-        s.visible.run(&g.ctx, &cam).expect("selection");
-        let total = entries.run(&g.ctx, &cam).expect("warm-up");
-        let draw_grid = entries.read_draw_grid(&g.ctx).expect("grid");
-        let stage = median(
-            (0..5)
-                .map(|_| {
-                    let t = Instant::now();
-                    entries.run(&g.ctx, &cam).expect("raster");
-                    t.elapsed().as_secs_f64()
-                })
-                .collect(),
-        );
-        // Pass 1 alone (count and scan), to split the stage.
-        let count = median(
-            (0..5)
-                .map(|_| {
-                    let t = Instant::now();
-                    let mut encoder = g.ctx.device.create_command_encoder(&Default::default());
-                    entries.encode_count(&mut encoder);
-                    g.ctx.submit_and_wait(encoder).expect("count");
-                    t.elapsed().as_secs_f64()
-                })
-                .collect(),
-        );
-        let fill = median(
-            (0..5)
-                .map(|_| {
-                    let t = Instant::now();
-                    let mut encoder = g.ctx.device.create_command_encoder(&Default::default());
-                    entries.encode_fill(&mut encoder);
-                    g.ctx.submit_and_wait(encoder).expect("fill");
-                    t.elapsed().as_secs_f64()
-                })
-                .collect(),
-        );
-        println!(
-            "forebody {view} raster {size}x{size} on {}: {:.3} ms per stage (median of 5; \
-             {:.3} ms less 2 empty submits of {:.3} ms), {total} entries, draw grid \
-             {draw_grid:?}; grid + count + scan {:.3} ms, fill + sort {:.3} ms (each less \
-             one empty submit)",
-            g.ctx.info.name,
-            (stage - 2.0 * empty) * 1e3,
-            stage * 1e3,
-            empty * 1e3,
-            (count - empty) * 1e3,
-            (fill - empty) * 1e3
-        );
     }
 }
 

@@ -245,6 +245,8 @@ fn hardware_covers_exactly_placed_centres_once() {
 
 /// The finding behind [`HwAttachment::Full`]: with a 1 × 1 attachment and the
 /// image-sized viewport, the render area and scissor keep every fragment but (0, 0).
+/// The view is zoomed in so that the box covers the whole image: pixel (0, 0) has faces
+/// to count, so the tiny target's count there is compared with a non-zero one.
 #[test]
 fn a_tiny_attachment_only_counts_its_own_pixel() {
     let ctx = context();
@@ -252,7 +254,10 @@ fn a_tiny_attachment_only_counts_its_own_pixel() {
     let hw_pipeline = HwCountPipeline::new(&ctx).expect("hardware count pipeline");
     let s = scene(&ctx, &visible_pipelines, MeshKind::Kuhn, 4, BOX);
     let (width, height) = (64u32, 64u32);
-    let camera = Camera::orbit(BOX.0, BOX.1, 30.0, 20.0);
+    let mut camera = Camera::orbit(BOX.0, BOX.1, 30.0, 20.0);
+    // The orbit frames the bounding sphere; at a quarter of its view angle the rays
+    // through the image's corners pass 0.65 from the centre, inside the box's unit ball.
+    camera.view_angle /= 4.0;
     let cam = CameraUniform::new(&camera, width, height, s.arrays.origin);
     s.visible.run(&ctx, &cam).expect("selection");
     let counts = |attachment| {
@@ -271,6 +276,7 @@ fn a_tiny_attachment_only_counts_its_own_pixel() {
     let full = counts(HwAttachment::Full);
     let tiny = counts(HwAttachment::Tiny);
     assert!(full.iter().filter(|&&c| c > 0).count() > 100, "full: drawn");
+    assert!(full[0] > 0, "full: pixel (0, 0) is covered");
     assert!(
         tiny[1..].iter().all(|&c| c == 0),
         "tiny: {} pixels besides (0, 0) counted",

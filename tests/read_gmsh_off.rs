@@ -1,7 +1,11 @@
 //! Tests of the Gmsh `.msh` 4.1 and tetra `.off` readers: the fixtures under
 //! tests/data/gmsh and tests/data/off (written by tests/data/gmsh/make_fixtures.py), bad
-//! inputs written to a temp dir, and the shared cube / forebody data when
-//! ../shared/data exists.
+//! inputs written to a temp dir, and the shipped cube / forebody meshes (data/*.vtu)
+//! written as .msh and .off twins.
+
+#[allow(dead_code)]
+#[path = "data/twins.rs"]
+mod twins;
 
 use glam::DVec3;
 use std::collections::{HashMap, HashSet};
@@ -827,19 +831,7 @@ fn bad_off_files_name_the_line() {
 }
 
 // ------------------------------------------------------------------------------------------
-// The shared data sets, when present.
-
-fn shared(name: &str) -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if !dir.exists() {
-        eprintln!(
-            "note: {} is absent: shared-data checks skipped",
-            dir.display()
-        );
-        return None;
-    }
-    Some(dir.join(name))
-}
+// The shipped demo meshes, written as .msh and .off twins (tests/data/twins.rs).
 
 fn timed_load(p: &Path) -> TetMesh {
     let t = Instant::now();
@@ -856,49 +848,62 @@ fn timed_load(p: &Path) -> TetMesh {
 }
 
 #[test]
-fn shared_cube_msh_and_off_agree() {
-    let (Some(msh), Some(off)) = (shared("cube.msh"), shared("cube.off")) else {
-        return;
-    };
-    let msh = timed_load(&msh);
-    let off = timed_load(&off);
-    for (m, field) in [(&msh, "radial"), (&off, "scalar")] {
-        assert_eq!((m.tets.len(), m.points.len()), (148453, 27397));
-        let (lo, hi) = m.field_range(m.field(field).unwrap());
-        assert!(lo >= 0.0 && hi <= 1.0 && hi > 0.9, "{field}: {lo} {hi}");
+fn shipped_cube_msh_and_off_twins_agree_with_the_vtu() {
+    let (vtu, facts) = twins::shipped("cube");
+    let radial = vtu.field("radial").expect("cube.vtu has \"radial\"");
+    let dir = twins::scratch_dir("read_gmsh_off_cube");
+    let (msh_path, off_path) = (dir.join("cube.msh"), dir.join("cube.off"));
+    twins::write_msh(&msh_path, &vtu);
+    twins::write_off(&off_path, &vtu, radial);
+    let msh = timed_load(&msh_path);
+    let off = timed_load(&off_path);
+    assert!(has_note(&msh.report.notes, "Gmsh MSH 4.1 ASCII"));
+    assert!(has_note(&off.report.notes, "tetra .off"));
+    for (m, field, what) in [(&msh, "radial", "cube.msh"), (&off, "scalar", "cube.off")] {
+        twins::assert_recorded(m, &facts, field, what);
+        // Round-trip text: the very numbers of the .vtu, in its order.
+        twins::assert_same_geometry(m, &vtu, what);
+        assert_eq!(m.report.inverted_reoriented, 0, "{what}");
+        let values = &m.field(field).expect(field).values;
+        twins::assert_same_values(values, &radial.values, &format!("{what}: {field}"));
     }
-    // The .off has 9-digit text floats: points agree to 1e-6 relative. The node order of
-    // the two files coincides (checked), so tets compare by index.
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * a.abs().max(b.abs()).max(1.0);
-    for (i, (a, b)) in msh.points.iter().zip(&off.points).enumerate() {
-        assert!(
-            close(a.x, b.x) && close(a.y, b.y) && close(a.z, b.z),
-            "point {i}: {a} vs {b}: the node orders differ"
-        );
-    }
-    let quads = |m: &TetMesh| -> HashSet<[u32; 4]> {
-        m.tets
-            .iter()
-            .map(|t| {
-                let mut t = *t;
-                t.sort_unstable();
-                t
-            })
-            .collect()
-    };
-    assert_eq!(quads(&msh), quads(&off));
-    let radial = &msh.field("radial").unwrap().values;
-    let scalar = &off.field("scalar").unwrap().values;
-    assert!(radial.iter().zip(scalar).all(|(&a, &b)| close(a, b)));
+    assert_eq!(msh.fields.len(), vtu.fields.len());
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
-fn shared_forebody_msh_loads() {
-    let Some(p) = shared("forebody.msh") else {
-        return;
+fn shipped_forebody_msh_twin_loads_with_the_recorded_speed_range() {
+    let (vtu, facts) = twins::shipped("forebody");
+    let dir = twins::scratch_dir("read_gmsh_off_forebody");
+    let path = dir.join("forebody.msh");
+    twins::write_msh(&path, &vtu);
+    let m = timed_load(&path);
+    twins::assert_recorded(&m, &facts, "speed", "forebody.msh");
+    twins::assert_same_geometry(&m, &vtu, "forebody.msh");
+    // `assert_recorded` compared the values' own min and max with the recorded
+    // `scalar_range`; here the library's range (over the points tets use) meets the
+    // extremes the solve recorded, as float32 (the .vtu stores float32).
+    let speed = m.field("speed").expect("forebody.msh has \"speed\"");
+    let (lo, hi) = m.field_range(speed);
+    let recorded = &facts["solve"];
+    let solve = |k: &str| {
+        recorded[k]
+            .as_f64()
+            .unwrap_or_else(|| panic!("no solve.{k}"))
     };
-    let m = timed_load(&p);
-    assert_eq!((m.tets.len(), m.points.len()), (263035, 48751));
-    let (lo, hi) = m.field_range(m.field("speed").unwrap());
-    assert!((lo - 0.030786581059159).abs() < 1e-9 && (hi - 2.940674201224606).abs() < 1e-9);
+    assert_eq!(
+        (lo, hi),
+        (
+            twins::to_f32(solve("speed_min")),
+            twins::to_f32(solve("speed_max"))
+        )
+    );
+    // A speed is a norm, and the flow moves everywhere but not uniformly.
+    assert!(0.0 < lo && lo < hi, "{lo} {hi}");
+    let written = &vtu
+        .field("speed")
+        .expect("forebody.vtu has \"speed\"")
+        .values;
+    twins::assert_same_values(&speed.values, written, "forebody.msh: speed");
+    let _ = std::fs::remove_dir_all(&dir);
 }

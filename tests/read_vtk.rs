@@ -1,7 +1,12 @@
 //! Integration tests of the VTK readers (legacy `.vtk`, `.vtu`, `.pvtu`): every variant of
 //! the fixture mesh in tests/data/vtk (see make_fixtures.py there) must give the same tet
 //! mesh; bad input must give a `LoadError` naming the file, the place and the problem,
-//! and never a panic; the shared meshes, where present, must match their twins.
+//! and never a panic; the shipped demo meshes must match their recorded facts and their
+//! legacy binary twins.
+
+#[allow(dead_code)]
+#[path = "data/twins.rs"]
+mod twins;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -485,47 +490,32 @@ fn damaged_files_never_panic() {
     }
 }
 
-// ---------------------------------------------------------------- shared meshes
+// ---------------------------------------------------------------- the shipped meshes
 
+/// The shipped demo meshes (data/*.vtu) report the counts, bounds and scalar range their
+/// generator recorded in data/*.json, and their legacy binary twins (float32, written
+/// by tests/data/twins.rs) read back as the very same mesh.
 #[test]
-fn shared_meshes_match_their_twins() {
-    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    if !shared.exists() {
+fn shipped_meshes_match_their_recorded_facts_and_binary_twins() {
+    let dir = twins::scratch_dir("read_vtk");
+    for name in ["cube", "forebody"] {
+        let (vtu, facts) = twins::shipped(name);
+        let scalar = twins::scalar_name(&facts);
+        twins::assert_recorded(&vtu, &facts, scalar, &format!("{name}.vtu"));
+        let path = dir.join(format!("{name}.bin.vtk"));
+        twins::write_vtk_binary(&path, &vtu, name);
+        let t = Instant::now();
+        let twin = load_mesh(&path).unwrap_or_else(|e| panic!("{e}"));
         eprintln!(
-            "note: {} is absent: shared mesh checks skipped",
-            shared.display()
+            "{name}.bin.vtk: loaded in {:.3} s",
+            t.elapsed().as_secs_f64()
         );
-        return;
-    }
-    for (base, tets, points) in [("cube", 148_453, 27_397), ("forebody", 263_035, 48_751)] {
-        let mut twins = Vec::new();
-        for ext in ["vtu", "bin.vtk"] {
-            let path = shared.join(format!("{base}.{ext}"));
-            let t = Instant::now();
-            let m = load_mesh(&path).unwrap_or_else(|e| panic!("{e}"));
-            eprintln!("{base}.{ext}: loaded in {:.3} s", t.elapsed().as_secs_f64());
-            assert_eq!(m.tets.len(), tets, "{base}.{ext}");
-            assert_eq!(m.points.len(), points, "{base}.{ext}");
-            if base == "cube" {
-                assert!(m.field("radial").is_some(), "{base}.{ext}: {:?}", names(&m));
-            }
-            twins.push(m);
-        }
-        let (a, b) = (&twins[0], &twins[1]);
-        assert_eq!(a.tets, b.tets, "{base}: twins have the same tets");
-        for (p, q) in a.points.iter().zip(&b.points) {
-            let tol = 1e-6 * (1.0 + p.abs().max_element());
-            assert!((*p - *q).abs().max_element() <= tol, "{base}: {p} vs {q}");
-        }
-        assert_eq!(names(a), names(b), "{base}");
-        for (f, g) in a.fields.iter().zip(&b.fields) {
-            for (x, y) in f.values.iter().zip(&g.values) {
-                assert!(
-                    (x - y).abs() <= 1e-6 * (1.0 + x.abs()),
-                    "{base}: {}",
-                    f.name
-                );
-            }
+        twins::assert_recorded(&twin, &facts, scalar, &format!("{name}.bin.vtk"));
+        twins::assert_same_geometry(&twin, &vtu, &format!("{name}.bin.vtk"));
+        assert_eq!(names(&twin), names(&vtu), "{name}");
+        for (f, g) in vtu.fields.iter().zip(&twin.fields) {
+            twins::assert_same_values(&g.values, &f.values, &format!("{name}: {}", f.name));
         }
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }

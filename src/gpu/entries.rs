@@ -37,7 +37,7 @@
 //! bands; the grid pass costs one face setup per visible face. Bands rather than one
 //! invocation per row: on lavapipe, where each invocation sets its face up and most
 //! rows of a per-row grid belong to no face, one row per invocation made the stage 6–7×
-//! slower on the forebody (tests/gpu_entries.rs `forebody_raster_stage_timing`). Images
+//! slower on the forebody (benches/raster_stage.rs). Images
 //! are at most [`MAX_IMAGE_SIZE`] pixels wide and high.
 
 use crate::gpu::device::{GpuContext, GpuError};
