@@ -17,5 +17,6 @@ pub mod optics;
 pub mod partition;
 pub mod reference;
 pub mod stats;
+pub mod stress;
 pub mod topology;
 pub mod transfer;

@@ -33,6 +33,13 @@ enum Command {
     /// Splits a mesh's tets into parts (METIS or RCB) and prints the partition's
     /// statistics; writes the parts as a .vtu cell field and a bar chart on request.
     Partition(cli::partition::PartitionArgs),
+    /// The numerical stress suite: lists its catalogue, runs cases on the reference, the
+    /// CPU twin and the GPU, prints a table of worst errors; fails if any case fails.
+    Stress(cli::stress::StressArgs),
+    /// Benchmarks: `distributed` gives the paper's Tables 1–3 (stage times, load
+    /// imbalance, overhead) over P parts on the 10-frame orbit.
+    #[command(subcommand)]
+    Bench(cli::bench::BenchCommand),
     /// Lists the built-in transfer-function presets.
     Presets,
     /// PSNR, RMSE and max abs error between two images (.exr, .npy, .png).
@@ -66,6 +73,8 @@ fn main() -> Result<()> {
         Command::Info { mesh, json } => cli::info(&mesh, json),
         Command::Render(args) => cli::render::run(&args),
         Command::Partition(args) => cli::partition::run(&args),
+        Command::Stress(args) => cli::stress::run(&args),
+        Command::Bench(command) => cli::bench::run(&command),
         Command::Presets => {
             cli::presets();
             Ok(())

@@ -205,3 +205,52 @@ fn render_splits_a_mesh_beyond_one_binding_by_itself() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `tetcast bench distributed` prints the tables and writes a row per P; the tet steps
+/// are the same for every P (watertight: each tet a ray crosses is stepped once,
+/// whichever part holds it), so its k_o in tet steps is exactly 0.
+#[test]
+fn bench_distributed_writes_rows_with_partition_invariant_steps() {
+    let dir = std::env::temp_dir().join(format!("tetcast-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("rows.json");
+    let data = support::data_dir();
+    let scene = format!(
+        "{}:{}:{}",
+        data.join("cube.vtu").display(),
+        data.join("cam_cube.json").display(),
+        data.join("tf_cube.json").display()
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"))
+        .args([
+            "bench",
+            "distributed",
+            "--scene",
+            &scene,
+            "--parts",
+            "1,3",
+            "--frames",
+            "2",
+        ])
+        .args(["--sizes", "32", "--json", json.to_str().unwrap()])
+        .output()
+        .expect("runs");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        out.contains("load imb (steps)") && out.contains("ray casting (max)"),
+        "{out}"
+    );
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[0]["tet_steps"], rows[1]["tet_steps"], "{rows:?}");
+    assert_eq!(rows[1]["overhead_steps"].as_f64(), Some(0.0));
+    assert!(rows[1]["imbalance_steps"].as_f64().unwrap() > 0.0);
+    let _ = std::fs::remove_dir_all(&dir);
+}

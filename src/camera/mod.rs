@@ -170,6 +170,27 @@ impl Camera {
     }
 }
 
+/// Degrees of azimuth between the frames of [`orbit_frames`].
+pub const ORBIT_STEP_DEG: f64 = 36.0;
+
+/// The paper's orbit, defined once (the distributed bench and `--frames orbit:N` use
+/// it): `frames` cameras, the eye turned [`ORBIT_STEP_DEG`] degrees of azimuth apart
+/// about the focal point, around `camera`'s view-up, the first being `camera`.
+pub fn orbit_frames(camera: &Camera, frames: usize) -> Vec<Camera> {
+    let axis = camera.basis().up;
+    (0..frames)
+        .map(|k| {
+            let angle = (ORBIT_STEP_DEG * k as f64).to_radians();
+            let turn = glam::DQuat::from_axis_angle(axis, angle);
+            Camera {
+                position: camera.focal_point + turn * (camera.position - camera.focal_point),
+                up: turn * camera.up,
+                ..camera.clone()
+            }
+        })
+        .collect()
+}
+
 /// Parses the `--orbit` argument "AZ,EL" (degrees).
 pub fn parse_orbit(text: &str) -> Result<(f64, f64), String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();

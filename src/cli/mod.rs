@@ -1,8 +1,10 @@
 //! The subcommands behind `src/main.rs`, each a thin layer over the library.
 
+pub mod bench;
 pub mod partition;
 pub mod render;
 pub mod render_mpi;
+pub mod stress;
 
 use anyhow::{Context, Result};
 use glam::DVec3;

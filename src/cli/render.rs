@@ -753,8 +753,8 @@ fn render_partitioned(
             bytes_sent: 0,
             seconds: RankSeconds {
                 view_indep_prep: Some(view_indep / stats.parts.len() as f64),
-                view_dep_prep: None,
-                ray_casting: Some(p.seconds.frame),
+                view_dep_prep: p.seconds.raster,
+                ray_casting: p.seconds.march,
                 segment_deliver: Some(0.0),
                 segment_sort: Some(stats.sort_seconds),
                 segment_merge: Some(stats.merge_seconds),

@@ -201,7 +201,8 @@ mod with_mpi {
     const R_MERGE: usize = 12;
     const R_SCATTER_BYTES: usize = 13;
     const R_TILES: usize = 14;
-    const REPORT: usize = 15;
+    const R_VIEW_DEP: usize = 15;
+    const REPORT: usize = 16;
 
     pub(crate) fn run(args: &RenderArgs, launch: Launch) -> Result<()> {
         let world = launch.universe.world();
@@ -323,7 +324,8 @@ mod with_mpi {
             report[R_RECEIVED] = delivery.segments_received as f64;
             report[R_BYTES] = delivery.bytes_sent as f64;
             report[R_PREP] = prep_seconds;
-            report[R_CAST] = cast;
+            report[R_CAST] = stats.seconds.march.unwrap_or(cast);
+            report[R_VIEW_DEP] = stats.seconds.raster.unwrap_or(0.0);
             report[R_DELIVER] = deliver;
             report[R_SORT] = sort;
             report[R_MERGE] = merge;
@@ -348,7 +350,7 @@ mod with_mpi {
                 bytes_sent: rep[R_BYTES] as u64,
                 seconds: RankSeconds {
                     view_indep_prep: Some(rep[R_PREP]),
-                    view_dep_prep: None,
+                    view_dep_prep: Some(rep[R_VIEW_DEP]),
                     ray_casting: Some(rep[R_CAST]),
                     segment_deliver: Some(rep[R_DELIVER]),
                     segment_sort: Some(rep[R_SORT]),

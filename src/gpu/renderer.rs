@@ -564,6 +564,10 @@ impl GpuRenderer {
         frame.entries.encode_count(&mut enc);
         ctx.queue.submit([enc.finish()]);
         let total = frame.entries.read_total(ctx)?;
+        // View-dependent prep (visible faces and raster) and ray casting (march and the
+        // segments' readback), timed apart by a wait after each window's fill.
+        let mut view_dep = start.elapsed().as_secs_f64();
+        let mut casting = 0.0;
         frame
             .march
             .set_segment_slots(ctx, frame.entries.capacity(), pixels)?;
@@ -589,8 +593,13 @@ impl GpuRenderer {
             if tile > 0 {
                 frame.entries.set_window(ctx, tile);
             }
-            let mut enc = encoder("part march");
+            let lap = Instant::now();
+            let mut enc = encoder("part fill");
             frame.entries.encode_fill(&mut enc);
+            ctx.submit_and_wait(enc)?;
+            view_dep += lap.elapsed().as_secs_f64();
+            let lap = Instant::now();
+            let mut enc = encoder("part march");
             frame
                 .march
                 .encode_window(ctx, &mut enc, &self.mesh, &self.tf, &lists, tile == 0);
@@ -605,6 +614,7 @@ impl GpuRenderer {
                 used
             };
             if slots == 0 {
+                casting += lap.elapsed().as_secs_f64();
                 continue;
             }
             let bytes = ctx.read_buffer(
@@ -633,6 +643,7 @@ impl GpuRenderer {
                     take(p, e - base);
                 }
             }
+            casting += lap.elapsed().as_secs_f64();
         }
         let counters = frame.march.read_counters(ctx)?;
         let stats = GpuFrameStats {
@@ -647,6 +658,8 @@ impl GpuRenderer {
             entry_tiles: windows.len() as u64,
             eye_inside: eye.is_some(),
             seconds: GpuStageSeconds {
+                raster: Some(view_dep),
+                march: Some(casting),
                 frame: start.elapsed().as_secs_f64(),
                 ..GpuStageSeconds::default()
             },
