@@ -43,8 +43,17 @@ struct Camera {
     raster_rho: f32,
     /// A bound on |ray origin| over the image's rays (`plucker_error_bound`).
     origin_bound: f32,
+    /// Rays start on a plane near the mesh (src/gpu/layout.rs `CameraUniform::rebased`):
+    /// its distance along forward; t runs from it, depths get it back.
+    ray_shift: f32,
     _pad0: u32,
+    /// A pixel's origin: ray_base + right · x · base_x + up · y · base_y (NDC x, y).
+    ray_base: vec3<f32>,
+    base_x: f32,
+    base_y: f32,
     _pad1: u32,
+    _pad2: u32,
+    _pad3: u32,
 }
 
 /// A bound on the f32 rounding error of a Plücker side value π = d·((a − o) × (b − a))

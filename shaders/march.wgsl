@@ -236,6 +236,8 @@ struct Ray {
     dir: vec3<f32>,
     t_near: f32,
     t_far: f32,
+    /// t from the eye (or view plane) to the origin: added back to the depth.
+    t_offset: f32,
     /// (w, v) of the four tie-break orders, in order.
     tie_w0: vec3<f32>,
     tie_v0: vec3<f32>,
@@ -255,13 +257,15 @@ fn pixel_ray(i: u32, j: u32) -> Ray {
     let u = camera.up;
     var ray: Ray;
     let zero = vec3<f32>(0.0);
+    // The origin on the rebased plane (src/gpu/layout.rs CameraUniform::rebased).
+    let o = camera.ray_base + r * (x * camera.base_x) + u * (y * camera.base_y);
+    let shift = camera.ray_shift;
     if camera.mode == MODE_ORTHOGRAPHIC {
-        let h = camera.parallel_scale;
-        let o = camera.origin + r * (x * h * camera.aspect) + u * (y * h);
         ray.origin = o;
         ray.dir = f;
-        ray.t_near = camera.near;
-        ray.t_far = camera.far;
+        ray.t_near = camera.near - shift;
+        ray.t_far = camera.far - shift;
+        ray.t_offset = shift;
         ray.tie_w0 = zero;
         ray.tie_w1 = zero;
         ray.tie_w2 = u;
@@ -275,11 +279,11 @@ fn pixel_ray(i: u32, j: u32) -> Ray {
         let d0 = f + r * (x * tan * camera.aspect) + u * (y * tan);
         let d = d0 * (1.0 / sqrt(dot3(d0, d0)));
         let cos = dot3(d, f);
-        let o = camera.origin;
         ray.origin = o;
         ray.dir = d;
-        ray.t_near = camera.near / cos;
-        ray.t_far = camera.far / cos;
+        ray.t_near = (camera.near - shift) / cos;
+        ray.t_far = (camera.far - shift) / cos;
+        ray.t_offset = shift / cos;
         ray.tie_w0 = r;
         ray.tie_w1 = -u;
         ray.tie_w2 = zero;
@@ -849,7 +853,7 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
         }
     }
     out_rgba[pixel] = vec4<f32>(px.acc.rgb, march_alpha(px.acc));
-    out_depth[pixel] = px.depth;
+    out_depth[pixel] = select(MARCH_F32_MAX, px.depth + ray.t_offset, px.has_depth);
     if starts > 0u {
         atomicAdd(&counters[0], px.steps);
         atomicAdd(&counters[1], select(0u, 1u, px.cap_hit));

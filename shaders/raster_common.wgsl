@@ -75,7 +75,8 @@ fn raster_dot(a: vec3<f32>, b: vec3<f32>) -> f32 {
 
 /// A vertex in homogeneous pixel coordinates (X, Y, W) (twin: `project`).
 fn raster_project(cam: Camera, p: vec3<f32>) -> vec3<f32> {
-    let a = p - cam.origin;
+    // From the rebased plane's centre (twin: `project`).
+    let a = p - cam.ray_base;
     let half_w = 0.5 * f32(cam.width);
     let half_h = 0.5 * f32(cam.height);
     if cam.mode == MODE_ORTHOGRAPHIC {
@@ -84,7 +85,7 @@ fn raster_project(cam: Camera, p: vec3<f32>) -> vec3<f32> {
         let y = (1.0 - raster_dot(a, cam.up) / h) * half_h;
         return vec3<f32>(x, y, 1.0);
     }
-    let w = raster_dot(a, cam.forward);
+    let w = raster_dot(a, cam.forward) + cam.ray_shift;
     let tan = cam.tan_half;
     let x = (raster_dot(a, cam.right) / (tan * cam.aspect) + w) * half_w;
     let y = (w - raster_dot(a, cam.up) / tan) * half_h;
@@ -189,18 +190,14 @@ fn raster_covers(i: u32, j: u32) -> bool {
 fn raster_entry_t(cam: Camera, plane: vec4<f32>, i: u32, j: u32) -> f32 {
     let x = 2.0 * (f32(i) + 0.5) / f32(cam.width) - 1.0;
     let y = 1.0 - 2.0 * (f32(j) + 0.5) / f32(cam.height);
-    var origin: vec3<f32>;
-    var dir: vec3<f32>;
-    if cam.mode == MODE_ORTHOGRAPHIC {
-        let h = cam.parallel_scale;
-        origin = cam.origin + cam.right * (x * h * cam.aspect) + cam.up * (y * h);
-        dir = cam.forward;
-    } else {
+    // The pixel's ray as the march has it (twin: pixel_ray), origin on the rebased plane.
+    let origin = cam.ray_base + cam.right * (x * cam.base_x) + cam.up * (y * cam.base_y);
+    var dir = cam.forward;
+    if cam.mode != MODE_ORTHOGRAPHIC {
         let tan = cam.tan_half;
         let d = cam.forward + cam.right * (x * tan * cam.aspect) + cam.up * (y * tan);
         // glam's normalize: times the reciprocal of the length.
         dir = d * (1.0 / sqrt(raster_dot(d, d)));
-        origin = cam.origin;
     }
     let n = plane.xyz;
     let denom = raster_dot(n, dir);

@@ -49,7 +49,7 @@ fn facing_slack(p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>) -> f32 {
     let two_area = norm3(c);
     var reach = 1.0;
     if camera.mode != MODE_ORTHOGRAPHIC {
-        reach = camera.origin_bound + max(max(n0, n1), n2);
+        reach = camera.ray_shift + camera.origin_bound + max(max(n0, n1), n2);
     }
     if two_area > 0.0 {
         return err / two_area * reach;
@@ -62,7 +62,7 @@ fn facing_scale(plane: vec4<f32>) -> f32 {
     if camera.mode == MODE_ORTHOGRAPHIC {
         return 1.0;
     }
-    return norm3(camera.origin) + abs(plane.w);
+    return norm3(camera.ray_base) + camera.ray_shift + abs(plane.w);
 }
 
 /// The signed facing measure s of a plane (see the file's header).
@@ -70,7 +70,11 @@ fn facing(plane: vec4<f32>) -> f32 {
     if camera.mode == MODE_ORTHOGRAPHIC {
         return -dot(plane.xyz, camera.forward);
     }
-    return dot(plane.xyz, camera.origin) - plane.w;
+    // The eye as the rebased plane's centre minus the shift (twin: `facing`).
+    let n = plane.xyz;
+    let b = camera.ray_base;
+    let f = camera.forward;
+    return (n.x * b.x + n.y * b.y + n.z * b.z - plane.w) - camera.ray_shift * (n.x * f.x + n.y * f.y + n.z * f.z);
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)

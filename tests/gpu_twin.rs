@@ -308,9 +308,11 @@ fn entry_lists_are_the_visible_faces_each_ray_crosses_sorted_by_t() {
             let ids: Vec<u32> = got.iter().map(|e| e.face).collect();
             let want_ids: Vec<u32> = want.iter().map(|e| e.1).collect();
             assert_eq!(ids, want_ids, "pixel ({i}, {j})");
+            // Entry t runs from the ray's rebased origin (CameraUniform::rebased).
+            let offset = pixel_ray(&frame.camera, i, j).t_offset as f64;
             for (e, (t, _)) in got.iter().zip(&want) {
                 assert!(
-                    (e.t as f64 - t).abs() <= 1e-5,
+                    (e.t as f64 + offset - t).abs() <= 1e-5,
                     "pixel ({i}, {j}): t {} vs {t}",
                     e.t
                 );

@@ -61,7 +61,7 @@ pub fn scatter_parts(
 ) -> LocalPart {
     let rank = world.rank();
     let root_process = world.process_at_rank(root);
-    let mut header = [0.0f64; 5];
+    let mut header = [0.0f64; 6];
     if let Some((_, g)) = &parts {
         header = [
             g.origin.x,
@@ -69,6 +69,7 @@ pub fn scatter_parts(
             g.origin.z,
             g.base_dt as f64,
             g.step_cap as f64,
+            g.radius,
         ];
     }
     root_process.broadcast_into(&mut header[..]);
@@ -76,6 +77,7 @@ pub fn scatter_parts(
         origin: DVec3::new(header[0], header[1], header[2]),
         base_dt: header[3] as f32,
         step_cap: header[4] as u32,
+        radius: header[5],
     };
     let build = |coords: Vec<f64>, tets: Vec<u32>, field: Vec<f64>| -> TetMesh {
         TetMesh {

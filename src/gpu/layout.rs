@@ -42,8 +42,22 @@ pub struct CameraUniform {
     /// A bound on |ray origin| over the image's rays (mesh-local), for the error bound of
     /// the Plücker side values ([`crate::gpu::twin::plucker::side_error_bound`]).
     pub origin_bound: f32,
+    /// The rays' origins are rebased near the mesh (see [`CameraUniform::rebased`]): the
+    /// distance along `forward` from the eye (or view plane) to the plane they start on;
+    /// a pixel's t then runs from that plane, and `ray_shift` (over the ray's cosine
+    /// with `forward`) is added back to its depth.
+    pub ray_shift: f32,
     pub _pad0: u32,
+    /// The centre of that plane (mesh-local): a pixel's origin is `ray_base + right ·
+    /// x · base_x + up · y · base_y` for its NDC (x, y). Without a shift: the eye
+    /// (`base_x = base_y = 0`) or the view-plane centre (`base_x = h · aspect`,
+    /// `base_y = h`).
+    pub ray_base: [f32; 3],
+    pub base_x: f32,
+    pub base_y: f32,
     pub _pad1: u32,
+    pub _pad2: u32,
+    pub _pad3: u32,
 }
 
 impl CameraUniform {
@@ -91,9 +105,60 @@ impl CameraUniform {
             height,
             raster_rho: finite(rho * (1.0 + 1e-6)),
             origin_bound: finite(origin_bound * (1.0 + 1e-6)),
+            ray_shift: 0.0,
             _pad0: 0,
+            ray_base: v3(origin),
+            base_x: if camera.parallel {
+                (camera.parallel_scale * aspect) as f32
+            } else {
+                0.0
+            },
+            base_y: if camera.parallel {
+                camera.parallel_scale as f32
+            } else {
+                0.0
+            },
             _pad1: 0,
+            _pad2: 0,
+            _pad3: 0,
         }
+    }
+
+    /// [`CameraUniform::new`] with every ray's origin moved, in f64, to the plane
+    /// perpendicular to the view that touches the sphere of `radius` about the mesh-local
+    /// zero (when the eye or view plane lies farther away): far eyes keep their precision,
+    /// since a Plücker side's rounding grows with |origin| (src/gpu/twin/plucker.rs) and
+    /// an f32 eye 1e6 diagonals away is itself off by 0.1 diagonal. The rays are the same
+    /// lines; t starts on the plane, and depths get the shift back.
+    pub fn rebased(
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        mesh_origin: DVec3,
+        radius: f64,
+    ) -> Self {
+        let mut u = Self::new(camera, width, height, mesh_origin);
+        let basis = camera.basis();
+        let origin = camera.position - mesh_origin;
+        // Distance along forward from the eye to the sphere's nearest plane.
+        let shift = (-origin.dot(basis.forward) - radius).max(0.0);
+        if shift > 0.0 && shift.is_finite() {
+            let base = origin + basis.forward * shift;
+            let aspect = width as f64 / height.max(1) as f64;
+            let (bx, by) = if camera.parallel {
+                let h = camera.parallel_scale;
+                (h * aspect, h)
+            } else {
+                let tan = (camera.view_angle.to_radians() * 0.5).tan();
+                (shift * tan * aspect, shift * tan)
+            };
+            u.ray_shift = shift as f32;
+            u.ray_base = [base.x as f32, base.y as f32, base.z as f32];
+            u.base_x = bx as f32;
+            u.base_y = by as f32;
+            u.origin_bound = ((base.length() + (bx * bx + by * by).sqrt()) * (1.0 + 1e-6)) as f32;
+        }
+        u
     }
 
     pub fn is_orthographic(&self) -> bool {
@@ -239,8 +304,14 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
                 height,
                 raster_rho,
                 origin_bound,
+                ray_shift,
                 _pad0,
-                _pad1
+                ray_base,
+                base_x,
+                base_y,
+                _pad1,
+                _pad2,
+                _pad3
             ]
         ),
         mirrored!(

@@ -108,6 +108,9 @@ pub struct PartGlobals {
     pub origin: glam::DVec3,
     pub base_dt: f32,
     pub step_cap: u32,
+    /// The radius about `origin` of a sphere holding the mesh: rays start where they
+    /// reach it (`CameraUniform::rebased`), the same in every part.
+    pub radius: f64,
 }
 
 impl PartGlobals {
@@ -122,6 +125,7 @@ impl PartGlobals {
             },
             base_dt: base_dt(mesh),
             step_cap: step_cap(mesh.tets.len()),
+            radius: 0.5 * (hi - lo).length(),
         }
     }
 }
@@ -161,6 +165,8 @@ pub struct GpuRenderer {
     submit_overhead: f64,
     /// A part of a partitioned mesh: it renders segments ([`GpuRenderer::render_segments`]).
     segment_mode: bool,
+    /// Rays start on the sphere of this radius about the origin ([`PartGlobals::radius`]).
+    radius: f64,
 }
 
 impl GpuRenderer {
@@ -220,6 +226,7 @@ impl GpuRenderer {
             frame: None,
             submit_overhead,
             segment_mode,
+            radius: globals.radius,
         })
     }
 
@@ -339,7 +346,7 @@ impl GpuRenderer {
     ) -> Result<(Image, GpuFrameStats), GpuRenderError> {
         self.prepare(width, height)?;
         let start = Instant::now();
-        let uniform = CameraUniform::new(camera, width, height, self.mesh.origin);
+        let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
         // Through the BVH over the tets, once per frame: the brute force's answer
         // (twin::entries::locate_eye) bit for bit.
         let eye_at = v3(uniform.origin);
@@ -513,7 +520,7 @@ impl GpuRenderer {
     /// The eye's start for a perspective `camera` whose eye lies in this mesh (the BVH
     /// over the tets, built the first time it is needed); `None` orthographic or outside.
     pub fn locate_eye(&mut self, camera: &Camera, width: u32, height: u32) -> Option<EyeStart> {
-        let uniform = CameraUniform::new(camera, width, height, self.mesh.origin);
+        let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
         let eye_at = v3(uniform.origin);
         let (lo, hi) = self.eye_box;
         if uniform.is_orthographic() || !(eye_at.cmpge(lo).all() && eye_at.cmple(hi).all()) {
@@ -540,7 +547,7 @@ impl GpuRenderer {
         assert!(self.segment_mode, "render_segments needs a part renderer");
         self.prepare(width, height)?;
         let start = Instant::now();
-        let uniform = CameraUniform::new(camera, width, height, self.mesh.origin);
+        let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
         let settings = MarchSettings {
             integrator: options.integrator,
             dt: match options.integrator {

@@ -18,7 +18,7 @@
 //! Plücker signs decide which candidates a ray enters (src/gpu/twin/entries.rs,
 //! watertightness), and they may enter a face whose f32 facing says it turns away by up
 //! to `slack = Σ side_error_bound / (2A) · reach` (the three side values sum to
-//! `2A · d·n`; `reach` is 1 orthographic, `origin_bound + max |p|` perspective), so the
+//! `2A · d·n`; `reach` is 1 orthographic, `ray_shift + origin_bound + max |p|` perspective, a bound on the distance from the eye), so the
 //! pass keeps those too. Nothing is culled at `near`: rays may start inside the mesh.
 //! **The edge-on band**: a face is *edge-on* when
 //! `|s| ≤ EDGE_ON_EPS · scale`, with `scale = |eye| + |d|` (perspective) or `1`
@@ -47,8 +47,11 @@ pub fn facing(camera: &CameraUniform, plane: [f32; 4]) -> f32 {
         let [fx, fy, fz] = camera.forward;
         return -(nx * fx + ny * fy + nz * fz);
     }
-    let [ex, ey, ez] = camera.origin;
-    nx * ex + ny * ey + nz * ez - d
+    // The eye as the rebased plane's centre minus the shift along forward (an f32 eye far
+    // away is off by its own rounding): (n · base − d) − shift · (n · forward).
+    let [bx, by, bz] = camera.ray_base;
+    let [fx, fy, fz] = camera.forward;
+    (nx * bx + ny * by + nz * bz - d) - camera.ray_shift * (nx * fx + ny * fy + nz * fz)
 }
 
 /// The magnitude `s` is relative to (see the module notes).
@@ -56,8 +59,8 @@ pub fn facing_scale(camera: &CameraUniform, plane: [f32; 4]) -> f32 {
     if camera.is_orthographic() {
         return 1.0;
     }
-    let [ex, ey, ez] = camera.origin;
-    (ex * ex + ey * ey + ez * ez).sqrt() + plane[3].abs()
+    let [bx, by, bz] = camera.ray_base;
+    (bx * bx + by * by + bz * bz).sqrt() + camera.ray_shift + plane[3].abs()
 }
 
 /// Whether the face of `plane` lies in the edge-on band, where implementations may
@@ -79,7 +82,7 @@ pub fn facing_slack(camera: &CameraUniform, p: [[f32; 4]; 3]) -> f32 {
     let reach = if camera.is_orthographic() {
         1.0
     } else {
-        bound + n[0].max(n[1]).max(n[2])
+        camera.ray_shift + bound + n[0].max(n[1]).max(n[2])
     };
     if two_area > 0.0 {
         err / two_area * reach

@@ -560,12 +560,6 @@ fn transforms_and_tfs(c: &mut Vec<Case>) {
             with_tau(vec![(-0.2, 0.2), (0.5, 0.2), (0.5 + 1e-9, 5.0), (1.2, 5.0)]),
             (48, 48),
         )
-        .known(
-            "matches-reference, fixed-matches-reference: 22.6 dB, max abs 0.553 at pixel \
-             (19, 33) on twin and GPU alike (both integrators): the step's two breakpoints \
-             are one f32 value (ulp at 0.5 is 6e-8), a fault of the f32 transfer-function \
-             table / integrate stage, not of the raster or march (the chord cases pass)",
-        )
         .ci(),
     );
 }
@@ -575,7 +569,7 @@ fn transforms_and_tfs(c: &mut Vec<Case>) {
 fn eyes_and_sizes(c: &mut Vec<Case>) {
     let diag = DVec3::ONE.normalize();
     let box_diagonal = 3f64.sqrt();
-    for (name, away, ci) in [("eye-far-1e3", 1e3, true), ("eye-far-1e6", 1e6, false)] {
+    for (name, away, ci) in [("eye-far-1e3", 1e3, true), ("eye-far-1e6", 1e6, true)] {
         let distance = away * box_diagonal;
         c.push({
             let k = case(
@@ -592,13 +586,17 @@ fn eyes_and_sizes(c: &mut Vec<Case>) {
                 (48, 48),
             )
             .unit_slab();
-            let k = if away == 1e3 {
-                k.known(
-                    "chord, matches-reference: relative chord error 0.122 and max abs \
-                     2.8e-2 at pixel (40, 12), PSNR 62.0 dB, on twin and GPU alike: f32 ray \
-                     origins far from the mesh (camera uniform / pixel-ray stage; the \
-                     issue's rebase of the origin near the mesh is not in yet)",
-                )
+            // Before the rays were rebased near the mesh (CameraUniform::rebased) these
+            // were 62.0 dB (1e3) and 10.6 dB (1e6) on twin and GPU alike.
+            let k = if away == 1e6 {
+                let mut k = k;
+                k.bounds.cpu_chord_abs = 5e-9;
+                k.bound_note = Some(
+                    "f64 itself: the eye 1.7e6 from the box is off by its ulp, 2.3e-10, and \
+                     so is every ray's chord (measured 5.5e-10 against the slab's alpha); \
+                     the CPU chord bound is 5e-9 here, not 1e-12",
+                );
+                k
             } else {
                 k
             };
@@ -786,9 +784,10 @@ fn random(c: &mut Vec<Case>) {
         .unit_slab();
         let k = if seed == 2 {
             k.known(
-                "chord: relative chord error 3.2e-5 (bound 1e-5) at pixel (47, 30), image \
-                 126 dB, max abs 7.1e-6, on twin and GPU alike: one f32 crossing on a \
-                 perspective ray through the jittered grid (march stage)",
+                "chord: relative chord error 1.6e-5 (bound 1e-5) at pixel (47, 29), image \
+                 130 dB, max abs 3.6e-6, on twin and GPU alike (3.2e-5 before the rays were \
+                 rebased near the mesh): one f32 crossing on a perspective ray through the \
+                 jittered grid (march stage)",
             )
         } else {
             k

@@ -91,7 +91,9 @@ impl EntryLists {
 
 /// A vertex in homogeneous pixel coordinates `(X, Y, W)`.
 pub fn project(camera: &CameraUniform, p: Vec3) -> [f32; 3] {
-    let a = p - v3(camera.origin);
+    // From the rebased plane's centre (CameraUniform::rebased): an eye far away in f32 is
+    // off by its own rounding; the plane's centre and the shift are exact enough.
+    let a = p - v3(camera.ray_base);
     let (f, r, u) = (v3(camera.forward), v3(camera.right), v3(camera.up));
     let (half_w, half_h) = (0.5 * camera.width as f32, 0.5 * camera.height as f32);
     if camera.is_orthographic() {
@@ -100,7 +102,7 @@ pub fn project(camera: &CameraUniform, p: Vec3) -> [f32; 3] {
         let y = (1.0 - a.dot(u) / h) * half_h;
         [x, y, 1.0]
     } else {
-        let w = a.dot(f);
+        let w = a.dot(f) + camera.ray_shift;
         let tan = camera.tan_half;
         let x = (a.dot(r) / (tan * camera.aspect) + w) * half_w;
         let y = (w - a.dot(u) / tan) * half_h;

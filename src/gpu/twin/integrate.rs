@@ -35,8 +35,12 @@ impl TfTable {
         for b in tf.breakpoints() {
             let c = tf.color_at(b);
             let value = [c[0], c[1], c[2], tf.tau_at(b)].map(|v| v as f32);
-            // Breakpoints closer than f32 resolves collapse into one.
-            if s.last() == Some(&(b as f32)) {
+            // Breakpoints closer than f32 resolves become one s: kept twice when their
+            // values differ, as a jump (a zero-width interval, which the cursor walks
+            // through and no piece integrates); dropped when they are the same point.
+            // (Collapsing a step to its first value turned it into a ramp to the next
+            // breakpoint: stress case tf-step-1e-9, 22.6 dB.)
+            if s.last() == Some(&(b as f32)) && rgbt.last() == Some(&value) {
                 continue;
             }
             s.push(b as f32);

@@ -338,6 +338,7 @@ pub fn march_pixel(
     let a = state.acc.alpha();
     let rgb = state.acc.rgb;
     result.rgba = [rgb.x, rgb.y, rgb.z, a];
-    result.depth = state.depth;
+    // Depth from the eye (or view plane), not from the rebased origin.
+    result.depth = state.depth + ray.t_offset;
     result
 }

@@ -85,6 +85,8 @@ pub struct TwinRay {
     pub dir: Vec3,
     pub t_near: f32,
     pub t_far: f32,
+    /// t from the eye (or view plane) to the ray's origin: added back to depths.
+    pub t_offset: f32,
     pub right: Vec3,
     pub up: Vec3,
     pub orthographic: bool,
@@ -104,7 +106,8 @@ impl TwinRay {
 }
 
 /// The ray through the centre of pixel (i, j), row j from the top: the camera module's
-/// conventions, in f32 from the camera uniform.
+/// conventions, in f32 from the camera uniform, its origin on the uniform's rebased plane
+/// (`CameraUniform::rebased`; t runs from there, `t_offset` more from the eye).
 pub fn pixel_ray(camera: &CameraUniform, i: u32, j: u32) -> TwinRay {
     let x = 2.0 * (i as f32 + 0.5) / camera.width as f32 - 1.0;
     let y = 1.0 - 2.0 * (j as f32 + 0.5) / camera.height as f32;
@@ -114,21 +117,27 @@ pub fn pixel_ray(camera: &CameraUniform, i: u32, j: u32) -> TwinRay {
     } else {
         camera.far
     };
-    let (origin, dir, t_near, t_far) = if camera.is_orthographic() {
-        let h = camera.parallel_scale;
-        let origin = v3(camera.origin) + r * (x * h * camera.aspect) + u * (y * h);
-        (origin, f, camera.near, far)
+    let origin = v3(camera.ray_base) + r * (x * camera.base_x) + u * (y * camera.base_y);
+    let shift = camera.ray_shift;
+    let (dir, t_near, t_far, t_offset) = if camera.is_orthographic() {
+        (f, camera.near - shift, far - shift, shift)
     } else {
         let tan = camera.tan_half;
         let dir = (f + r * (x * tan * camera.aspect) + u * (y * tan)).normalize();
         let cos = dir.dot(f);
-        (v3(camera.origin), dir, camera.near / cos, far / cos)
+        (
+            dir,
+            (camera.near - shift) / cos,
+            (far - shift) / cos,
+            shift / cos,
+        )
     };
     TwinRay {
         origin,
         dir,
         t_near,
         t_far,
+        t_offset,
         right: r,
         up: u,
         orthographic: camera.is_orthographic(),
@@ -155,6 +164,8 @@ pub struct TwinScene {
     pub lut: TfLut,
     pub base_dt: f32,
     pub step_cap: u32,
+    /// Rays start on the sphere of this radius about the arrays' origin (as the GPU's).
+    pub radius: f64,
 }
 
 /// One twin frame's intermediate products, for the tests.
@@ -178,12 +189,14 @@ impl TwinScene {
             tf,
             base_dt: base_dt(mesh),
             step_cap: step_cap(mesh.tets.len()),
+            radius: crate::gpu::renderer::PartGlobals::of(mesh).radius,
         }
     }
 
     /// The raster stage and the eye's tet for `camera` at `width` × `height`.
     pub fn prepare(&self, camera: &Camera, width: u32, height: u32) -> TwinFrame {
-        let uniform = CameraUniform::new(camera, width, height, self.arrays.origin);
+        let uniform =
+            CameraUniform::rebased(camera, width, height, self.arrays.origin, self.radius);
         let visible = cpu_visible_faces(&uniform, &self.arrays);
         let entries = rasterize(&uniform, &self.arrays, &visible);
         let eye = if uniform.is_orthographic() {
