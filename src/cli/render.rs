@@ -712,6 +712,7 @@ fn render_partitioned(
     }
     let partition_seconds = start.elapsed().as_secs_f64();
     let mut renderer = PartitionedRenderer::new(ctx, mesh, setup.topology, field, tf, &partition)?;
+    renderer.prepare(width, height)?;
     let upload_seconds = start.elapsed().as_secs_f64() - partition_seconds;
     if args.verbose {
         eprintln!(

@@ -59,6 +59,14 @@ pub fn broadcast_mesh(world: &SimpleCommunicator, root: i32, mesh: Option<TetMes
         });
     }
     TetMesh {
+        report: mesh.map(|m| m.report).unwrap_or_default(),
+        ..mesh_from_flat(&coords, &tets, fields)
+    }
+}
+
+/// A mesh from the flat arrays that travel over MPI: x, y, z per point and 4 ids per tet.
+pub(crate) fn mesh_from_flat(coords: &[f64], tets: &[u32], fields: Vec<Field>) -> TetMesh {
+    TetMesh {
         points: coords
             .chunks_exact(3)
             .map(|c| DVec3::new(c[0], c[1], c[2]))
@@ -68,7 +76,7 @@ pub fn broadcast_mesh(world: &SimpleCommunicator, root: i32, mesh: Option<TetMes
             .map(|c| [c[0], c[1], c[2], c[3]])
             .collect(),
         fields,
-        report: mesh.map(|m| m.report).unwrap_or_default(),
+        report: Default::default(),
     }
 }
 

@@ -15,7 +15,7 @@ use crate::composite::{composite_sorted, sort_segments};
 use crate::film::Image;
 use crate::gpu::renderer::{PartGlobals, RaySegment};
 use crate::gpu::twin::entries::EyeStart;
-use crate::mesh::{Field, FieldKind, FieldSource, MeshReport, TetMesh};
+use crate::mesh::{Field, FieldKind, FieldSource, TetMesh};
 use crate::partition::subdomain::Subdomain;
 use glam::DVec3;
 use mpi::datatype::{Partition, PartitionMut};
@@ -80,24 +80,14 @@ pub fn scatter_parts(
         radius: header[5],
     };
     let build = |coords: Vec<f64>, tets: Vec<u32>, field: Vec<f64>| -> TetMesh {
-        TetMesh {
-            points: coords
-                .chunks_exact(3)
-                .map(|c| DVec3::new(c[0], c[1], c[2]))
-                .collect(),
-            tets: tets
-                .chunks_exact(4)
-                .map(|c| [c[0], c[1], c[2], c[3]])
-                .collect(),
-            fields: vec![Field {
-                name: field_name.to_string(),
-                values: field,
-                source: FieldSource::Point,
-                kind: FieldKind::Scalar,
-                array: field_name.to_string(),
-            }],
-            report: MeshReport::default(),
-        }
+        let field = Field {
+            name: field_name.to_string(),
+            values: field,
+            source: FieldSource::Point,
+            kind: FieldKind::Scalar,
+            array: field_name.to_string(),
+        };
+        super::mesh_from_flat(&coords, &tets, vec![field])
     };
     if rank == root {
         let (parts, _) = parts.expect("the root holds the parts");

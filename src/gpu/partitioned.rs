@@ -18,7 +18,8 @@ use crate::gpu::device::GpuContext;
 use crate::gpu::layout::CameraUniform;
 use crate::gpu::mesh_buffers::MeshArrays;
 use crate::gpu::renderer::{
-    GpuFrameStats, GpuRenderError, GpuRenderOptions, GpuRenderer, PartGlobals, RaySegment,
+    padded_box, GpuFrameStats, GpuRenderError, GpuRenderOptions, GpuRenderer, PartGlobals,
+    RaySegment,
 };
 use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::v3;
@@ -116,6 +117,9 @@ pub fn parts_fit(partition: &Partition, limits: &wgpu::Limits) -> bool {
 /// arrays (host only, the parts' origin), so that exactly one part gets it.
 pub struct PartEye {
     whole: MeshArrays,
+    /// The whole mesh's padded box: an eye outside it is in no tet, so most views never
+    /// build the BVH (on a 10M-tet mesh it took half a minute of the first frame).
+    eye_box: (glam::Vec3, glam::Vec3),
     locator: Option<EyeLocator>,
     /// Per global tet: its part and its index there.
     part_of: Vec<u32>,
@@ -126,6 +130,7 @@ impl PartEye {
     /// `local_of[t]` is global tet t's index in its part `partition.part_of[t]`.
     pub fn new(whole: MeshArrays, partition: &Partition, local_of: Vec<u32>) -> Self {
         Self {
+            eye_box: padded_box(&whole),
             whole,
             locator: None,
             part_of: partition.part_of.clone(),
@@ -137,6 +142,11 @@ impl PartEye {
     pub fn locate(&mut self, camera: &Camera, width: u32, height: u32) -> Option<(u32, EyeStart)> {
         let uniform = CameraUniform::new(camera, width, height, self.whole.origin);
         if uniform.is_orthographic() {
+            return None;
+        }
+        let at = v3(uniform.origin);
+        let (lo, hi) = self.eye_box;
+        if !(at.cmpge(lo).all() && at.cmple(hi).all()) {
             return None;
         }
         let whole = &self.whole;
@@ -198,6 +208,15 @@ impl PartitionedRenderer {
             parts,
             eye: PartEye::new(whole, partition, local_of),
         })
+    }
+
+    /// Makes every part's buffers and march pipelines for `width` × `height` frames now
+    /// (a render of a new size does it itself, inside its frame time).
+    pub fn prepare(&mut self, width: u32, height: u32) -> Result<(), GpuRenderError> {
+        for part in &mut self.parts {
+            part.prepare(width, height)?;
+        }
+        Ok(())
     }
 
     pub fn part_count(&self) -> usize {

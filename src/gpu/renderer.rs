@@ -230,6 +230,19 @@ impl GpuRenderer {
         })
     }
 
+    /// The march's settings for `options`, with this mesh's Δt and step cap.
+    fn march_settings(&self, options: &GpuRenderOptions) -> MarchSettings {
+        MarchSettings {
+            integrator: options.integrator,
+            dt: match options.integrator {
+                Integrator::Exact => 0.0,
+                Integrator::Fixed { dt_scale } => self.base_dt * dt_scale,
+            },
+            termination: options.termination,
+            step_cap: self.step_cap,
+        }
+    }
+
     /// The host's copy of the arrays (mesh-local f32, as uploaded).
     pub fn arrays(&self) -> &MeshArrays {
         &self.arrays
@@ -360,15 +373,7 @@ impl GpuRenderer {
                     .get_or_insert_with(|| EyeLocator::new(arrays))
                     .locate(arrays, eye_at)
             };
-        let settings = MarchSettings {
-            integrator: options.integrator,
-            dt: match options.integrator {
-                Integrator::Exact => 0.0,
-                Integrator::Fixed { dt_scale } => self.base_dt * dt_scale,
-            },
-            termination: options.termination,
-            step_cap: self.step_cap,
-        };
+        let settings = self.march_settings(options);
         let ctx = &self.ctx;
         let frame = self.frame.as_mut().expect("prepared above");
         self.visible.write_camera(ctx, &uniform);
@@ -548,15 +553,7 @@ impl GpuRenderer {
         self.prepare(width, height)?;
         let start = Instant::now();
         let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
-        let settings = MarchSettings {
-            integrator: options.integrator,
-            dt: match options.integrator {
-                Integrator::Exact => 0.0,
-                Integrator::Fixed { dt_scale } => self.base_dt * dt_scale,
-            },
-            termination: options.termination,
-            step_cap: self.step_cap,
-        };
+        let settings = self.march_settings(options);
         let ctx = &self.ctx;
         let frame = self.frame.as_mut().expect("prepared above");
         let pixels = width as u64 * height as u64;
@@ -676,7 +673,7 @@ impl GpuRenderer {
 }
 
 /// The mesh-local box of the points, grown by 1e-3 of its diagonal (empty: a point).
-fn padded_box(arrays: &MeshArrays) -> (Vec3, Vec3) {
+pub(crate) fn padded_box(arrays: &MeshArrays) -> (Vec3, Vec3) {
     let mut lo = Vec3::splat(f32::INFINITY);
     let mut hi = Vec3::splat(f32::NEG_INFINITY);
     for p in &arrays.points {
