@@ -1,9 +1,12 @@
 //! The judges of the stress suite's outputs: the exact chords of a constant-τ case and
-//! the chord error of an image, non-finite counts.
+//! the chord error of an image, non-finite counts, and the verdict on every property of
+//! a case's runs ([`judge`]).
 
-use super::Case;
+use super::run::Run;
+use super::{Backend, Case, CaseResult, Check, Prepared, Property, Status};
 use crate::camera::Ray;
-use crate::film::Image;
+use crate::film::{compare, Image};
+use crate::gpu::twin::Integrator;
 use crate::reference::Scene;
 use glam::DVec3;
 
@@ -139,4 +142,160 @@ pub fn count_nonfinite(image: &Image) -> usize {
         .filter(|v| !v.is_finite())
         .count()
         + image.depth.iter().filter(|d| d.is_nan()).count()
+}
+
+fn bits(image: &Image) -> (Vec<u32>, Vec<u32>) {
+    (
+        image.rgba.iter().flatten().map(|v| v.to_bits()).collect(),
+        image.depth.iter().map(|v| v.to_bits()).collect(),
+    )
+}
+
+/// Every property of `case` on `backend` from its `runs`, and the worst errors.
+pub(super) fn judge(
+    case: &Case,
+    backend: Backend,
+    p: &Prepared,
+    runs: &[Run],
+    seconds: f64,
+) -> CaseResult {
+    let b = &case.bounds;
+    let mut checks = Vec::new();
+    let first = &runs[0];
+    let nonfinite: usize = runs
+        .iter()
+        .flat_map(|r| &r.images)
+        .map(count_nonfinite)
+        .sum();
+    checks.push(Check {
+        property: Property::Finite,
+        passed: nonfinite == 0,
+        measured: format!("{nonfinite} non-finite values"),
+    });
+    let cap_hits: u64 = runs.iter().map(|r| r.cap_hits).sum();
+    checks.push(Check {
+        property: Property::NoCapHits,
+        passed: cap_hits == 0,
+        measured: format!("{cap_hits} step-cap hits over {} runs", runs.len()),
+    });
+    let first_bits: Vec<_> = first.images.iter().map(bits).collect();
+    let deterministic = runs
+        .iter()
+        .all(|r| r.images.iter().map(bits).collect::<Vec<_>>() == first_bits);
+    checks.push(Check {
+        property: Property::Deterministic,
+        passed: deterministic,
+        measured: format!("{} runs identical: {deterministic}", runs.len()),
+    });
+    let mut chord_err = None;
+    if let Some(chords) = &p.chords {
+        let (worst, passed, measured) = match backend {
+            Backend::Cpu => match chords.cpu_worst_alpha_error() {
+                Some(worst) => (
+                    Some(worst),
+                    worst <= b.cpu_chord_abs,
+                    format!("|Δα| {worst:.2e} against 1 − exp(−τL), L analytic"),
+                ),
+                None => (
+                    None,
+                    true,
+                    "n/a: no analytic chord, the reference defines L".into(),
+                ),
+            },
+            _ => {
+                let (worst, at) = chord_errors(chords, &first.images[0]);
+                (
+                    Some(worst),
+                    worst <= b.chord_rel,
+                    format!("relative chord error {worst:.2e} at pixel {at:?}"),
+                )
+            }
+        };
+        chord_err = worst;
+        checks.push(Check {
+            property: Property::Chord,
+            passed,
+            measured,
+        });
+    }
+    let (mut psnr_db, mut max_abs, mut fixed_psnr_db, mut fixed_max_abs) = (None, None, None, None);
+    if backend != Backend::Cpu {
+        // A ray lying in a boundary face may be taken by either side (the chord check
+        // accepts both): such pixels are left out of the image comparison.
+        let in_plane: Vec<usize> = p.chords.as_ref().map_or(Vec::new(), |c| {
+            (0..c.exact.len()).filter(|&k| c.exact[k].1).collect()
+        });
+        let masked = |image: &Image| {
+            let mut m = image.clone();
+            for &k in &in_plane {
+                m.rgba[k] = [0.0; 4];
+            }
+            m
+        };
+        let reference = masked(&p.reference);
+        for (k, (&integrator, image)) in case.integrators.iter().zip(&first.images).enumerate() {
+            let d = compare(&masked(image), &reference).expect("same size");
+            let exact = matches!(integrator, Integrator::Exact);
+            let (min_db, max) = if exact {
+                (b.min_psnr_db, b.max_abs)
+            } else {
+                (b.fixed_min_psnr_db, b.fixed_max_abs)
+            };
+            let (db_slot, abs_slot) = if exact {
+                (&mut psnr_db, &mut max_abs)
+            } else {
+                (&mut fixed_psnr_db, &mut fixed_max_abs)
+            };
+            *db_slot = Some(db_slot.map_or(d.psnr_db, |v: f64| v.min(d.psnr_db)));
+            *abs_slot = Some(abs_slot.map_or(d.max_abs, |v: f64| v.max(d.max_abs)));
+            checks.push(Check {
+                property: if exact {
+                    Property::MatchesReference
+                } else {
+                    Property::FixedMatchesReference
+                },
+                passed: d.within(min_db, max),
+                measured: format!(
+                    "integrator {k} {integrator:?}: {d}{}",
+                    if in_plane.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", {} in-plane pixels left out", in_plane.len())
+                    }
+                ),
+            });
+        }
+    }
+    let failed: Vec<&str> = checks
+        .iter()
+        .filter(|c| !c.passed)
+        .map(|c| c.property.name())
+        .collect();
+    // A known failure is the f32 path's (twin and GPU); it must fail exactly the
+    // properties its note names before the colon, else it fails differently.
+    let known = case.known_failure.filter(|_| backend != Backend::Cpu);
+    let status = match (failed.is_empty(), known) {
+        (true, None) => Status::Pass,
+        (false, None) => Status::Fail,
+        (false, Some(note)) if note.split(':').next() == Some(failed.join(", ").as_str()) => {
+            Status::Known
+        }
+        (false, Some(_)) => Status::Fail,
+        (true, Some(_)) => Status::Fixed,
+    };
+    CaseResult {
+        case: case.name.clone(),
+        backend,
+        psnr_db,
+        max_abs,
+        fixed_psnr_db,
+        fixed_max_abs,
+        chord_err,
+        step_cap_hits: cap_hits,
+        nonfinite,
+        deterministic,
+        checks,
+        status,
+        seconds,
+    }
 }
