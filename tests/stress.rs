@@ -58,6 +58,17 @@ fn ci_subset_holds_on_the_gpu() {
     run_ci_subset(Backend::Gpu);
 }
 
+/// The partitioned path: cut faces are entry faces too, and must be as watertight.
+#[test]
+fn ci_subset_holds_on_the_gpu_in_2_parts() {
+    run_ci_subset(Backend::GpuParts2);
+}
+
+#[test]
+fn ci_subset_holds_on_the_gpu_in_4_parts() {
+    run_ci_subset(Backend::GpuParts4);
+}
+
 #[test]
 fn the_catalogue_has_40_uniquely_named_cases_and_is_deterministic() {
     let a = catalogue();

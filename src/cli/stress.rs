@@ -21,6 +21,10 @@ pub enum BackendArg {
     Gpu,
     Cpu,
     Twin,
+    /// The GPU in 2 parts (one process, segments composited by depth).
+    GpuP2,
+    /// The GPU in 4 parts.
+    GpuP4,
     All,
 }
 
@@ -30,6 +34,8 @@ impl BackendArg {
             BackendArg::Gpu => vec![Backend::Gpu],
             BackendArg::Cpu => vec![Backend::Cpu],
             BackendArg::Twin => vec![Backend::Twin],
+            BackendArg::GpuP2 => vec![Backend::GpuParts2],
+            BackendArg::GpuP4 => vec![Backend::GpuParts4],
             BackendArg::All => Backend::ALL.to_vec(),
         }
     }

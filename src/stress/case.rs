@@ -53,16 +53,38 @@ pub enum Backend {
     Twin,
     /// The WGSL path (`crate::gpu::renderer`).
     Gpu,
+    /// The WGSL path in 2 and 4 parts (`crate::gpu::partitioned`, METIS; fewer parts
+    /// for meshes with fewer tets): cut faces are new entry faces, and the leaks the
+    /// suite looks for live where they meet.
+    GpuParts2,
+    GpuParts4,
 }
 
 impl Backend {
-    pub const ALL: [Backend; 3] = [Backend::Cpu, Backend::Twin, Backend::Gpu];
+    pub const ALL: [Backend; 5] = [
+        Backend::Cpu,
+        Backend::Twin,
+        Backend::Gpu,
+        Backend::GpuParts2,
+        Backend::GpuParts4,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Backend::Cpu => "cpu",
             Backend::Twin => "twin",
             Backend::Gpu => "gpu",
+            Backend::GpuParts2 => "gpu-p2",
+            Backend::GpuParts4 => "gpu-p4",
+        }
+    }
+
+    /// Parts of a partitioned GPU backend (`None` for the others).
+    pub fn parts(self) -> Option<usize> {
+        match self {
+            Backend::GpuParts2 => Some(2),
+            Backend::GpuParts4 => Some(4),
+            _ => None,
         }
     }
 }
@@ -119,6 +141,8 @@ pub struct Case {
     /// was measured and where the twin narrows it". The runner reports KNOWN while
     /// exactly those properties fail, and a failure otherwise (a fix is noticed).
     pub known_failure: Option<&'static str>,
+    /// The same for the partitioned GPU backends only (a fault of the parts' path).
+    pub known_failure_parts: Option<&'static str>,
     /// In the CI subset.
     pub ci: bool,
 }
@@ -168,6 +192,7 @@ impl Case {
             tf_label(&self.tf),
             props.join(","),
             self.known_failure
+                .or(self.known_failure_parts)
                 .map(|k| format!(" | KNOWN: {k}"))
                 .unwrap_or_default()
         )

@@ -273,7 +273,11 @@ pub(super) fn judge(
         .collect();
     // A known failure is the f32 path's (twin and GPU); it must fail exactly the
     // properties its note names before the colon, else it fails differently.
-    let known = case.known_failure.filter(|_| backend != Backend::Cpu);
+    let known = match backend {
+        Backend::Cpu => None,
+        b if b.parts().is_some() => case.known_failure_parts.or(case.known_failure),
+        _ => case.known_failure,
+    };
     let status = match (failed.is_empty(), known) {
         (true, None) => Status::Pass,
         (false, None) => Status::Fail,

@@ -6,6 +6,7 @@ use super::check::{judge, Chords};
 use super::{build_mesh, data_dir, Backend, Case, CaseResult, MeshSpec, StressError, TfSpec};
 use crate::film::Image;
 use crate::gpu::device::{ensure_runtime_dir, GpuContext};
+use crate::gpu::partitioned::PartitionedRenderer;
 use crate::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use crate::gpu::twin::{Integrator, TwinOptions, TwinScene};
 use crate::mesh::TetMesh;
@@ -150,10 +151,12 @@ pub fn run_case(
     let runs = match backend {
         Backend::Cpu => cpu_runs(case, &prepared),
         Backend::Twin => twin_runs(case, &prepared),
-        Backend::Gpu => {
-            gpu_runs(case, &prepared, session).map_err(|message| StressError::Setup {
-                case: case.name.clone(),
-                message,
+        Backend::Gpu | Backend::GpuParts2 | Backend::GpuParts4 => {
+            gpu_runs(case, &prepared, session, backend.parts()).map_err(|message| {
+                StressError::Setup {
+                    case: case.name.clone(),
+                    message,
+                }
             })?
         }
     };
@@ -171,14 +174,16 @@ pub fn render_case(
     let image = match backend {
         Backend::Cpu => prepared.reference.clone(),
         Backend::Twin => twin_images(case, &prepared).0.remove(0),
-        Backend::Gpu => gpu_runs(case, &prepared, session)
-            .map_err(|message| StressError::Setup {
-                case: case.name.clone(),
-                message,
-            })?
-            .remove(0)
-            .images
-            .remove(0),
+        Backend::Gpu | Backend::GpuParts2 | Backend::GpuParts4 => {
+            gpu_runs(case, &prepared, session, backend.parts())
+                .map_err(|message| StressError::Setup {
+                    case: case.name.clone(),
+                    message,
+                })?
+                .remove(0)
+                .images
+                .remove(0)
+        }
     };
     Ok((image, prepared.reference.clone()))
 }
@@ -243,13 +248,60 @@ fn twin_runs(case: &Case, p: &Prepared) -> Vec<Run> {
     runs
 }
 
-/// Three GPU frames per integrator on one renderer.
-fn gpu_runs(case: &Case, p: &Prepared, session: &mut Session) -> Result<Vec<Run>, String> {
+/// One GPU renderer for a case: the whole mesh, or `parts` parts (at most one per tet).
+enum AnyRenderer {
+    Whole(Box<GpuRenderer>),
+    Parts(Box<PartitionedRenderer>),
+}
+
+impl AnyRenderer {
+    fn render(
+        &mut self,
+        camera: &crate::camera::Camera,
+        (width, height): (u32, u32),
+        options: &GpuRenderOptions,
+    ) -> Result<(Image, u64), String> {
+        match self {
+            AnyRenderer::Whole(r) => r
+                .render(camera, width, height, options)
+                .map(|(image, s)| (image, s.step_cap_hits)),
+            AnyRenderer::Parts(r) => r
+                .render(camera, width, height, options)
+                .map(|(image, s)| (image, s.step_cap_hits())),
+        }
+        .map_err(|e| e.to_string())
+    }
+}
+
+/// Three GPU frames per integrator on one renderer (of `parts` parts when given).
+fn gpu_runs(
+    case: &Case,
+    p: &Prepared,
+    session: &mut Session,
+    parts: Option<usize>,
+) -> Result<Vec<Run>, String> {
     session.gpu()?;
-    let ctx = session.gpu.take().expect("made above");
-    let mut renderer = match GpuRenderer::new(ctx, &p.mesh.0, &p.mesh.1, &p.field, &p.tf) {
-        Ok(r) => r,
-        Err(e) => return Err(e.to_string()),
+    let ctx = session.gpu.clone().expect("made above");
+    let (mesh, topology) = (&p.mesh.0, &p.mesh.1);
+    let mut renderer = match parts {
+        None => AnyRenderer::Whole(Box::new(
+            GpuRenderer::new(ctx, mesh, topology, &p.field, &p.tf).map_err(|e| e.to_string())?,
+        )),
+        Some(n) => {
+            let n = n.min(mesh.tets.len()).max(1);
+            let partition = crate::partition::partition(
+                mesh,
+                topology,
+                n,
+                crate::partition::Partitioner::Metis,
+                None,
+            )
+            .map_err(|e| e.to_string())?;
+            AnyRenderer::Parts(Box::new(
+                PartitionedRenderer::new(ctx, mesh, topology, &p.field, &p.tf, &partition)
+                    .map_err(|e| e.to_string())?,
+            ))
+        }
     };
     let mut result = Ok(Vec::new());
     'runs: for _ in 0..3 {
@@ -262,13 +314,13 @@ fn gpu_runs(case: &Case, p: &Prepared, session: &mut Session) -> Result<Vec<Run>
                 integrator,
                 termination: 1.0,
             };
-            match renderer.render(&case.camera, case.width, case.height, &options) {
-                Ok((image, stats)) => {
+            match renderer.render(&case.camera, (case.width, case.height), &options) {
+                Ok((image, cap_hits)) => {
                     run.images.push(image);
-                    run.cap_hits += stats.step_cap_hits;
+                    run.cap_hits += cap_hits;
                 }
                 Err(e) => {
-                    result = Err(e.to_string());
+                    result = Err(e);
                     break 'runs;
                 }
             }
@@ -277,7 +329,6 @@ fn gpu_runs(case: &Case, p: &Prepared, session: &mut Session) -> Result<Vec<Run>
             runs.push(run);
         }
     }
-    session.gpu = Some(renderer.into_context());
     result
 }
 

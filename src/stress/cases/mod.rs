@@ -45,6 +45,7 @@ fn case(
         bounds: Bounds::DEFAULT,
         bound_note: None,
         known_failure: None,
+        known_failure_parts: None,
         ci: false,
     }
 }
@@ -67,6 +68,12 @@ impl Case {
 
     fn known(mut self, note: &'static str) -> Self {
         self.known_failure = Some(note);
+        self
+    }
+
+    /// A known failure of the partitioned GPU backends only.
+    fn known_in_parts(mut self, note: &'static str) -> Self {
+        self.known_failure_parts = Some(note);
         self
     }
 
