@@ -92,6 +92,32 @@ pub struct GpuFrameStats {
     pub seconds: GpuStageSeconds,
 }
 
+impl GpuFrameStats {
+    /// A frame's stats from the march's counters and the raster's total.
+    fn of(
+        pixels: u64,
+        total: u32,
+        counters: &MarchCounters,
+        tiles: usize,
+        eye_inside: bool,
+        seconds: GpuStageSeconds,
+    ) -> Self {
+        Self {
+            pixels,
+            rays: counters.rays,
+            entries: total as u64,
+            starts: counters.starts,
+            tet_steps: counters.tet_steps,
+            step_cap_hits: counters.step_cap_hits,
+            fallback_steps: counters.fallback_steps,
+            entry_retries: 0,
+            entry_tiles: tiles as u64,
+            eye_inside,
+            seconds,
+        }
+    }
+}
+
 /// Buffers of one image size: the raster's, the march's and the readback staging.
 struct SizedFrame {
     width: u32,
@@ -504,19 +530,7 @@ impl GpuRenderer {
             lap(&mut seconds.readback, &mut stage_start);
         }
         seconds.frame = start.elapsed().as_secs_f64();
-        let stats = GpuFrameStats {
-            pixels,
-            rays: counters.rays,
-            entries: total as u64,
-            starts: counters.starts,
-            tet_steps: counters.tet_steps,
-            step_cap_hits: counters.step_cap_hits,
-            fallback_steps: counters.fallback_steps,
-            entry_retries: 0,
-            entry_tiles: tiles as u64,
-            eye_inside: eye.is_some(),
-            seconds,
-        };
+        let stats = GpuFrameStats::of(pixels, total, &counters, tiles, eye.is_some(), seconds);
         Ok((image, stats))
     }
 }
@@ -650,24 +664,20 @@ impl GpuRenderer {
             casting += lap.elapsed().as_secs_f64();
         }
         let counters = frame.march.read_counters(ctx)?;
-        let stats = GpuFrameStats {
-            pixels,
-            rays: counters.rays,
-            entries: total as u64,
-            starts: counters.starts,
-            tet_steps: counters.tet_steps,
-            step_cap_hits: counters.step_cap_hits,
-            fallback_steps: counters.fallback_steps,
-            entry_retries: 0,
-            entry_tiles: windows.len() as u64,
-            eye_inside: eye.is_some(),
-            seconds: GpuStageSeconds {
-                raster: Some(view_dep),
-                march: Some(casting),
-                frame: start.elapsed().as_secs_f64(),
-                ..GpuStageSeconds::default()
-            },
+        let seconds = GpuStageSeconds {
+            raster: Some(view_dep),
+            march: Some(casting),
+            frame: start.elapsed().as_secs_f64(),
+            ..GpuStageSeconds::default()
         };
+        let stats = GpuFrameStats::of(
+            pixels,
+            total,
+            &counters,
+            windows.len(),
+            eye.is_some(),
+            seconds,
+        );
         Ok((segments, stats))
     }
 }
