@@ -61,7 +61,8 @@ pub struct RenderStatsJson {
 pub struct DistributedStats {
     pub partitions: usize,
     pub partitioner: String,
-    /// In one process every part is a virtual rank (segments are not sent).
+    /// In one process every part is a virtual rank (segments are not sent, and rank 0
+    /// sorts and composites every pixel: the other ranks' sort and merge are `null`).
     pub ranks: Vec<RankStats>,
     pub parts: Vec<PartStats>,
     /// From the ranks' ray-casting times (`null` where they cannot be taken).

@@ -30,8 +30,9 @@ use support::context;
 /// guarantees 4 sub-pixel bits (1/32 px); a device with fewer than 6 may fail this.
 const EDGE_PX: f64 = 1.0 / 64.0;
 /// How far from a projected edge the compute raster's candidate margin reaches at most on
-/// these small meshes and images (the margin is an error bound, ~1e-3 px here; generous).
-const CANDIDATE_PX: f64 = 0.5;
+/// these small meshes and images: the farthest extra candidate measured was 4.3e-2 px
+/// (tunnel, orbit 200,-50, perspective); about twice that.
+const CANDIDATE_PX: f64 = 0.1;
 
 /// The generated meshes' box.
 const BOX: (DVec3, DVec3) = (DVec3::splat(-1.0), DVec3::ONE);

@@ -155,6 +155,11 @@ fn mpi_ranks_give_the_one_process_image() {
             assert_eq!(json["partitions"].as_u64(), Some(ranks as u64));
             assert_eq!(json["ranks"].as_array().unwrap().len(), ranks as usize);
             assert_eq!(json["step_cap_hits"].as_u64(), Some(0));
+            if ranks == 4 && name.starts_with("forebody") {
+                // Counted by the owners: segments of 3+ ranks interleave in depth.
+                let interleaved = json["interleaved_pixels"].as_u64().unwrap();
+                assert!(interleaved > 0, "{name}: no interleaved pixel");
+            }
         }
     }
 }

@@ -178,6 +178,13 @@ fn render_splits_a_mesh_beyond_one_binding_by_itself() {
     assert!(parts >= 4, "{parts} parts for a third of the bytes");
     assert_eq!(json["ranks"].as_array().unwrap().len() as u64, parts);
     assert!(json["imbalance_steps"].as_f64().is_some());
+    // Per-part set-up is measured per part; rank 0 alone composites in one process.
+    let ranks = json["ranks"].as_array().unwrap();
+    assert!(ranks
+        .iter()
+        .all(|r| r["seconds"]["view_indep_prep"].as_f64().unwrap() > 0.0));
+    assert!(ranks[0]["seconds"]["segment_sort"].as_f64().is_some());
+    assert!(ranks[1]["seconds"]["segment_sort"].is_null());
     run("cpu", &cpu, &[]);
     let (a, b) = (
         tetcast::film::read_npy(&gpu).unwrap(),

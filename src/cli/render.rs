@@ -741,7 +741,7 @@ fn render_partitioned(
     let sum = |f: fn(&tetcast::gpu::renderer::GpuFrameStats) -> u64| -> u64 {
         stats.parts.iter().map(f).sum()
     };
-    let view_indep = setup.prep_seconds + partition_seconds + upload_seconds;
+    let part_setup = renderer.part_setup_seconds().to_vec();
     let ranks = stats
         .parts
         .iter()
@@ -752,13 +752,14 @@ fn render_partitioned(
             segments_sent: 0,
             segments_received: 0,
             bytes_sent: 0,
+            // In one process rank 0 sorts and composites every pixel.
             seconds: RankSeconds {
-                view_indep_prep: Some(view_indep / stats.parts.len() as f64),
+                view_indep_prep: Some(part_setup[rank]),
                 view_dep_prep: p.seconds.raster,
                 ray_casting: p.seconds.march,
                 segment_deliver: Some(0.0),
-                segment_sort: Some(stats.sort_seconds),
-                segment_merge: Some(stats.merge_seconds),
+                segment_sort: (rank == 0).then_some(stats.sort_seconds),
+                segment_merge: (rank == 0).then_some(stats.merge_seconds),
             },
         })
         .collect();

@@ -202,7 +202,8 @@ mod with_mpi {
     const R_SCATTER_BYTES: usize = 13;
     const R_TILES: usize = 14;
     const R_VIEW_DEP: usize = 15;
-    const REPORT: usize = 16;
+    const R_INTERLEAVED: usize = 16;
+    const REPORT: usize = 17;
 
     pub(crate) fn run(args: &RenderArgs, launch: Launch) -> Result<()> {
         let world = launch.universe.world();
@@ -309,8 +310,8 @@ mod with_mpi {
             let deliver_start = Instant::now();
             let (owned, delivery) = exchange_segments(&world, &segments, args.ownership, args.size);
             let deliver = deliver_start.elapsed().as_secs_f64();
-            let (pixels, sort, merge) = composite_owned(owned);
-            let image = gather_image(&world, ROOT, &pixels, args.size);
+            let owned = composite_owned(owned);
+            let image = gather_image(&world, ROOT, &owned.pixels, args.size);
             if settings.frames == 1 || frame > 0 {
                 frame_seconds.push(start.elapsed().as_secs_f64());
             }
@@ -327,8 +328,9 @@ mod with_mpi {
             report[R_CAST] = stats.seconds.march.unwrap_or(cast);
             report[R_VIEW_DEP] = stats.seconds.raster.unwrap_or(0.0);
             report[R_DELIVER] = deliver;
-            report[R_SORT] = sort;
-            report[R_MERGE] = merge;
+            report[R_SORT] = owned.sort_seconds;
+            report[R_MERGE] = owned.merge_seconds;
+            report[R_INTERLEAVED] = owned.interleaved_pixels as f64;
             report[R_SCATTER_BYTES] = local.scatter_bytes as f64;
             report[R_TILES] = stats.entry_tiles as f64;
             last = Some((image, report));
@@ -412,7 +414,7 @@ mod with_mpi {
                 imbalance_time: Some(imbalance(reports.iter().map(|r| r[R_CAST]))),
                 imbalance_steps: imbalance(reports.iter().map(|r| r[R_STEPS])),
                 segments: sum(R_SENT) + sum(R_RECEIVED),
-                interleaved_pixels: 0,
+                interleaved_pixels: sum(R_INTERLEAVED),
             }),
         };
         finish(

@@ -88,3 +88,25 @@ pub fn composite_sorted_image(
     }
     image
 }
+
+/// Of segments sorted by [`sort_segments`]: the pixels with segments, and the pixels whose
+/// segments come from 3 or more parts with some part's segments not contiguous in depth
+/// (interleaved: what no ordering of whole part images can composite).
+pub fn count_pixels(sorted: &[RaySegment]) -> (u64, u64) {
+    let (mut rays, mut interleaved) = (0, 0);
+    for run in sorted.chunk_by(|a, b| a.pixel == b.pixel) {
+        rays += 1;
+        let mut seen: Vec<u32> = Vec::new();
+        let mut broken = false;
+        for (k, s) in run.iter().enumerate() {
+            if k > 0 && run[k - 1].part != s.part && seen.contains(&s.part) {
+                broken = true;
+            }
+            if !seen.contains(&s.part) {
+                seen.push(s.part);
+            }
+        }
+        interleaved += u64::from(broken && seen.len() >= 3);
+    }
+    (rays, interleaved)
+}

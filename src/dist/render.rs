@@ -11,7 +11,7 @@
 //! collective would take the core a rank still casting needs.
 
 use crate::composite::ownership::Ownership;
-use crate::composite::{composite_sorted, sort_segments};
+use crate::composite::{composite_sorted, count_pixels, sort_segments};
 use crate::film::Image;
 use crate::gpu::renderer::{PartGlobals, RaySegment};
 use crate::gpu::twin::entries::EyeStart;
@@ -237,12 +237,21 @@ pub fn exchange_segments(
     (received, delivery)
 }
 
-/// Sorts and composites the segments this rank owns: per pixel `(pixel, rgba, depth)`.
-/// Returns them with the sort's and the merge's seconds.
-pub fn composite_owned(mut segments: Vec<RaySegment>) -> (Vec<[u32; 6]>, f64, f64) {
+/// What one owner composited: per pixel `(pixel, rgba, depth)`, the sort's and the
+/// merge's seconds, and its pixels with interleaved segments of 3 or more parts.
+pub struct Owned {
+    pub pixels: Vec<[u32; 6]>,
+    pub sort_seconds: f64,
+    pub merge_seconds: f64,
+    pub interleaved_pixels: u64,
+}
+
+/// Sorts and composites the segments this rank owns.
+pub fn composite_owned(mut segments: Vec<RaySegment>) -> Owned {
     let start = Instant::now();
     sort_segments(&mut segments);
     let sort = start.elapsed().as_secs_f64();
+    let (_, interleaved_pixels) = count_pixels(&segments);
     let start = Instant::now();
     let out = segments
         .chunk_by(|a, b| a.pixel == b.pixel)
@@ -258,7 +267,12 @@ pub fn composite_owned(mut segments: Vec<RaySegment>) -> (Vec<[u32; 6]>, f64, f6
             ]
         })
         .collect();
-    (out, sort, start.elapsed().as_secs_f64())
+    Owned {
+        pixels: out,
+        sort_seconds: sort,
+        merge_seconds: start.elapsed().as_secs_f64(),
+        interleaved_pixels,
+    }
 }
 
 /// Gathers every rank's composited pixels on `root` into the image (others: `None`).

@@ -12,7 +12,7 @@
 //! that holds the eye's tet, located once in the whole mesh.
 
 use crate::camera::Camera;
-use crate::composite::{composite_sorted_image, sort_segments};
+use crate::composite::{composite_sorted_image, count_pixels, sort_segments};
 use crate::film::Image;
 use crate::gpu::device::GpuContext;
 use crate::gpu::layout::CameraUniform;
@@ -169,6 +169,8 @@ impl PartEye {
 pub struct PartitionedRenderer {
     parts: Vec<GpuRenderer>,
     eye: PartEye,
+    /// Per part, the seconds its arrays, upload and pipelines took (view-independent).
+    setup_seconds: Vec<f64>,
 }
 
 impl PartitionedRenderer {
@@ -186,6 +188,7 @@ impl PartitionedRenderer {
         let subdomains = split(mesh, topology, partition);
         let mut local_of = vec![0u32; mesh.tets.len()];
         let mut parts = Vec::with_capacity(subdomains.len());
+        let mut setup_seconds = Vec::with_capacity(subdomains.len());
         for sub in &subdomains {
             for (local, &global) in sub.global_tet.iter().enumerate() {
                 local_of[global as usize] = local as u32;
@@ -195,6 +198,7 @@ impl PartitionedRenderer {
                 .iter()
                 .map(|&g| field[g as usize])
                 .collect();
+            let built = Instant::now();
             parts.push(GpuRenderer::new_part(
                 ctx.clone(),
                 &sub.mesh,
@@ -203,10 +207,12 @@ impl PartitionedRenderer {
                 tf,
                 globals,
             )?);
+            setup_seconds.push(built.elapsed().as_secs_f64());
         }
         Ok(Self {
             parts,
             eye: PartEye::new(whole, partition, local_of),
+            setup_seconds,
         })
     }
 
@@ -217,6 +223,11 @@ impl PartitionedRenderer {
             part.prepare(width, height)?;
         }
         Ok(())
+    }
+
+    /// Per part, the seconds of its view-independent set-up (arrays, upload, pipelines).
+    pub fn part_setup_seconds(&self) -> &[f64] {
+        &self.setup_seconds
     }
 
     pub fn part_count(&self) -> usize {
@@ -259,25 +270,4 @@ impl PartitionedRenderer {
         stats.frame_seconds = start.elapsed().as_secs_f64();
         Ok((image, stats))
     }
-}
-
-/// Pixels with segments, and pixels whose segments (sorted by pixel, then depth) come from
-/// 3 or more parts with some part's segments not contiguous in depth.
-fn count_pixels(sorted: &[RaySegment]) -> (u64, u64) {
-    let (mut rays, mut interleaved) = (0, 0);
-    for run in sorted.chunk_by(|a, b| a.pixel == b.pixel) {
-        rays += 1;
-        let mut seen: Vec<u32> = Vec::new();
-        let mut broken = false;
-        for (k, s) in run.iter().enumerate() {
-            if k > 0 && run[k - 1].part != s.part && seen.contains(&s.part) {
-                broken = true;
-            }
-            if !seen.contains(&s.part) {
-                seen.push(s.part);
-            }
-        }
-        interleaved += u64::from(broken && seen.len() >= 3);
-    }
-    (rays, interleaved)
 }

@@ -118,6 +118,19 @@ impl GpuFrameStats {
     }
 }
 
+impl SizedFrame {
+    /// The raster's lists as the march binds them (handles to the same buffers).
+    fn entry_lists(&self) -> GpuEntryLists {
+        GpuEntryLists {
+            offsets: self.entries.offsets().clone(),
+            entries: self.entries.entries().clone(),
+            window: self.entries.window().clone(),
+            width: self.width,
+            height: self.height,
+        }
+    }
+}
+
 /// Buffers of one image size: the raster's, the march's and the readback staging.
 struct SizedFrame {
     width: u32,
@@ -442,13 +455,7 @@ impl GpuRenderer {
         // Fill, sort, march and the copy into the staging buffer; per window of the lists
         // (one unless they exceed a binding), each in its own submission after its
         // window is written.
-        let lists = GpuEntryLists {
-            offsets: frame.entries.offsets().clone(),
-            entries: frame.entries.entries().clone(),
-            window: frame.entries.window().clone(),
-            width,
-            height,
-        };
+        let lists = frame.entry_lists();
         let tiles = frame.entries.windows().len();
         let mut enc = encoder("frame");
         for tile in 0..tiles {
@@ -597,13 +604,7 @@ impl GpuRenderer {
             frame.entries.offsets(),
             pixels as usize + 1,
         )?;
-        let lists = GpuEntryLists {
-            offsets: frame.entries.offsets().clone(),
-            entries: frame.entries.entries().clone(),
-            window: frame.entries.window().clone(),
-            width,
-            height,
-        };
+        let lists = frame.entry_lists();
         let windows = frame.entries.windows().to_vec();
         let eye_base = frame.entries.capacity();
         let mut segments = Vec::new();
