@@ -64,6 +64,11 @@ var<private> raster_edges: array<vec3<f32>, 3>;
 var<private> raster_margin: array<f32, 3>;
 /// Inclusive pixel ranges of the face: columns (x, y) and rows (z, w).
 var<private> raster_box: vec4<u32>;
+/// The face's vertex ids and mesh-local points, and per edge twice the Plücker side's
+/// error bound (`raster_signs_allow`).
+var<private> raster_ids: vec3<u32>;
+var<private> raster_points: array<vec3<f32>, 3>;
+var<private> raster_side_reach: array<f32, 3>;
 
 /// The factor of u in the raster's own error bound (twin: `RASTER_ERROR_ULPS`).
 const RASTER_ERROR_ULPS: f32 = 8.0;
@@ -71,6 +76,11 @@ const RASTER_ERROR_ULPS: f32 = 8.0;
 /// dot(a, b) summed left to right, as glam's `Vec3::dot` does.
 fn raster_dot(a: vec3<f32>, b: vec3<f32>) -> f32 {
     return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+
+/// a × b written out as march.wgsl's `cross3` (glam's order).
+fn raster_cross(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
+    return vec3<f32>(a.y * b.z - b.y * a.z, a.z * b.x - b.z * a.x, a.x * b.y - b.x * a.y);
 }
 
 /// A vertex in homogeneous pixel coordinates (X, Y, W) (twin: `project`).
@@ -117,8 +127,12 @@ fn raster_edge_margin(cam: Camera, p: vec3<f32>, q: vec3<f32>, a: vec3<f32>, b: 
     let mq = raster_magnitudes(q, s);
     let abs_det = s * (mp.y * mq.z + mp.z * mq.y) + s * (mp.z * mq.x + mp.x * mq.z)
         + (mp.x * mq.y + mp.y * mq.x);
-    return cam.raster_rho * plucker_error_bound(cam, max(raster_norm(a), raster_norm(b)), raster_norm(b - a))
-        + RASTER_ERROR_ULPS * 5.9604645e-8 * abs_det;
+    return cam.raster_rho * raster_side_bound(cam, a, b) + RASTER_ERROR_ULPS * 5.9604645e-8 * abs_det;
+}
+
+/// The Plücker side's error bound of the edge a → b (twin: `side_error_bound` there).
+fn raster_side_bound(cam: Camera, a: vec3<f32>, b: vec3<f32>) -> f32 {
+    return plucker_error_bound(cam, max(raster_norm(a), raster_norm(b)), raster_norm(b - a));
 }
 
 fn raster_norm(p: vec3<f32>) -> f32 {
@@ -155,6 +169,13 @@ fn raster_setup(cam: Camera, ids: vec3<u32>, p0: vec3<f32>, p1: vec3<f32>, p2: v
     raster_margin[0] = raster_edge_margin(cam, h0, h1, p0, p1);
     raster_margin[1] = raster_edge_margin(cam, h1, h2, p1, p2);
     raster_margin[2] = raster_edge_margin(cam, h2, h0, p2, p0);
+    raster_ids = ids;
+    raster_points[0] = p0;
+    raster_points[1] = p1;
+    raster_points[2] = p2;
+    raster_side_reach[0] = 2.0 * raster_side_bound(cam, p0, p1);
+    raster_side_reach[1] = 2.0 * raster_side_bound(cam, p1, p2);
+    raster_side_reach[2] = 2.0 * raster_side_bound(cam, p2, p0);
     if cam.width == 0u || cam.height == 0u {
         return false;
     }
@@ -185,24 +206,66 @@ fn raster_covers(i: u32, j: u32) -> bool {
         && e2.x * x + e2.y * y + e2.z >= -raster_margin[2];
 }
 
-/// The ray parameter where pixel (i, j)'s ray meets `plane` (twin: `entry_t` with
-/// `pixel_ray`); 0 for a ray parallel to it.
-fn raster_entry_t(cam: Camera, plane: vec4<f32>, i: u32, j: u32) -> f32 {
+/// Pixel (i, j)'s ray as the march has it (twin: `pixel_ray`), origin on the rebased
+/// plane; set by `raster_pixel_ray` (private variables: the shared module's structs are
+/// the host's mirrors only).
+var<private> raster_ray_origin: vec3<f32>;
+var<private> raster_ray_dir: vec3<f32>;
+
+fn raster_pixel_ray(cam: Camera, i: u32, j: u32) {
     let x = 2.0 * (f32(i) + 0.5) / f32(cam.width) - 1.0;
     let y = 1.0 - 2.0 * (f32(j) + 0.5) / f32(cam.height);
-    // The pixel's ray as the march has it (twin: pixel_ray), origin on the rebased plane.
-    let origin = cam.ray_base + cam.right * (x * cam.base_x) + cam.up * (y * cam.base_y);
-    var dir = cam.forward;
+    raster_ray_origin = cam.ray_base + cam.right * (x * cam.base_x) + cam.up * (y * cam.base_y);
+    raster_ray_dir = cam.forward;
     if cam.mode != MODE_ORTHOGRAPHIC {
         let tan = cam.tan_half;
         let d = cam.forward + cam.right * (x * tan * cam.aspect) + cam.up * (y * tan);
         // glam's normalize: times the reciprocal of the length.
-        dir = d * (1.0 / sqrt(raster_dot(d, d)));
+        raster_ray_dir = d * (1.0 / sqrt(raster_dot(d, d)));
     }
+}
+
+/// The side of the edge p → q (ids ip, iq) as march.wgsl `edge_value` evaluates it, along
+/// the smaller id first, then turned to p → q.
+fn raster_directed_side(p: vec3<f32>, q: vec3<f32>, ip: u32, iq: u32) -> f32 {
+    let forward = ip < iq;
+    let a = select(q, p, forward);
+    let b = select(p, q, forward);
+    let v = raster_dot(raster_ray_dir, raster_cross(a - raster_ray_origin, b - a));
+    return select(-v, v, forward);
+}
+
+/// Whether the march's signs could enter the set-up face along pixel (i, j)'s ray (twin:
+/// `signs_allow`): entering needs every edge, in the face's outward order, on the line's
+/// negative side; a side value above twice its error bound is positive for the march
+/// too (both are within the bound of the exact value), so the march would skip the
+/// candidate. This cuts what the margin K alone lets through at thin projected faces —
+/// its half-planes reach far beyond an acute corner, and an edge-on facet of the
+/// forebody's cavity proposed itself 0.3 px from its own projection (at 65², one pixel
+/// gathered 1,119 such candidates, over the sort's limit).
+fn raster_signs_allow(cam: Camera, i: u32, j: u32) -> bool {
+    raster_pixel_ray(cam, i, j);
+    let p = raster_points;
+    let ids = raster_ids;
+    return raster_directed_side(p[0], p[1], ids.x, ids.y) <= raster_side_reach[0]
+        && raster_directed_side(p[1], p[2], ids.y, ids.z) <= raster_side_reach[1]
+        && raster_directed_side(p[2], p[0], ids.z, ids.x) <= raster_side_reach[2];
+}
+
+/// Whether pixel (i, j) is a candidate of the set-up face: covered with margin, and not
+/// ruled out by the signs (twin: `draw`'s test).
+fn raster_candidate(cam: Camera, i: u32, j: u32) -> bool {
+    return raster_covers(i, j) && raster_signs_allow(cam, i, j);
+}
+
+/// The ray parameter where pixel (i, j)'s ray meets `plane` (twin: `entry_t` with
+/// `pixel_ray`); 0 for a ray parallel to it.
+fn raster_entry_t(cam: Camera, plane: vec4<f32>, i: u32, j: u32) -> f32 {
+    raster_pixel_ray(cam, i, j);
     let n = plane.xyz;
-    let denom = raster_dot(n, dir);
+    let denom = raster_dot(n, raster_ray_dir);
     if denom == 0.0 {
         return 0.0;
     }
-    return (plane.w - raster_dot(n, origin)) / denom;
+    return (plane.w - raster_dot(n, raster_ray_origin)) / denom;
 }

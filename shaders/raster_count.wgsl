@@ -38,7 +38,7 @@ fn main(
     }
     for (var j = raster_box.z + workgroup_id.z; j <= raster_box.w; j += groups.z) {
         for (var i = raster_box.x; i <= raster_box.y; i++) {
-            if raster_covers(i, j) {
+            if raster_candidate(camera, i, j) {
                 atomicAdd(&counts[j * camera.width + i], 1u);
             }
         }

@@ -42,7 +42,7 @@ fn main(
     for (var j = raster_box.z + workgroup_id.z; j <= raster_box.w; j += groups.z) {
         for (var i = raster_box.x; i <= raster_box.y; i++) {
             let pixel = j * camera.width + i;
-            if raster_covers(i, j) && pixel >= window.pixel_begin && pixel < window.pixel_end {
+            if raster_candidate(camera, i, j) && pixel >= window.pixel_begin && pixel < window.pixel_end {
                 let at = atomicAdd(&cursors[pixel], 1u) - window.entry_base;
                 // The host sized the buffer from the counts; the guard only keeps a
                 // mismatch from writing out of bounds.

@@ -14,8 +14,8 @@ use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::entries::{Entries, EntriesPipelines};
 use tetcast::gpu::entries::{EntriesError, MAX_IMAGE_SIZE, MAX_PIXEL_ENTRIES};
 use tetcast::gpu::layout::CameraUniform;
-use tetcast::gpu::twin::entries::{entry_t, project, rasterize, EntryLists};
-use tetcast::gpu::twin::march::line_enters_face;
+use tetcast::gpu::twin::entries::{project, rasterize, EntryLists};
+use tetcast::gpu::twin::march::{entered_faces, line_enters_face};
 use tetcast::gpu::twin::pixel_ray;
 use tetcast::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
 use tetcast::gpu::{GpuMesh, MeshArrays};
@@ -76,45 +76,6 @@ fn look(position: [f64; 3], focal: [f64; 3], up: [f64; 3], parallel: bool) -> Ca
     let mut c = Camera::new(position.into(), focal.into(), up.into());
     c.parallel = parallel;
     c
-}
-
-/// Per pixel, every exterior face (visible or not) through which the pixel's decision
-/// line enters the mesh as the march decides it (`line_enters_face`), by brute force over
-/// each face's projected box grown by 2 px (the whole image for a face reaching behind a
-/// perspective eye).
-fn entered_faces(cam: &CameraUniform, arrays: &MeshArrays) -> Vec<Vec<u32>> {
-    let (w, h) = (cam.width, cam.height);
-    let mut out = vec![Vec::new(); (w * h) as usize];
-    for (f, face) in arrays.exterior_faces.iter().enumerate() {
-        let hp = [face.v0, face.v1, face.v2].map(|v| {
-            let p = arrays.points[v as usize];
-            project(cam, glam::Vec3::new(p[0], p[1], p[2]))
-        });
-        let (cols, rows) = if hp.iter().all(|p| p[2] > 0.0) {
-            let range = |k: usize, n: u32| {
-                let v = hp.map(|p| (p[k] / p[2]) as f64);
-                let lo = (v[0].min(v[1]).min(v[2]) - 2.0).floor().max(0.0);
-                let hi = (v[0].max(v[1]).max(v[2]) + 2.0).ceil().min(n as f64 - 1.0);
-                (lo as u32, hi as i64)
-            };
-            (range(0, w), range(1, h))
-        } else {
-            ((0, w as i64 - 1), (0, h as i64 - 1))
-        };
-        for j in rows.0 as i64..=rows.1 {
-            for i in cols.0 as i64..=cols.1 {
-                let (i, j) = (i as u32, j as u32);
-                let line = pixel_ray(cam, i, j).decision_line();
-                // A perspective ray is the half line in front of the eye.
-                let ahead = cam.is_orthographic() || entry_t(cam, arrays, f as u32, i, j) > 0.0;
-                if ahead && line_enters_face(arrays, &line, face.tet(), face.local_face() as usize)
-                {
-                    out[(j * w + i) as usize].push(f as u32);
-                }
-            }
-        }
-    }
-    out
 }
 
 /// What one comparison found.

@@ -6,6 +6,8 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use std::path::PathBuf;
 use tetcast::film::{compare, write_png, PngOptions};
+use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::stress::sweep::{sweep_views, SizeOutcome, Sweep, SweepSettings, SweepView};
 use tetcast::stress::{
     catalogue, diff_image, find_case, render_case, run_case, Backend, CaseResult, Session,
 };
@@ -61,9 +63,107 @@ pub struct StressArgs {
     /// Write the results as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Sweep these views (comma-separated: fb-x, fb-nx, fb-y, fb-z, or `all`) over every
+    /// square size of --sizes instead of running the catalogue: the march's entry
+    /// decisions against the GPU's and the twin's rasters and an f64 count at every size,
+    /// the GPU's constant-τ chords every --march-every sizes (scripts/stress_sweep.sh).
+    #[arg(long, value_name = "VIEWS")]
+    sweep: Option<String>,
+    /// The sweep's sizes, `FIRST..LAST` (both included) or one size.
+    #[arg(long, default_value = "64..1024", value_parser = parse_sizes)]
+    sizes: (u32, u32),
+    /// March (chord check) every this many sizes, and the last; 1 marches all.
+    #[arg(long, default_value_t = 16, value_parser = clap::value_parser!(u32).range(1..))]
+    march_every: u32,
+}
+
+fn parse_sizes(s: &str) -> Result<(u32, u32), String> {
+    let size = |v: &str| match v.trim().parse::<u32>() {
+        Ok(n) if (1..=4096).contains(&n) => Ok(n),
+        _ => Err(format!("\"{v}\" is not an image size in 1..=4096")),
+    };
+    let (a, b) = match s.split_once("..") {
+        Some((a, b)) => (size(a)?, size(b.trim_start_matches('='))?),
+        None => (size(s)?, size(s)?),
+    };
+    if a > b {
+        return Err(format!("{a}..{b}: the first size is larger than the last"));
+    }
+    Ok((a, b))
+}
+
+/// `--sweep`: every view at every size, a row each; fails if any size fails.
+fn sweep(args: &StressArgs, names: &str) -> Result<()> {
+    let all = sweep_views();
+    let views: Vec<SweepView> = if names == "all" {
+        all
+    } else {
+        names
+            .split(',')
+            .map(|n| {
+                all.iter()
+                    .find(|v| v.name == n.trim())
+                    .cloned()
+                    .with_context(|| {
+                        let known: Vec<_> = all.iter().map(|v| v.name).collect();
+                        format!("--sweep: no view \"{n}\" (views: {})", known.join(", "))
+                    })
+            })
+            .collect::<Result<_>>()?
+    };
+    ensure_runtime_dir();
+    let ctx = GpuContext::new(None)?;
+    let settings = SweepSettings {
+        sizes: args.sizes,
+        march_every: args.march_every,
+        ..SweepSettings::default()
+    };
+    let mut sweep = Sweep::new(ctx, settings).map_err(anyhow::Error::msg)?;
+    for v in &views {
+        println!("{}: {}", v.name, v.about);
+    }
+    println!("{}", SizeOutcome::header());
+    let mut outcomes = Vec::new();
+    for view in &views {
+        for n in args.sizes.0..=args.sizes.1 {
+            let outcome = sweep
+                .run(view, n)
+                .map_err(anyhow::Error::msg)
+                .with_context(|| format!("sweeping {} at {n}²", view.name))?;
+            println!("{}", outcome.row());
+            outcomes.push(outcome);
+            if let Some(path) = &args.json {
+                // Written as it goes: a long sweep stopped early keeps what it found.
+                std::fs::write(path, serde_json::to_string_pretty(&outcomes)?)
+                    .with_context(|| format!("writing {}", path.display()))?;
+            }
+        }
+    }
+    let failed: Vec<String> = outcomes
+        .iter()
+        .filter(|o| !o.passed())
+        .map(|o| format!("{} {}²", o.view, o.size))
+        .collect();
+    let marched = outcomes.iter().filter(|o| o.chord_rel.is_some()).count();
+    let worst = outcomes
+        .iter()
+        .filter_map(|o| o.chord_rel)
+        .fold(0.0, f64::max);
+    println!(
+        "{} sizes swept ({marched} marched, worst chord {worst:.2e}): {} failed",
+        outcomes.len(),
+        failed.len()
+    );
+    if !failed.is_empty() {
+        bail!("sweep failed at: {}", failed.join(", "));
+    }
+    Ok(())
 }
 
 pub fn run(args: &StressArgs) -> Result<()> {
+    if let Some(views) = &args.sweep {
+        return sweep(args, views);
+    }
     let cases = catalogue();
     if args.list {
         println!(

@@ -14,13 +14,14 @@
 //!
 //! `case.rs` holds the types (a case, its properties and bounds, the results),
 //! `run.rs` the runner, `cases/` builds the catalogue, `meshes.rs` its meshes and
-//! `check.rs` judges outputs.
+//! `check.rs` judges outputs; `sweep.rs` runs views at every size of a range.
 
 mod case;
 mod cases;
 mod check;
 mod meshes;
 mod run;
+pub mod sweep;
 
 pub use case::{
     Backend, Bounds, Case, CaseResult, Check, MeshSpec, Property, Status, StressError, TfSpec,

@@ -28,7 +28,13 @@
 //!   parallel scale or tan of half the view angle);
 //! - `RASTER_ERROR_ULPS · u · |det|`: the raster's own rounding, its projected vertices'
 //!   included, bounded by the same determinant in absolute values (each homogeneous
-//!   component taken as `|x| + |w| · s`, `s` the image's larger side).
+//!   component taken as `|x| + |w| · s`, `s` the image's larger side);
+//!
+//! and, since an acute corner lets those half-planes reach far past a thin projected face
+//! (an edge-on facet of the forebody's cavity proposed itself 0.3 px away, and 1,119 of
+//! them met at one pixel of a 65² axis view), no edge's side value, evaluated as the
+//! march does, may exceed twice its error bound ([`signs_allow`]): both evaluations lie
+//! within the bound of the exact value, so such an edge is positive for the march too.
 //!
 //! A candidate the signs do not take is skipped by the march (a few per face edge);
 //! no top-left rule is needed, since no centre has to be given to exactly one face here.
@@ -48,6 +54,7 @@
 //! BVH, on the host for the GPU) and every ray starts there too, counted as an entry.
 
 use super::plucker::side_error_bound;
+use super::plucker::DecisionLine;
 use super::{pixel_ray, v3};
 use crate::gpu::layout::CameraUniform;
 use crate::gpu::mesh_buffers::MeshArrays;
@@ -174,6 +181,11 @@ pub const RASTER_ERROR_ULPS: f32 = 8.0;
 /// function `F = a x + b y + c` (inside `F ≥ 0`) and its margin `K`, and the pixel bounds.
 struct Raster {
     edges: [([f32; 3], f32); 3],
+    /// The face's vertex ids and points, and per edge twice the side's error bound
+    /// ([`signs_allow`]).
+    ids: [u32; 3],
+    points: [Vec3; 3],
+    side_reach: [f32; 3],
     /// Inclusive pixel ranges (columns, rows).
     cols: (u32, u32),
     rows: (u32, u32),
@@ -204,8 +216,44 @@ fn edge_margin(camera: &CameraUniform, p: [f32; 3], q: [f32; 3], a: Vec3, b: Vec
     let abs_det = s * (mp[1] * mq[2] + mp[2] * mq[1])
         + s * (mp[2] * mq[0] + mp[0] * mq[2])
         + (mp[0] * mq[1] + mp[1] * mq[0]);
-    camera.raster_rho * side_error_bound(camera.origin_bound, norm(a).max(norm(b)), norm(b - a))
-        + RASTER_ERROR_ULPS * 5.960_464_5e-8 * abs_det
+    camera.raster_rho * edge_side_bound(camera, a, b) + RASTER_ERROR_ULPS * 5.960_464_5e-8 * abs_det
+}
+
+/// The Plücker side's error bound of the edge a → b.
+fn edge_side_bound(camera: &CameraUniform, a: Vec3, b: Vec3) -> f32 {
+    side_error_bound(camera.origin_bound, norm(a).max(norm(b)), norm(b - a))
+}
+
+/// The side of the edge p → q (ids ip, iq) as the march evaluates it
+/// (`plucker::edge_side`'s value, along the smaller id first), turned to p → q.
+fn directed_side(line: &DecisionLine, p: Vec3, q: Vec3, ip: u32, iq: u32) -> f32 {
+    let (a, b) = if ip < iq { (p, q) } else { (q, p) };
+    let v = line.dir.dot((a - line.origin).cross(b - a));
+    if ip < iq {
+        v
+    } else {
+        -v
+    }
+}
+
+/// Whether the march's signs could enter the face along pixel (i, j)'s ray: no edge, in
+/// the face's outward order, has a side value above twice its error bound (the march's
+/// value and this one are both within the bound of the exact one, so such an edge is
+/// positive for the march too, and entering needs all three negative). It cuts the
+/// margin's reach beyond the acute corners of thin projected faces (GPU:
+/// raster_common.wgsl `raster_signs_allow`).
+fn signs_allow(camera: &CameraUniform, raster: &Raster, i: u32, j: u32) -> bool {
+    let line = pixel_ray(camera, i, j).decision_line();
+    (0..3).all(|k| {
+        let l = (k + 1) % 3;
+        directed_side(
+            &line,
+            raster.points[k],
+            raster.points[l],
+            raster.ids[k],
+            raster.ids[l],
+        ) <= raster.side_reach[k]
+    })
 }
 
 fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster> {
@@ -252,7 +300,15 @@ fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster>
     } else {
         full
     };
-    Some(Raster { edges, cols, rows })
+    let side_reach = [0usize, 1, 2].map(|k| 2.0 * edge_side_bound(camera, p[k], p[(k + 1) % 3]));
+    Some(Raster {
+        edges,
+        ids,
+        points: p,
+        side_reach,
+        cols,
+        rows,
+    })
 }
 
 /// Whether the pixel centre (x, y) is a candidate of the face: `F ≥ −K` on all three edges.
@@ -263,13 +319,14 @@ fn covers(raster: &Raster, x: f32, y: f32) -> bool {
         .all(|&([a, b, c], k)| a * x + b * y + c >= -k)
 }
 
-/// Calls `hit(pixel)` for each pixel centre the face covers.
-fn draw(raster: &Raster, width: u32, mut hit: impl FnMut(usize)) {
+/// Calls `hit(pixel)` for each pixel centre that is a candidate of the face.
+fn draw(camera: &CameraUniform, raster: &Raster, mut hit: impl FnMut(usize)) {
+    let width = camera.width;
     for j in raster.rows.0..=raster.rows.1 {
         let y = j as f32 + 0.5;
         for i in raster.cols.0..=raster.cols.1 {
             let x = i as f32 + 0.5;
-            if covers(raster, x, y) {
+            if covers(raster, x, y) && signs_allow(camera, raster, i, j) {
                 hit((j * width + i) as usize);
             }
         }
@@ -300,7 +357,7 @@ pub fn rasterize(camera: &CameraUniform, mesh: &MeshArrays, visible: &[u32]) -> 
     // Pass 1: counts.
     let mut counts = vec![0u32; pixels];
     for (_, r) in &rasters {
-        draw(r, width, |p| counts[p] += 1);
+        draw(camera, r, |p| counts[p] += 1);
     }
     // The scan.
     let mut offsets = Vec::with_capacity(pixels);
@@ -313,7 +370,7 @@ pub fn rasterize(camera: &CameraUniform, mesh: &MeshArrays, visible: &[u32]) -> 
     let mut cursor = offsets.clone();
     let mut entries = vec![Entry { face: 0, t: 0.0 }; total as usize];
     for (face, r) in &rasters {
-        draw(r, width, |p| {
+        draw(camera, r, |p| {
             let (i, j) = (p as u32 % width, p as u32 / width);
             entries[cursor[p] as usize] = Entry {
                 face: *face,

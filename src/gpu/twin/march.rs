@@ -18,15 +18,17 @@
 //! proportional to the side products of the opposite edges; `t` and the field there are
 //! the weighted means of the vertices' `(p − o) · d` and scalars.
 
-use super::entries::{Entry, EyeStart};
+use super::entries::{entry_t, project, Entry, EyeStart};
 use super::integrate::{
     exact_segment, fixed_segment, termination_depth, Composite, TfCursor, TfLut, TfTable,
 };
 use super::plucker::{edge_side, DecisionLine, Side};
-use super::{v3, Integrator, TwinRay};
+use super::{pixel_ray, v3, Integrator, TwinRay};
+use crate::gpu::layout::CameraUniform;
 use crate::gpu::mesh_buffers::MeshArrays;
 use crate::topology::{FACE_VERTICES, NO_NEIGHBOR};
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// Local vertex pairs of a tet's six edges; [`EDGE_OF`] maps a pair back to its index.
 const EDGES: [[usize; 2]; 6] = [[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]];
@@ -157,6 +159,62 @@ impl TetView {
 /// decides it at a start (for tests that check the raster's candidates against it).
 pub fn line_enters_face(mesh: &MeshArrays, line: &DecisionLine, tet: u32, face: usize) -> bool {
     TetView::new(mesh, line, tet).enters_through(face)
+}
+
+/// Per pixel (row-major), every exterior face (visible or not) through which the pixel's
+/// decision line enters the mesh as the march decides it ([`line_enters_face`]), by brute
+/// force over each face's projected box grown by 2 px (the whole image for a face reaching
+/// behind a perspective eye; there only crossings in front of the eye count). The truth
+/// that the raster's candidates must cover (watertightness), for tests and the sweep.
+pub fn entered_faces(camera: &CameraUniform, mesh: &MeshArrays) -> Vec<Vec<u32>> {
+    let (w, h) = (camera.width, camera.height);
+    // Faces by the rows of their boxes, so that rows can be judged in parallel.
+    let mut by_row: Vec<Vec<(u32, u32, u32)>> = vec![Vec::new(); h as usize];
+    for (f, face) in mesh.exterior_faces.iter().enumerate() {
+        let hp = [face.v0, face.v1, face.v2].map(|v| project(camera, v3(mesh.points[v as usize])));
+        let (cols, rows) = if hp.iter().all(|p| p[2] > 0.0) {
+            let range = |k: usize, n: u32| {
+                let v = hp.map(|p| f64::from(p[k] / p[2]));
+                let lo = (v[0].min(v[1]).min(v[2]) - 2.0).floor().max(0.0);
+                let hi = (v[0].max(v[1]).max(v[2]) + 2.0)
+                    .ceil()
+                    .min(f64::from(n) - 1.0);
+                (lo as i64, hi as i64)
+            };
+            (range(0, w), range(1, h))
+        } else {
+            ((0, i64::from(w) - 1), (0, i64::from(h) - 1))
+        };
+        if cols.0 > cols.1 {
+            continue;
+        }
+        for j in rows.0..=rows.1 {
+            by_row[j as usize].push((f as u32, cols.0 as u32, cols.1 as u32));
+        }
+    }
+    let rows: Vec<Vec<Vec<u32>>> = by_row
+        .par_iter()
+        .enumerate()
+        .map(|(j, faces)| {
+            let j = j as u32;
+            let mut row = vec![Vec::new(); w as usize];
+            for &(f, c0, c1) in faces {
+                let face = mesh.exterior_faces[f as usize];
+                for i in c0..=c1 {
+                    let line = pixel_ray(camera, i, j).decision_line();
+                    // A perspective ray is the half line in front of the eye.
+                    let ahead = camera.is_orthographic() || entry_t(camera, mesh, f, i, j) > 0.0;
+                    if ahead
+                        && line_enters_face(mesh, &line, face.tet(), face.local_face() as usize)
+                    {
+                        row[i as usize].push(f);
+                    }
+                }
+            }
+            row
+        })
+        .collect();
+    rows.into_iter().flatten().collect()
 }
 
 /// The local face of `tet` across which `from` lies, or [`NO_LOCAL_FACE`].
