@@ -258,14 +258,58 @@ fn raster_candidate(cam: Camera, i: u32, j: u32) -> bool {
     return raster_covers(i, j) && raster_signs_allow(cam, i, j);
 }
 
-/// The ray parameter where pixel (i, j)'s ray meets `plane` (twin: `entry_t` with
-/// `pixel_ray`); 0 for a ray parallel to it.
+/// The ray parameter where pixel (i, j)'s ray meets `plane`, the set-up face's (twin:
+/// `entry_t` with `pixel_ray`); for a ray parallel to it, `raster_in_plane_t`.
 fn raster_entry_t(cam: Camera, plane: vec4<f32>, i: u32, j: u32) -> f32 {
     raster_pixel_ray(cam, i, j);
     let n = plane.xyz;
     let denom = raster_dot(n, raster_ray_dir);
     if denom == 0.0 {
-        return 0.0;
+        return raster_in_plane_t(n);
     }
     return (plane.w - raster_dot(n, raster_ray_origin)) / denom;
+}
+
+/// One edge a → b of raster_in_plane_t: the t where the line w = 0 meets it, folded into
+/// `best` (the smallest so far); `hit` says whether it met any.
+fn raster_in_plane_edge(w: vec3<f32>, a: vec3<f32>, b: vec3<f32>, best: ptr<function, f32>, hit: ptr<function, bool>) {
+    let o = raster_ray_origin;
+    let d = raster_ray_dir;
+    let ta = raster_dot(a - o, d);
+    let tb = raster_dot(b - o, d);
+    let wa = raster_dot(a - o, w);
+    let wb = raster_dot(b - o, w);
+    if (wa <= 0.0 && wb >= 0.0) || (wa >= 0.0 && wb <= 0.0) {
+        var t = min(ta, tb);
+        if wa != wb {
+            t = ta + (tb - ta) * (wa / (wa - wb));
+        }
+        *best = min(*best, t);
+        *hit = true;
+    }
+}
+
+/// The entry t of a ray parallel to the set-up face's plane (so lying in it, where the
+/// signs enter the face): where the ray comes into the triangle within the plane, the
+/// start of line ∩ triangle (twin: `in_plane_t`). The plane gives no t there, and 0 (the
+/// rebased plane) would start the stretch before the mesh. In the mesh whole, the tet
+/// across such a face was entered from a face across the same edge, whose crossing lies
+/// on that edge at this t, so a part entered through a cut face that holds the ray starts
+/// where the part before it stopped. Written out, no loop: llvmpipe's loop limit counts
+/// every trip.
+fn raster_in_plane_t(n: vec3<f32>) -> f32 {
+    // In the plane, across the ray.
+    let w = raster_cross(n, raster_ray_dir);
+    var best = 3.4028235e38;
+    var hit = false;
+    raster_in_plane_edge(w, raster_points[0], raster_points[1], &best, &hit);
+    raster_in_plane_edge(w, raster_points[1], raster_points[2], &best, &hit);
+    raster_in_plane_edge(w, raster_points[2], raster_points[0], &best, &hit);
+    if !hit {
+        // Rounding put the triangle beside the line: its nearest t.
+        let o = raster_ray_origin;
+        let d = raster_ray_dir;
+        best = min(min(raster_dot(raster_points[0] - o, d), raster_dot(raster_points[1] - o, d)), raster_dot(raster_points[2] - o, d));
+    }
+    return best;
 }

@@ -118,3 +118,42 @@ fn splitting_a_ray_changes_its_value_by_rounding_only() {
         assert!((c.rgba[0] as f64 - colour[0] * whole_alpha).abs() <= 1e-6 * pieces as f64);
     }
 }
+
+/// A stretch entered twice (two parts' signs both taking a vertex's boundary faces) is
+/// composited once, as the unpartitioned march's `t_done` does; what reaches past the
+/// stretches before it (the next part's) still counts, and so does the first segment.
+#[test]
+fn a_segment_inside_the_stretches_before_it_is_dropped() {
+    let whole = RaySegment {
+        pixel: 0,
+        part: 0,
+        t_in: 1.0,
+        t_out: 2.0,
+        rgba: [0.4, 0.4, 0.4, 0.4],
+    };
+    let duplicate = RaySegment {
+        part: 1,
+        t_out: 1.25,
+        rgba: [0.1, 0.1, 0.1, 0.1],
+        ..whole
+    };
+    let next = RaySegment {
+        part: 1,
+        t_in: 2.0,
+        t_out: 3.0,
+        rgba: [0.5, 0.5, 0.5, 0.5],
+        ..whole
+    };
+    let mut with = [duplicate, next, whole];
+    let mut without = [next, whole];
+    assert_eq!(composite_pixel(&mut with), composite_pixel(&mut without));
+    // 0.4 + 0.6 · 0.5.
+    let c = composite_pixel(&mut without).rgba;
+    assert!(c.iter().all(|v| (v - 0.7).abs() < 1e-6), "{c:?}");
+    // A lone segment is never dropped, whatever its extent.
+    let point = RaySegment {
+        t_out: 1.0,
+        ..whole
+    };
+    assert_eq!(composite_sorted(&[point]).rgba, [0.4; 4]);
+}

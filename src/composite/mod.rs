@@ -37,13 +37,26 @@ pub fn depth_order(a: &RaySegment, b: &RaySegment) -> std::cmp::Ordering {
 
 /// Front-to-back *over* of one pixel's segments, already in [`depth_order`]; stops early
 /// once the pixel is opaque (alpha exactly 1: nothing behind can show).
+///
+/// A segment that ends where (or before) the segments before it already reach is the
+/// same stretch entered twice, and is dropped. A ray within rounding of a vertex can have
+/// f32 Plücker signs that enter two of the boundary faces around it (each edge has one
+/// sign, but near zero those signs need not all agree with one line); in the mesh whole
+/// the march never integrates a stretch twice (its `t_done`), and across parts this is
+/// the same rule (stress case kuhn8-grazing-faces, parts 0 and 1 both entering the
+/// first cell at a grid vertex). A part's own walk is continuous in t, so no genuine
+/// segment lies inside another part's.
 pub fn composite_sorted(segments: &[RaySegment]) -> Composited {
     let mut rgba = [0.0f32; 4];
     let mut depth = f32::INFINITY;
+    let mut reach = f32::NEG_INFINITY;
     for s in segments {
         if depth == f32::INFINITY {
             depth = s.t_in;
+        } else if s.t_out <= reach {
+            continue;
         }
+        reach = reach.max(s.t_out);
         let keep = 1.0 - rgba[3];
         if keep <= 0.0 {
             break;

@@ -340,9 +340,44 @@ pub fn entry_t(camera: &CameraUniform, mesh: &MeshArrays, face: u32, i: u32, j: 
     let n = Vec3::new(plane[0], plane[1], plane[2]);
     let denom = n.dot(ray.dir);
     if denom == 0.0 {
-        return 0.0;
+        let f = mesh.exterior_faces[face as usize];
+        let p = [f.v0, f.v1, f.v2].map(|v| v3(mesh.points[v as usize]));
+        return in_plane_t(ray.origin, ray.dir, n, p);
     }
     (plane[3] - n.dot(ray.origin)) / denom
+}
+
+/// The entry t of a ray parallel to a face's plane (so lying in it, where the signs enter
+/// the face): where the ray comes into the triangle `p` within the plane, the start of
+/// line ∩ triangle. The plane gives no t there, and 0 (the rebased plane) would start the
+/// stretch before the mesh. In the mesh whole, the tet across such a face was entered
+/// from a face across the same edge, whose crossing lies on that edge at this t, so a
+/// part entered through a cut face that holds the ray starts where the part before it
+/// stopped. GPU: `raster_in_plane_t`.
+fn in_plane_t(o: Vec3, d: Vec3, n: Vec3, p: [Vec3; 3]) -> f32 {
+    // In the plane, across the ray.
+    let w = n.cross(d);
+    let mut best = f32::MAX;
+    let mut hit = false;
+    for k in 0..3 {
+        let (a, b) = (p[k], p[(k + 1) % 3]);
+        let (ta, tb) = ((a - o).dot(d), (b - o).dot(d));
+        let (wa, wb) = ((a - o).dot(w), (b - o).dot(w));
+        if (wa <= 0.0 && wb >= 0.0) || (wa >= 0.0 && wb <= 0.0) {
+            let t = if wa != wb {
+                ta + (tb - ta) * (wa / (wa - wb))
+            } else {
+                ta.min(tb)
+            };
+            best = best.min(t);
+            hit = true;
+        }
+    }
+    if !hit {
+        // Rounding put the triangle beside the line: its nearest t.
+        best = p.iter().map(|q| (*q - o).dot(d)).fold(f32::MAX, f32::min);
+    }
+    best
 }
 
 /// Draws the `visible` faces (ascending ids, as the selection pass writes them) into

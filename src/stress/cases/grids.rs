@@ -128,16 +128,6 @@ pub(super) fn kuhn_views(c: &mut Vec<Case>) {
             (65, 65),
         )
         .unit_slab()
-        .known_in_parts(
-            "chord, matches-reference: relative chord error 1.25e-1 and max abs 3.8e-2 at \
-             pixel (40, 32), on 2 and 4 parts alike (the whole-mesh GPU passes): that ray \
-             runs exactly along an interior grid edge (x = 5/8, y = 1/2) that lies in cut \
-             faces. Leaving a part through a face that holds the ray has no crossing (the \
-             march keeps t there, so the next tet carries the length), and the part across \
-             starts its segment from the raster's plane t, which a ray parallel to the \
-             plane does not have: one cell's length (1/8) is lost. Needs the entering part \
-             to start where the leaving one stopped",
-        )
         .ci(),
     );
 }

@@ -71,12 +71,6 @@ impl Case {
         self
     }
 
-    /// A known failure of the partitioned GPU backends only.
-    fn known_in_parts(mut self, note: &'static str) -> Self {
-        self.known_failure_parts = Some(note);
-        self
-    }
-
     fn exact_only(mut self) -> Self {
         self.integrators = vec![EXACT];
         self
