@@ -3,7 +3,9 @@
 //! unpartitioned GPU image to max abs ≤ 1e-4 for P = 2, 4, 8 (METIS and RCB), on the
 //! cube and the non-convex forebody, from the demo view, an axis view and an eye inside
 //! the mesh; with the default termination the difference stays within 1 − threshold;
-//! and pixels whose segments from 3 or more parts interleave in depth exist.
+//! and pixels whose segments from 3 or more parts interleave in depth exist. The device
+//! compositor (src/gpu/composite.rs) agrees with its CPU twin (src/composite) to 1e-6,
+//! with the same counts, and depths are the unpartitioned renderer's.
 
 mod support;
 
@@ -74,6 +76,45 @@ fn check(
             assert!(d <= 1e-4, "{name} {view} P={p} {method}: max abs {d:.2e}");
             assert_eq!(stats.step_cap_hits(), 0, "{name} {view} P={p}");
             most_interleaved = most_interleaved.max(stats.interleaved_pixels);
+            // Depth from the eye, as P = 1 has it (segments' t_in are rebased).
+            let depth_error = image
+                .depth
+                .iter()
+                .zip(&single.depth)
+                .filter(|(a, b)| a.is_finite() || b.is_finite())
+                .map(|(a, b)| (a - b).abs() / b.abs().max(1.0))
+                .fold(0.0f32, f32::max);
+            assert!(
+                depth_error <= 1e-4,
+                "{name} {view} P={p}: depth {depth_error:.2e}"
+            );
+            // The device compositor against its CPU twin: the same segments, pixels and
+            // interleaved pixels, and the image to rounding (lavapipe, a CPU adapter,
+            // composites on the host by default).
+            renderer.set_gpu_composite(true);
+            let (image, stats) = renderer.render(camera, SIZE, SIZE, &OFF).expect("frame");
+            assert!(
+                stats.gpu_composite,
+                "{name} {view} P={p}: composited on the host"
+            );
+            renderer.set_gpu_composite(false);
+            let (host, host_stats) = renderer.render(camera, SIZE, SIZE, &OFF).expect("frame");
+            assert!(!host_stats.gpu_composite);
+            let twin = max_abs(&image, &host);
+            assert!(
+                twin <= 1e-6,
+                "{name} {view} P={p}: GPU vs CPU composite {twin:.2e}"
+            );
+            assert_eq!(image.depth, host.depth, "{name} {view} P={p}: depth");
+            assert_eq!(
+                (stats.segments, stats.rays, stats.interleaved_pixels),
+                (
+                    host_stats.segments,
+                    host_stats.rays,
+                    host_stats.interleaved_pixels
+                ),
+                "{name} {view} P={p}: segments, rays, interleaved pixels"
+            );
         }
     }
     most_interleaved

@@ -46,9 +46,20 @@ pub struct DistributedArgs {
     pub frames: usize,
     #[arg(long, default_value = "metis", value_parser = |s: &str| s.parse::<Partitioner>())]
     pub partitioner: Partitioner,
+    /// Where segments are sorted and composited: the renderer's choice (the device on a
+    /// GPU, the host on a CPU adapter), the device, or the host (its CPU twin).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub composite: CompositeOn,
     /// Write the results as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CompositeOn {
+    Auto,
+    Gpu,
+    Cpu,
 }
 
 pub fn run(command: &BenchCommand) -> Result<()> {
@@ -63,6 +74,8 @@ struct Row {
     mesh: String,
     parts: usize,
     size: u32,
+    /// Where the segments were composited ("gpu", or "cpu" for any frame on the host).
+    composite: &'static str,
     /// Partition + split + upload, once (seconds).
     view_indep_prep: f64,
     /// Per frame, the slowest part's and the parts' mean (seconds).
@@ -157,6 +170,10 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
                 &tf,
                 &parts,
             )?;
+            match args.composite {
+                CompositeOn::Auto => {}
+                on => renderer.set_gpu_composite(on == CompositeOn::Gpu),
+            }
             let view_indep_prep = start.elapsed().as_secs_f64();
             for &size in sizes {
                 // One untimed frame compiles the march pipelines and sizes the buffers.
@@ -178,6 +195,7 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
                         mesh: mesh_path.to_string(),
                         parts: p,
                         size,
+                        composite: if s.gpu_composite { "gpu" } else { "cpu" },
                         view_indep_prep,
                         view_dep_prep_max: view_dep.iter().copied().fold(0.0, f64::max),
                         view_dep_prep_mean: mean(&view_dep),
@@ -199,6 +217,9 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
                 }
                 let avg = |f: fn(&Row) -> f64| mean(&per_frame.iter().map(f).collect::<Vec<_>>());
                 let mut row = per_frame[0].clone();
+                if per_frame.iter().any(|r| r.composite == "cpu") {
+                    row.composite = "cpu";
+                }
                 row.view_dep_prep_max = avg(|r| r.view_dep_prep_max);
                 row.view_dep_prep_mean = avg(|r| r.view_dep_prep_mean);
                 row.ray_casting_max = avg(|r| r.ray_casting_max);

@@ -20,7 +20,9 @@
 
 pub mod ownership;
 
+use crate::gpu::layout::CameraUniform;
 use crate::gpu::renderer::RaySegment;
+use crate::gpu::twin::pixel_ray;
 
 /// A pixel's composited value: premultiplied RGBA and the depth of its first segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,6 +81,19 @@ pub fn composite_pixel(segments: &mut [RaySegment]) -> Composited {
 pub fn composite_image(width: u32, height: u32, segments: &mut [RaySegment]) -> crate::film::Image {
     sort_segments(segments);
     composite_sorted_image(width, height, segments)
+}
+
+/// Turns composited depths (segments' t_in, in the rebased frame every part shares:
+/// `CameraUniform::rebased`) into depths from the eye (or the view plane), as the
+/// unpartitioned renderer writes them: each pixel's ray offset, as the march has it.
+pub fn add_eye_offsets(image: &mut crate::film::Image, camera: &CameraUniform) {
+    let width = image.width;
+    for (p, depth) in image.depth.iter_mut().enumerate() {
+        if depth.is_finite() {
+            let (i, j) = (p as u32 % width, p as u32 / width);
+            *depth += pixel_ray(camera, i, j).t_offset;
+        }
+    }
 }
 
 /// Sorts segments of any pixels by pixel, then [`depth_order`].

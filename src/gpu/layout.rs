@@ -322,6 +322,16 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
         mirrored!("ExteriorFace", ExteriorFaceGpu, [tet_face, v0, v1, v2]),
         mirrored!("PixelEntry", PixelEntryGpu, [face, t]),
         mirrored!(
+            "FrameSegment",
+            FrameSegmentGpu,
+            [rgba, t_in, t_out, pixel, key]
+        ),
+        mirrored!(
+            "SegmentGather",
+            SegmentGatherGpu,
+            [part, has_eye, eye_base, _pad]
+        ),
+        mirrored!(
             "MarchParams",
             MarchParamsGpu,
             [
@@ -385,6 +395,33 @@ pub struct PixelEntryGpu {
     pub face: u32,
     /// Ray parameter where the pixel's ray crosses the face's plane.
     pub t: f32,
+}
+
+/// One ray segment of a partitioned frame on the device. Keep in sync with
+/// shaders/segments_common.wgsl `FrameSegment` (CPU twin:
+/// `crate::gpu::renderer::RaySegment`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct FrameSegmentGpu {
+    /// Premultiplied RGB and alpha of the segment alone.
+    pub rgba: [f32; 4],
+    /// t of its first and last points integrated, in the rebased frame.
+    pub t_in: f32,
+    pub t_out: f32,
+    pub pixel: u32,
+    /// part << 11 | the start's place in the part's list for the pixel.
+    pub key: u32,
+}
+
+/// The uniform of shaders/segments_gather.wgsl (`SegmentGather`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Pod, Zeroable)]
+pub struct SegmentGatherGpu {
+    pub part: u32,
+    /// 1 when the part's slots hold an eye segment per window pixel from `eye_base` on.
+    pub has_eye: u32,
+    pub eye_base: u32,
+    pub _pad: u32,
 }
 
 #[cfg(test)]

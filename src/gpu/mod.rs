@@ -3,6 +3,7 @@
 //! faces, then (coming) entry lists and the cell-to-cell march. Each stage has a CPU twin
 //! that reads like its shader; `twin` holds those of the later stages.
 
+pub mod composite;
 pub mod device;
 pub mod entries;
 pub mod layout;

@@ -1,8 +1,12 @@
 //! The paper's algorithm in one process: a mesh split into parts (src/partition), each
 //! part on the device as its own arrays with the whole mesh's origin, Δt and step cap
-//! ([`PartGlobals`]), each ray-cast into segments ([`GpuRenderer::render_segments`]),
-//! and the segments of all parts composited by depth (src/composite). The same
-//! algorithm the MPI ranks run, with the parts marched one after another on one GPU.
+//! ([`PartGlobals`]), each ray-cast into segments, and the segments of all parts
+//! composited by depth. The same algorithm the MPI ranks run, with the parts marched one
+//! after another on one GPU. On a GPU the segments stay on the device and are
+//! composited there (src/gpu/composite.rs); the CPU compositor (src/composite, the
+//! device's twin) does it on a CPU adapter (faster there, measured), for a pixel too
+//! deep for the device's sort, for more than [`MAX_GPU_COMPOSITE_PARTS`] parts, or when
+//! asked ([`PartitionedRenderer::set_gpu_composite`]).
 //!
 //! **P-independence.** A point shared by two parts is the same f32 bits in both (one
 //! origin), and a part's local vertex ids keep the whole mesh's order
@@ -12,8 +16,9 @@
 //! that holds the eye's tet, located once in the whole mesh.
 
 use crate::camera::Camera;
-use crate::composite::{composite_sorted_image, count_pixels, sort_segments};
+use crate::composite::{add_eye_offsets, composite_sorted_image, count_pixels, sort_segments};
 use crate::film::Image;
+use crate::gpu::composite::{Composite, SegmentCompositor, MAX_GPU_COMPOSITE_PARTS};
 use crate::gpu::device::GpuContext;
 use crate::gpu::layout::CameraUniform;
 use crate::gpu::mesh_buffers::MeshArrays;
@@ -49,6 +54,8 @@ pub struct PartitionedStats {
     pub merge_seconds: f64,
     pub frame_seconds: f64,
     pub eye_inside: bool,
+    /// Whether the segments were composited on the device (else on the host).
+    pub gpu_composite: bool,
 }
 
 impl PartitionedStats {
@@ -171,6 +178,11 @@ pub struct PartitionedRenderer {
     eye: PartEye,
     /// Per part, the seconds its arrays, upload and pipelines took (view-independent).
     setup_seconds: Vec<f64>,
+    ctx: GpuContext,
+    globals: PartGlobals,
+    /// The device compositor of the last image size, and whether to use it.
+    compositor: Option<SegmentCompositor>,
+    gpu_composite: bool,
 }
 
 impl PartitionedRenderer {
@@ -209,10 +221,18 @@ impl PartitionedRenderer {
             )?);
             setup_seconds.push(built.elapsed().as_secs_f64());
         }
+        // On a CPU adapter (lavapipe) the host sorts faster than the device's per-pixel
+        // sort (forebody 512², 1.3M segments in 8 parts: 0.13–0.21 s against 0.50–1.16 s
+        // on a 2-core EPYC), so there the host composites unless asked otherwise.
+        let on_gpu = ctx.info.device_type != wgpu::DeviceType::Cpu;
         Ok(Self {
+            gpu_composite: on_gpu && parts.len() <= MAX_GPU_COMPOSITE_PARTS,
             parts,
             eye: PartEye::new(whole, partition, local_of),
             setup_seconds,
+            ctx,
+            globals,
+            compositor: None,
         })
     }
 
@@ -234,7 +254,14 @@ impl PartitionedRenderer {
         self.parts.len()
     }
 
-    /// One frame: every part's segments, then the depth-sorted composite.
+    /// Composite on the device (the default on a GPU, up to [`MAX_GPU_COMPOSITE_PARTS`]
+    /// parts) or on the host (the default on a CPU adapter).
+    pub fn set_gpu_composite(&mut self, on: bool) {
+        self.gpu_composite = on && self.parts.len() <= MAX_GPU_COMPOSITE_PARTS;
+    }
+
+    /// One frame: every part's segments, then the depth-sorted composite. Depth is from
+    /// the eye (or view plane), as the unpartitioned renderer's.
     pub fn render(
         &mut self,
         camera: &Camera,
@@ -244,29 +271,86 @@ impl PartitionedRenderer {
     ) -> Result<(Image, PartitionedStats), GpuRenderError> {
         let start = Instant::now();
         let eye = self.eye.locate(camera, width, height);
-        let mut segments: Vec<RaySegment> = Vec::new();
         let mut stats = PartitionedStats {
             eye_inside: eye.is_some(),
+            gpu_composite: self.gpu_composite,
             ..PartitionedStats::default()
         };
-        for (k, part) in self.parts.iter_mut().enumerate() {
-            let part_eye = eye.filter(|(p, _)| *p as usize == k).map(|(_, e)| e);
-            let (mut s, st) =
-                part.render_segments(camera, width, height, options, part_eye, k as u32)?;
-            segments.append(&mut s);
-            stats.parts.push(st);
+        let part_eye = |k: usize| eye.filter(|(p, _)| *p as usize == k).map(|(_, e)| e);
+        let mut image = None;
+        let mut segments: Vec<RaySegment> = Vec::new();
+        if self.gpu_composite {
+            if self.compositor.as_ref().map(|c| c.size()) != Some((width, height)) {
+                self.compositor = Some(SegmentCompositor::new(&self.ctx, width, height)?);
+            }
+            let compositor = self.compositor.as_mut().expect("made above");
+            compositor.begin()?;
+            for (k, part) in self.parts.iter_mut().enumerate() {
+                let st = part.render_segments_on_device(
+                    camera,
+                    width,
+                    height,
+                    options,
+                    part_eye(k),
+                    k as u32,
+                    compositor,
+                )?;
+                stats.parts.push(st);
+            }
+            stats.cast_seconds = start.elapsed().as_secs_f64();
+            let sort_start = Instant::now();
+            match compositor.finish()? {
+                Composite::Done {
+                    image: composited,
+                    segments,
+                    rays,
+                    interleaved,
+                } => {
+                    // One submission sorts and merges: its time is the sort's.
+                    stats.sort_seconds = sort_start.elapsed().as_secs_f64();
+                    stats.segments = segments;
+                    stats.rays = rays;
+                    stats.interleaved_pixels = interleaved;
+                    image = Some(composited);
+                }
+                Composite::TooDeep { .. } => {
+                    stats.gpu_composite = false;
+                    segments = compositor.read_segments()?;
+                }
+            }
+        } else {
+            for (k, part) in self.parts.iter_mut().enumerate() {
+                let (mut s, st) =
+                    part.render_segments(camera, width, height, options, part_eye(k), k as u32)?;
+                segments.append(&mut s);
+                stats.parts.push(st);
+            }
+            stats.cast_seconds = start.elapsed().as_secs_f64();
         }
-        stats.cast_seconds = start.elapsed().as_secs_f64();
-        stats.segments = segments.len() as u64;
-        let sort_start = Instant::now();
-        sort_segments(&mut segments);
-        stats.sort_seconds = sort_start.elapsed().as_secs_f64();
-        let merge_start = Instant::now();
-        let image = composite_sorted_image(width, height, &segments);
-        stats.merge_seconds = merge_start.elapsed().as_secs_f64();
-        let (rays, interleaved) = count_pixels(&segments);
-        stats.rays = rays;
-        stats.interleaved_pixels = interleaved;
+        let mut image = match image {
+            Some(image) => image,
+            None => {
+                stats.segments = segments.len() as u64;
+                let sort_start = Instant::now();
+                sort_segments(&mut segments);
+                stats.sort_seconds = sort_start.elapsed().as_secs_f64();
+                let merge_start = Instant::now();
+                let image = composite_sorted_image(width, height, &segments);
+                stats.merge_seconds = merge_start.elapsed().as_secs_f64();
+                let (rays, interleaved) = count_pixels(&segments);
+                stats.rays = rays;
+                stats.interleaved_pixels = interleaved;
+                image
+            }
+        };
+        let uniform = CameraUniform::rebased(
+            camera,
+            width,
+            height,
+            self.globals.origin,
+            self.globals.radius,
+        );
+        add_eye_offsets(&mut image, &uniform);
         stats.frame_seconds = start.elapsed().as_secs_f64();
         Ok((image, stats))
     }

@@ -9,6 +9,7 @@
 
 use crate::camera::Camera;
 use crate::film::Image;
+use crate::gpu::composite::SegmentCompositor;
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::entries::{Entries, EntriesError, EntriesPipelines};
 use crate::gpu::layout::CameraUniform;
@@ -570,6 +571,41 @@ impl GpuRenderer {
         eye: Option<EyeStart>,
         part: u32,
     ) -> Result<(Vec<RaySegment>, GpuFrameStats), GpuRenderError> {
+        let mut segments = Vec::new();
+        let sink = SegmentSink::Host(&mut segments);
+        let stats = self.segments_to(camera, width, height, options, eye, part, sink)?;
+        Ok((segments, stats))
+    }
+
+    /// [`GpuRenderer::render_segments`] with the segments left on the device: each
+    /// window's are gathered into `compositor`'s frame (src/gpu/composite.rs) after its
+    /// march, on the same device (`compositor` must be of this renderer's context).
+    #[allow(clippy::too_many_arguments)]
+    pub fn render_segments_on_device(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        eye: Option<EyeStart>,
+        part: u32,
+        compositor: &mut SegmentCompositor,
+    ) -> Result<GpuFrameStats, GpuRenderError> {
+        let sink = SegmentSink::Device(compositor);
+        self.segments_to(camera, width, height, options, eye, part, sink)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn segments_to(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        eye: Option<EyeStart>,
+        part: u32,
+        mut sink: SegmentSink,
+    ) -> Result<GpuFrameStats, GpuRenderError> {
         assert!(self.segment_mode, "render_segments needs a part renderer");
         self.prepare(width, height)?;
         let start = Instant::now();
@@ -607,7 +643,6 @@ impl GpuRenderer {
         let lists = frame.entry_lists();
         let windows = frame.entries.windows().to_vec();
         let eye_base = frame.entries.capacity();
-        let mut segments = Vec::new();
         for (tile, window) in windows.iter().enumerate() {
             if tile > 0 {
                 frame.entries.set_window(ctx, tile);
@@ -618,11 +653,6 @@ impl GpuRenderer {
             ctx.submit_and_wait(enc)?;
             view_dep += lap.elapsed().as_secs_f64();
             let lap = Instant::now();
-            let mut enc = encoder("part march");
-            frame
-                .march
-                .encode_window(ctx, &mut enc, &self.mesh, &self.tf, &lists, tile == 0);
-            ctx.submit_and_wait(enc)?;
             let (begin, end) = (window.pixel_begin as usize, window.pixel_end as usize);
             let base = window.entry_base as u64;
             let used = offsets[end] as u64 - base;
@@ -632,10 +662,32 @@ impl GpuRenderer {
             } else {
                 used
             };
-            if slots == 0 {
+            let mut enc = encoder("part march");
+            frame
+                .march
+                .encode_window(ctx, &mut enc, &self.mesh, &self.tf, &lists, tile == 0);
+            let segments = match &mut sink {
+                SegmentSink::Device(compositor) => {
+                    // At most one live segment per entry and per eye slot.
+                    let eye_slots = if eye.is_some() { end - begin } else { 0 };
+                    compositor.reserve(used + eye_slots as u64)?;
+                    compositor.encode_gather(
+                        &mut enc,
+                        part,
+                        frame.entries.window(),
+                        frame.entries.offsets(),
+                        frame.march.segments(),
+                        eye.map(|_| eye_base as u32),
+                    );
+                    None
+                }
+                SegmentSink::Host(segments) => Some(segments),
+            };
+            ctx.submit_and_wait(enc)?;
+            let Some(segments) = segments.filter(|_| slots > 0) else {
                 casting += lap.elapsed().as_secs_f64();
                 continue;
-            }
+            };
             let bytes = ctx.read_buffer(
                 "march segments",
                 frame.march.segments(),
@@ -671,16 +723,21 @@ impl GpuRenderer {
             frame: start.elapsed().as_secs_f64(),
             ..GpuStageSeconds::default()
         };
-        let stats = GpuFrameStats::of(
+        Ok(GpuFrameStats::of(
             pixels,
             total,
             &counters,
             windows.len(),
             eye.is_some(),
             seconds,
-        );
-        Ok((segments, stats))
+        ))
     }
+}
+
+/// Where a part frame's segments go: read back to the host, or gathered on the device.
+enum SegmentSink<'a> {
+    Host(&'a mut Vec<RaySegment>),
+    Device(&'a mut SegmentCompositor),
 }
 
 /// The mesh-local box of the points, grown by 1e-3 of its diagonal (empty: a point).

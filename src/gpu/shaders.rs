@@ -26,6 +26,22 @@ pub const FILES: &[(&str, &str)] = &[
     ),
     ("march.wgsl", include_str!("../../shaders/march.wgsl")),
     (
+        "segments_common.wgsl",
+        include_str!("../../shaders/segments_common.wgsl"),
+    ),
+    (
+        "segments_gather.wgsl",
+        include_str!("../../shaders/segments_gather.wgsl"),
+    ),
+    (
+        "segments_fill.wgsl",
+        include_str!("../../shaders/segments_fill.wgsl"),
+    ),
+    (
+        "segments_composite.wgsl",
+        include_str!("../../shaders/segments_composite.wgsl"),
+    ),
+    (
         "raster_common.wgsl",
         include_str!("../../shaders/raster_common.wgsl"),
     ),
@@ -72,6 +88,9 @@ pub const ENTRY_POINTS: &[&str] = &[
     "entry_offsets.wgsl",
     "raster_fill.wgsl",
     "entries_sort.wgsl",
+    "segments_gather.wgsl",
+    "segments_fill.wgsl",
+    "segments_composite.wgsl",
 ];
 
 /// The entry point every tetcast compute shader uses.

@@ -491,7 +491,7 @@ impl Sweep {
             }
             let bound = self.settings.chord_rel + self.settings.grazing_rel / c.grazing;
             over = over.max(rel / bound);
-            if !(rel <= bound) {
+            if rel.is_nan() || rel > bound {
                 if c.near_edge {
                     out.chord_failures_near_edge += 1;
                 } else {
