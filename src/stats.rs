@@ -72,6 +72,9 @@ pub struct DistributedStats {
     pub segments: u64,
     /// Pixels whose segments from 3 or more parts interleave in depth.
     pub interleaved_pixels: u64,
+    /// Under MPI, seconds of the parts' scatter from rank 0 (0 with `--partitions
+    /// pieces`: each rank reads its own); `null` in one process.
+    pub scatter_seconds: Option<f64>,
 }
 
 #[derive(Debug, Clone, Serialize)]

@@ -254,9 +254,10 @@ fn render_splits_a_mesh_beyond_one_binding_by_itself() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `tetcast bench distributed` prints the tables and writes a row per P; the tet steps
-/// are the same for every P (watertight: each tet a ray crosses is stepped once,
-/// whichever part holds it), so its k_o in tet steps is exactly 0.
+/// `tetcast bench distributed` prints the tables and writes a row per P, in process and
+/// under mpiexec; the tet steps are the same for every P and both ways (watertight: each
+/// tet a ray crosses is stepped once, whichever part holds it), so its k_o in tet steps
+/// is exactly 0.
 #[test]
 fn bench_distributed_writes_rows_with_partition_invariant_steps() {
     let dir = std::env::temp_dir().join(format!("tetcast-bench-{}", std::process::id()));
@@ -279,6 +280,8 @@ fn bench_distributed_writes_rows_with_partition_invariant_steps() {
             "1,3",
             "--frames",
             "2",
+            "--mpi-ranks",
+            "3",
         ])
         .args(["--sizes", "32", "--json", json.to_str().unwrap()])
         .output()
@@ -296,8 +299,19 @@ fn bench_distributed_writes_rows_with_partition_invariant_steps() {
     let rows: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = rows.as_array().unwrap();
-    assert_eq!(rows.len(), 2);
-    assert_eq!(rows[0]["tet_steps"], rows[1]["tet_steps"], "{rows:?}");
+    let (local, mpi): (Vec<_>, Vec<_>) = rows.iter().partition(|r| r["mode"] == "in-process");
+    assert_eq!(local.len(), 2);
+    assert_eq!(local[0]["tet_steps"], local[1]["tet_steps"], "{rows:?}");
+    // `mpiexec -n 3` frames step the same tets and split them as unevenly as 3 parts in
+    // one process.
+    assert_eq!(mpi.len(), 1, "{rows:?}");
+    assert_eq!(mpi[0]["parts"], 3);
+    assert_eq!(mpi[0]["tet_steps"], local[1]["tet_steps"], "{rows:?}");
+    assert_eq!(
+        mpi[0]["imbalance_steps"], local[1]["imbalance_steps"],
+        "{rows:?}"
+    );
+    assert!(out.contains("under mpiexec"), "{out}");
     assert_eq!(rows[1]["overhead_steps"].as_f64(), Some(0.0));
     assert!(rows[1]["imbalance_steps"].as_f64().unwrap() > 0.0);
     let _ = std::fs::remove_dir_all(&dir);

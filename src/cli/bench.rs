@@ -7,8 +7,11 @@
 //!
 //! The parts run one after another on one device, so the stage times are each part's
 //! own (its submits waited on), not concurrent ranks'; delivery is 0 in one process.
-//! `mpiexec -n P tetcast render … --stats` gives the same keys across ranks.
+//! The same tables follow for `mpiexec -n R tetcast render … --stats` where it fits
+//! (`--mpi-ranks`; src/cli/bench_mpi.rs), each frame a launch: its stages are the ranks'
+//! own, run concurrently, and delivery is the segments' all-to-all.
 
+use super::bench_mpi::{launcher, mpi_frame, MpiFrame};
 use super::load_with_progress;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
@@ -50,9 +53,45 @@ pub struct DistributedArgs {
     /// GPU, the host on a CPU adapter), the device, or the host (its CPU twin).
     #[arg(long, value_enum, default_value = "auto")]
     pub composite: CompositeOn,
+    /// MPI rows: `auto` (the P of --parts from 2 to twice the cores, when an MPI
+    /// launcher is found and the binary has the `mpi` feature), `none`, or rank counts.
+    #[arg(long, default_value = "auto")]
+    pub mpi_ranks: String,
     /// Write the results as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
+}
+
+/// The rank counts of the MPI rows and the launcher, or why there are none.
+fn mpi_plan(args: &DistributedArgs) -> Result<(Vec<usize>, Option<PathBuf>)> {
+    let ranks: Vec<usize> = match args.mpi_ranks.as_str() {
+        "none" => return Ok((Vec::new(), None)),
+        "auto" => {
+            let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let fits = |p: &&usize| (2..=2 * cores).contains(*p);
+            let ranks: Vec<usize> = args.parts.iter().filter(fits).copied().collect();
+            if !cfg!(feature = "mpi") || launcher().is_none() {
+                println!("MPI rows: none (no mpiexec found, or built without the mpi feature)");
+                return Ok((Vec::new(), None));
+            }
+            ranks
+        }
+        list => list
+            .split(',')
+            .map(|r| match r.trim().parse::<usize>() {
+                Ok(n) if n >= 2 => Ok(n),
+                _ => bail!("--mpi-ranks: \"{r}\" is not a rank count of 2 or more"),
+            })
+            .collect::<Result<_>>()?,
+    };
+    if !ranks.is_empty() && !cfg!(feature = "mpi") {
+        bail!("--mpi-ranks: this tetcast was built without the mpi feature");
+    }
+    let mpiexec = launcher();
+    if !ranks.is_empty() && mpiexec.is_none() {
+        bail!("--mpi-ranks: no mpiexec on the PATH (Debian: apt install mpich)");
+    }
+    Ok((ranks, mpiexec))
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -72,6 +111,8 @@ pub fn run(command: &BenchCommand) -> Result<()> {
 #[derive(Debug, Clone, Serialize)]
 struct Row {
     mesh: String,
+    /// "in-process" (P parts on one device) or "mpi" (P ranks under mpiexec).
+    mode: &'static str,
     parts: usize,
     size: u32,
     /// Where the segments were composited ("gpu", or "cpu" for any frame on the host).
@@ -117,6 +158,7 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
     if args.parts.is_empty() || args.sizes.is_empty() || args.frames == 0 {
         bail!("--parts, --sizes and --frames need at least one value each");
     }
+    let (mpi_ranks, mpiexec) = mpi_plan(args)?;
     ensure_runtime_dir();
     let ctx = GpuContext::new(None).context("no usable Vulkan adapter")?;
     println!("adapter: {}", ctx.describe());
@@ -193,6 +235,7 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
                         .collect();
                     per_frame.push(Row {
                         mesh: mesh_path.to_string(),
+                        mode: "in-process",
                         parts: p,
                         size,
                         composite: if s.gpu_composite { "gpu" } else { "cpu" },
@@ -251,6 +294,19 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
                 rows.push(row);
             }
         }
+        if let Some(mpiexec) = &mpiexec {
+            for &ranks in &mpi_ranks {
+                let size = args.sizes[0];
+                let row = mpi_row(mpiexec, ranks, mesh_path, tf_path, &cameras, size, base)?;
+                eprintln!(
+                    "{mesh_path} mpiexec -n {ranks} {size}²: cast max {:.3} s, imbalance \
+                     {:.1} % (steps)",
+                    row.ray_casting_max,
+                    100.0 * row.imbalance_steps
+                );
+                rows.push(row);
+            }
+        }
     }
     print_tables(&rows, args.sizes[0]);
     if let Some(path) = &args.json {
@@ -258,6 +314,58 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+/// The mean over the orbit of `mpiexec -n ranks` frames, as a row; overheads against
+/// the in-process P = 1 (`base`: tet steps, starts, view-dependent prep + casting).
+fn mpi_row(
+    mpiexec: &std::path::Path,
+    ranks: usize,
+    mesh: &str,
+    tf: &str,
+    cameras: &[Camera],
+    size: u32,
+    base: Option<(f64, f64, f64)>,
+) -> Result<Row> {
+    let scratch = std::env::temp_dir().join(format!("tetcast-bench-mpi-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch).with_context(|| format!("making {}", scratch.display()))?;
+    let frames: Vec<MpiFrame> = cameras
+        .iter()
+        .map(|c| mpi_frame(mpiexec, ranks, mesh, tf, c, size, &scratch))
+        .collect::<Result<_>>()?;
+    let _ = std::fs::remove_dir_all(&scratch);
+    let avg = |f: fn(&MpiFrame) -> f64| mean(&frames.iter().map(f).collect::<Vec<_>>());
+    let mut row = Row {
+        mesh: mesh.to_string(),
+        mode: "mpi",
+        parts: ranks,
+        size,
+        composite: "cpu",
+        view_indep_prep: avg(|f| f.view_indep_prep),
+        view_dep_prep_max: avg(|f| f.view_dep_prep_max),
+        view_dep_prep_mean: avg(|f| f.view_dep_prep_mean),
+        ray_casting_max: avg(|f| f.ray_casting_max),
+        ray_casting_mean: avg(|f| f.ray_casting_mean),
+        segment_deliver: avg(|f| f.segment_deliver),
+        segment_sort: avg(|f| f.segment_sort),
+        segment_merge: avg(|f| f.segment_merge),
+        frame: avg(|f| f.frame),
+        imbalance_steps: avg(|f| f.imbalance_steps),
+        imbalance_time: avg(|f| f.imbalance_time),
+        tet_steps: avg(|f| f.tet_steps),
+        starts: avg(|f| f.starts),
+        segments: avg(|f| f.segments),
+        overhead_steps: None,
+        overhead_starts: None,
+        overhead_time: None,
+    };
+    if let Some((steps, starts, time)) = base {
+        row.overhead_steps = Some(row.tet_steps / steps - 1.0);
+        row.overhead_starts = Some(row.starts / starts - 1.0);
+        let work = ranks as f64 * (row.view_dep_prep_mean + row.ray_casting_mean);
+        row.overhead_time = Some(work / time - 1.0);
+    }
+    Ok(row)
 }
 
 /// A table line: its name and how a row shows in it.
@@ -303,9 +411,28 @@ fn print_tables(rows: &[Row], first_size: u32) {
         ("segments", |r| format!("{:.0}", r.segments)),
     ];
     for mesh in meshes {
+        let mpi: Vec<&Row> = rows
+            .iter()
+            .filter(|r| r.mesh == mesh && r.mode == "mpi")
+            .collect();
+        if !mpi.is_empty() {
+            println!("\n{mesh} under mpiexec, {first_size}² image, seconds per frame");
+            print!("{:<22}", "ranks");
+            for r in &mpi {
+                print!("{:>10}", r.parts);
+            }
+            println!();
+            for (name, f) in &lines {
+                print!("{name:<22}");
+                for r in &mpi {
+                    print!("{:>10}", f(r));
+                }
+                println!();
+            }
+        }
         let table: Vec<&Row> = rows
             .iter()
-            .filter(|r| r.mesh == mesh && r.size == first_size)
+            .filter(|r| r.mesh == mesh && r.size == first_size && r.mode == "in-process")
             .collect();
         println!("\n{mesh}, {first_size}² image, seconds per frame (mean of the orbit)");
         print!("{:<22}", "parts");
@@ -322,13 +449,13 @@ fn print_tables(rows: &[Row], first_size: u32) {
         }
         let largest = rows
             .iter()
-            .filter(|r| r.mesh == mesh)
+            .filter(|r| r.mesh == mesh && r.mode == "in-process")
             .map(|r| r.parts)
             .max()
             .unwrap_or(1);
         let by_size: Vec<&Row> = rows
             .iter()
-            .filter(|r| r.mesh == mesh && r.parts == largest)
+            .filter(|r| r.mesh == mesh && r.parts == largest && r.mode == "in-process")
             .collect();
         if by_size.len() > 1 {
             println!("\n{mesh}, {largest} parts, by image size");

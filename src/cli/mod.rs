@@ -1,9 +1,11 @@
 //! The subcommands behind `src/main.rs`, each a thin layer over the library.
 
 pub mod bench;
+mod bench_mpi;
 pub mod partition;
 pub mod render;
 pub mod render_mpi;
+pub mod render_parts;
 pub mod stress;
 
 use anyhow::{Context, Result};

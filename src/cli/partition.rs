@@ -1,14 +1,17 @@
 //! `tetcast partition`: load a mesh, split its tets into P parts (METIS or RCB), print the
 //! partition's statistics, and on request write the mesh with a `part` cell field (.vtu,
-//! for ParaView) and a bar chart of the statistics (.svg).
+//! for ParaView), or the parts as the pieces of a .pvtu with one layer of ghost cells (as
+//! a solver's ranks write them), and a bar chart of the statistics (.svg).
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+use tetcast::mesh::pvtu_writer::write_pvtu;
 use tetcast::mesh::vtu_writer::{tet_mesh_to_raw, write_vtu};
 use tetcast::mesh::{RawArray, TetMesh};
+use tetcast::partition::pieces::is_pvtu;
 use tetcast::partition::{self, plot, Partition, PartitionStats, Partitioner};
 use tetcast::topology::Topology;
 
@@ -28,7 +31,8 @@ pub struct PartitionArgs {
     /// coordinate bisection of tet centroids, counts within one of equal).
     #[arg(long, default_value = "metis")]
     pub method: Partitioner,
-    /// Write the mesh with the part id as the cell field "part" (.vtu).
+    /// Write the mesh with the part id as the cell field "part" (.vtu), or the parts as
+    /// the pieces of a .pvtu (STEM_K.vtu beside it, one layer of ghost cells each).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// Write a bar chart of elements, volume fraction and cut faces per part (.svg).
@@ -58,10 +62,15 @@ struct Report<'a> {
 
 pub fn run(args: &PartitionArgs) -> Result<()> {
     // Refuse bad output names before the work, not after.
-    for (path, ext) in [(&args.output, "vtu"), (&args.plot, "svg")] {
+    for (path, exts) in [(&args.output, &["vtu", "pvtu"][..]), (&args.plot, &["svg"])] {
         if let Some(path) = path {
-            if path.extension().and_then(|e| e.to_str()) != Some(ext) {
-                bail!("{}: the file name must end in .{ext}", path.display());
+            let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+            if !exts.contains(&ext) {
+                bail!(
+                    "{}: the file name must end in .{}",
+                    path.display(),
+                    exts.join(" or .")
+                );
             }
         }
     }
@@ -106,7 +115,15 @@ pub fn run(args: &PartitionArgs) -> Result<()> {
             println!("{line}");
         }
     };
-    if let Some(path) = &args.output {
+    if let Some(path) = args.output.as_ref().filter(|p| is_pvtu(p)) {
+        let raw = tet_mesh_to_raw(&mesh);
+        let pieces = write_pvtu(path, &raw, &partition.part_of, partition.parts)?;
+        note(format!(
+            "wrote {} ({} pieces beside it, one layer of ghost cells each)",
+            path.display(),
+            pieces.len()
+        ));
+    } else if let Some(path) = &args.output {
         write_parts_vtu(path, &mesh, &partition)?;
         note(format!(
             "wrote {} (cell field \"{PART_FIELD}\")",

@@ -12,15 +12,12 @@ use tetcast::camera::{parse_orbit, Camera, DEFAULT_ORBIT};
 use tetcast::composite::ownership::Ownership;
 use tetcast::film::{render_metadata, write_exr, write_npy, write_png, Image, PngOptions};
 use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
-use tetcast::gpu::partitioned::{binding_bytes, parts_fit, parts_needed, PartitionedRenderer};
+use tetcast::gpu::partitioned::{binding_bytes, oversized_part, parts_needed};
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
-use tetcast::partition::{partition, Partitioner};
+use tetcast::partition::{Partition, Partitioner};
 use tetcast::reference::{RenderOptions, Scene};
-use tetcast::stats::{
-    median, AdapterStats, DistributedStats, PartStats, RankSeconds, RankStats, RenderStatsJson,
-    StageSeconds,
-};
+use tetcast::stats::{median, AdapterStats, DistributedStats, RenderStatsJson, StageSeconds};
 use tetcast::topology::Topology;
 use tetcast::transfer::{
     default_unit_distance, load_transfer_function, parse_range, preset, LoadedTf, TfContext,
@@ -28,6 +25,7 @@ use tetcast::transfer::{
 };
 
 use super::load_with_progress;
+use super::render_parts::{render_partitioned, PartitionedSetup, Parts};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Backend {
@@ -112,9 +110,12 @@ pub struct RenderArgs {
     pub termination: Option<f64>,
     /// GPU: render in P parts, the paper's algorithm in one process (each part ray-cast
     /// into segments, all composited by depth). Default: 1, or the fewest parts that fit
-    /// the device's bindings when the whole mesh does not (-v says so).
-    #[arg(long, value_name = "P")]
-    pub partitions: Option<usize>,
+    /// the device's bindings when the whole mesh does not (-v says so). `pieces` (a .pvtu
+    /// only): the file's pieces, ghost cells dropped, are the parts; under mpirun rank r
+    /// reads piece r alone (as many ranks as pieces) and nothing is partitioned or
+    /// scattered.
+    #[arg(long, value_name = "P|pieces", value_parser = parse_partitions)]
+    pub partitions: Option<Partitions>,
     /// How to partition: metis (dual graph, fewest cut faces) or rcb (coordinate
     /// bisection).
     #[arg(long, default_value = "metis", value_parser = parse_partitioner)]
@@ -127,6 +128,40 @@ pub struct RenderArgs {
 
 fn parse_partitioner(s: &str) -> Result<Partitioner, String> {
     s.parse()
+}
+
+/// What `--partitions` asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Partitions {
+    /// P parts, by --partitioner.
+    Count(usize),
+    /// The pieces of a .pvtu, as the file has them.
+    Pieces,
+}
+
+fn parse_partitions(s: &str) -> Result<Partitions, String> {
+    if s.trim().eq_ignore_ascii_case("pieces") {
+        return Ok(Partitions::Pieces);
+    }
+    s.trim()
+        .parse()
+        .map(Partitions::Count)
+        .map_err(|e| format!("\"{s}\": {e} (expected a number of parts, or pieces)"))
+}
+
+/// --partitions pieces is for a .pvtu on the GPU: refused otherwise, naming the file.
+pub(crate) fn check_pieces(args: &RenderArgs) -> Result<()> {
+    if !tetcast::partition::pieces::is_pvtu(&args.mesh) {
+        bail!(
+            "{}: --partitions pieces needs a .pvtu (its pieces are the parts); give \
+             --partitions P to partition this mesh into P parts",
+            args.mesh.display()
+        );
+    }
+    if args.backend != Backend::Gpu {
+        bail!("--partitions pieces renders on the GPU (--backend cpu renders the whole mesh)");
+    }
+    Ok(())
 }
 
 /// Lowers the binding limit the host plans with (never what the device allows): how CI
@@ -300,7 +335,15 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         return super::render_mpi::run(args, launch);
     }
     let settings = settings(args)?;
-    let (mesh, load_seconds) = load_with_progress(&args.mesh)?;
+    let (mesh, pieces, load_seconds) = if args.partitions == Some(Partitions::Pieces) {
+        check_pieces(args)?;
+        let start = Instant::now();
+        let (mesh, partition) = tetcast::partition::pieces::load_pieces(&args.mesh)?;
+        (mesh, Some(partition), start.elapsed().as_secs_f64())
+    } else {
+        let (mesh, seconds) = load_with_progress(&args.mesh)?;
+        (mesh, None, seconds)
+    };
     let field = select_field(args, &mesh)?;
     let summary = SceneSummary::of(&mesh, field);
     let (loaded_tf, camera) = tf_and_camera(args, &summary)?;
@@ -328,6 +371,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
                 termination: settings.termination as f32,
             },
             settings.frames,
+            pieces,
         )?,
     };
     finish(
@@ -537,6 +581,7 @@ const LLVMPIPE_LOOP_TRIPS: u32 = 65_535;
 
 /// The GPU: device, topology, upload once; `frames` plain frames (the first a warm-up
 /// when there are several) give `frame`; as many instrumented frames give the stages.
+/// `pieces`: the partition by the file's pieces (--partitions pieces).
 #[allow(clippy::too_many_arguments)]
 fn render_gpu(
     args: &RenderArgs,
@@ -546,6 +591,7 @@ fn render_gpu(
     camera: &Camera,
     options: GpuRenderOptions,
     frames: usize,
+    pieces: Option<Partition>,
 ) -> Result<Rendered> {
     let (width, height) = args.size;
     ensure_runtime_dir();
@@ -570,8 +616,28 @@ fn render_gpu(
     let start = Instant::now();
     let topology = Topology::build(mesh);
     let prep_seconds = start.elapsed().as_secs_f64();
+    if let Some(partition) = pieces {
+        if let Some((k, n)) = oversized_part(&partition, &ctx.limits) {
+            bail!(
+                "{}: piece {k} has {n} tets, more than fit the adapter's {} bytes per \
+                 storage binding: give --partitions P to partition the mesh instead",
+                args.mesh.display(),
+                binding_bytes(&ctx.limits)
+            );
+        }
+        let setup = PartitionedSetup {
+            parts: Parts::Pieces(partition),
+            topology: &topology,
+            prep_seconds,
+            adapter,
+        };
+        return render_partitioned(args, ctx, mesh, field, tf, camera, options, frames, setup);
+    }
     let needed = parts_needed(mesh.tets.len(), &ctx.limits);
-    let parts = match args.partitions {
+    let parts = match args.partitions.map(|p| match p {
+        Partitions::Count(p) => p,
+        Partitions::Pieces => unreachable!("pieces come with their partition"),
+    }) {
         Some(0) => bail!("--partitions 0: at least one part"),
         Some(p) if p < needed => bail!(
             "--partitions {p}: {} tets need at least {needed} parts to fit the adapter's \
@@ -591,7 +657,7 @@ fn render_gpu(
             );
         }
         let setup = PartitionedSetup {
-            parts,
+            parts: Parts::Count(parts),
             topology: &topology,
             prep_seconds,
             adapter,
@@ -676,136 +742,6 @@ fn render_gpu(
         },
         adapter: Some(adapter),
         distributed: None,
-    })
-}
-
-/// What `render_gpu` hands the partitioned path.
-struct PartitionedSetup<'a> {
-    parts: usize,
-    topology: &'a Topology,
-    prep_seconds: f64,
-    adapter: AdapterStats,
-}
-
-/// `parts` parts on one device (src/gpu/partitioned.rs): partition, split and upload
-/// once, then `frames` frames.
-#[allow(clippy::too_many_arguments)]
-fn render_partitioned(
-    args: &RenderArgs,
-    ctx: GpuContext,
-    mesh: &tetcast::mesh::TetMesh,
-    field: &[f64],
-    tf: &tetcast::transfer::TransferFunction,
-    camera: &Camera,
-    options: GpuRenderOptions,
-    frames: usize,
-    setup: PartitionedSetup,
-) -> Result<Rendered> {
-    let (width, height) = args.size;
-    let start = Instant::now();
-    let mut partition = partition(mesh, setup.topology, setup.parts, args.partitioner, None)?;
-    // METIS balances within 3 %: past a binding, add parts until each fits.
-    while !parts_fit(&partition, &ctx.limits) {
-        let more = partition.parts + 1 + partition.parts / 8;
-        partition =
-            tetcast::partition::partition(mesh, setup.topology, more, args.partitioner, None)?;
-    }
-    let partition_seconds = start.elapsed().as_secs_f64();
-    let mut renderer = PartitionedRenderer::new(ctx, mesh, setup.topology, field, tf, &partition)?;
-    renderer.prepare(width, height)?;
-    let upload_seconds = start.elapsed().as_secs_f64() - partition_seconds;
-    if args.verbose {
-        eprintln!(
-            "{} parts by {} in {partition_seconds:.3} s, split and uploaded in \
-             {upload_seconds:.3} s",
-            partition.parts, args.partitioner
-        );
-    }
-    let mut frame_seconds = Vec::new();
-    let mut last = None;
-    for frame in 0..frames {
-        let (image, stats) = renderer.render(camera, width, height, &options)?;
-        if frames == 1 || frame > 0 {
-            frame_seconds.push(stats.frame_seconds);
-        }
-        last = Some((image, stats));
-    }
-    let (image, stats) = last.expect("at least one frame");
-    if stats.step_cap_hits() > 0 {
-        eprintln!(
-            "warning: {} rays stopped at the step cap before leaving a part",
-            stats.step_cap_hits()
-        );
-    }
-    let counts = partition.counts();
-    let sum = |f: fn(&tetcast::gpu::renderer::GpuFrameStats) -> u64| -> u64 {
-        stats.parts.iter().map(f).sum()
-    };
-    let part_setup = renderer.part_setup_seconds().to_vec();
-    let ranks = stats
-        .parts
-        .iter()
-        .enumerate()
-        .map(|(rank, p)| RankStats {
-            rank,
-            tet_steps: p.tet_steps,
-            segments_sent: 0,
-            segments_received: 0,
-            bytes_sent: 0,
-            // In one process rank 0 sorts and composites every pixel.
-            seconds: RankSeconds {
-                view_indep_prep: Some(part_setup[rank]),
-                view_dep_prep: p.seconds.raster,
-                ray_casting: p.seconds.march,
-                segment_deliver: Some(0.0),
-                segment_sort: (rank == 0).then_some(stats.sort_seconds),
-                segment_merge: (rank == 0).then_some(stats.merge_seconds),
-            },
-        })
-        .collect();
-    let parts = stats
-        .parts
-        .iter()
-        .enumerate()
-        .map(|(part, p)| PartStats {
-            part,
-            tets: counts[part],
-            rays: p.rays,
-            entries: p.entries,
-            starts: p.starts,
-            tet_steps: p.tet_steps,
-            step_cap_hits: p.step_cap_hits,
-            seconds: p.seconds.frame,
-        })
-        .collect();
-    Ok(Rendered {
-        image,
-        counts: FrameCounts {
-            pixels: width as u64 * height as u64,
-            rays: stats.rays,
-            entries: sum(|p| p.entries),
-            tet_steps: stats.tet_steps(),
-            step_cap_hits: stats.step_cap_hits(),
-            entry_tiles: Some(sum(|p| p.entry_tiles)),
-        },
-        seconds: StageSeconds {
-            view_indep_prep: Some(setup.prep_seconds + partition_seconds),
-            upload: Some(upload_seconds),
-            march: Some(stats.cast_seconds),
-            frame: median(&frame_seconds),
-            ..StageSeconds::default()
-        },
-        adapter: Some(setup.adapter),
-        distributed: Some(DistributedStats {
-            partitions: partition.parts,
-            partitioner: args.partitioner.to_string(),
-            ranks,
-            parts,
-            imbalance_time: Some(stats.imbalance_time()),
-            imbalance_steps: stats.imbalance_steps(),
-            segments: stats.segments,
-            interleaved_pixels: stats.interleaved_pixels,
-        }),
     })
 }
 

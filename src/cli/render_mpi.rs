@@ -1,8 +1,10 @@
 //! `tetcast render` under `mpirun -n P`: one part per rank (src/dist/render.rs). Rank 0
-//! reads the mesh, partitions it and scatters the parts; every rank casts its part and
-//! delivers its segments to their pixels' owners; rank 0 gathers the image and writes
-//! the output and the stats. A binary built without the `mpi` feature refuses to run
-//! under a launcher with more than one rank, so that P ranks never race to write one file.
+//! reads the mesh, partitions it and scatters the parts — or, with `--partitions
+//! pieces`, each rank reads its own piece of a `.pvtu` (src/dist/pieces.rs); every rank
+//! casts its part and delivers its segments to their pixels' owners; rank 0 gathers the
+//! image and writes the output and the stats. A binary built without the `mpi` feature
+//! refuses to run under a launcher with more than one rank, so that P ranks never race
+//! to write one file.
 
 use anyhow::Result;
 
@@ -60,24 +62,30 @@ pub(crate) use with_mpi::run;
 mod with_mpi {
     use super::super::load_with_progress;
     use super::super::render::{
-        finish, select_field, settings, tf_and_camera, Backend, FrameCounts, RenderArgs, Rendered,
-        SceneSummary,
+        check_pieces, finish, select_field, settings, tf_and_camera, Backend, FrameCounts,
+        Partitions, RenderArgs, Rendered, SceneSummary,
     };
+    use super::super::render_parts::describe_globals;
     use super::Launch;
     use anyhow::{anyhow, bail, Context, Result};
     use glam::DVec3;
     use mpi::topology::SimpleCommunicator;
     use mpi::traits::*;
     use std::time::Instant;
+    use tetcast::composite::add_eye_offsets;
+    use tetcast::dist::pieces::{all_ok, first_eye, reduce_globals, reduce_range, slowest};
     use tetcast::dist::render::{
         broadcast_eye, composite_owned, exchange_segments, gather_image, gather_reports,
-        scatter_parts,
+        scatter_parts, LocalPart,
     };
     use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+    use tetcast::gpu::layout::CameraUniform;
     use tetcast::gpu::mesh_buffers::MeshArrays;
     use tetcast::gpu::partitioned::{imbalance, PartEye};
     use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer, PartGlobals};
+    use tetcast::mesh::{FieldSource, TetMesh};
     use tetcast::partition::partition;
+    use tetcast::partition::pieces::{self, Extent};
     use tetcast::partition::subdomain::split;
     use tetcast::stats::{
         median, AdapterStats, DistributedStats, PartStats, RankSeconds, RankStats, StageSeconds,
@@ -93,7 +101,6 @@ mod with_mpi {
         globals: PartGlobals,
         /// Where the eye is located, in the whole mesh.
         eye: PartEye,
-        part_tets: Vec<usize>,
         load_seconds: f64,
         partition_seconds: f64,
     }
@@ -129,9 +136,133 @@ mod with_mpi {
             parts,
             globals,
             eye: PartEye::new(whole, &partition, local_of),
-            part_tets: partition.counts(),
             load_seconds,
             partition_seconds,
+        })
+    }
+
+    /// A rank's part and what every rank knows of the whole mesh, however they came.
+    struct Start {
+        local: LocalPart,
+        summary: SceneSummary,
+        /// Rank 0's eye locator in the whole mesh; `None` on other ranks and with pieces,
+        /// where each rank locates the eye in its own part.
+        root_eye: Option<PartEye>,
+        /// Rank 0's read (pieces: the slowest rank's), its partition, and the scatter.
+        load_seconds: f64,
+        partition_seconds: f64,
+        scatter_seconds: f64,
+    }
+
+    /// Rank 0 reads and partitions the mesh and scatters the parts.
+    fn scattered(args: &RenderArgs, world: &SimpleCommunicator, ranks: usize) -> Result<Start> {
+        let rank = world.rank();
+        let root_scene = if rank == ROOT {
+            match prepare_root(args, ranks) {
+                Ok(scene) => Some(scene),
+                Err(e) => {
+                    agree(world, false);
+                    return Err(e);
+                }
+            }
+        } else {
+            None
+        };
+        if !agree(world, true) {
+            bail!("rank {rank}: rank 0 could not prepare the frame (its message says why)");
+        }
+        let summary = broadcast_summary(world, root_scene.as_ref().map(|s| &s.summary));
+        // Scatter (the paper leaves this step out of its timings; we report it).
+        let scatter_start = Instant::now();
+        let (root_eye, parts, load_seconds, partition_seconds) = match root_scene {
+            Some(s) => (
+                Some(s.eye),
+                Some((s.parts, s.globals)),
+                s.load_seconds,
+                s.partition_seconds,
+            ),
+            None => (None, None, 0.0, 0.0),
+        };
+        let local = scatter_parts(world, ROOT, parts, &summary.field_name);
+        Ok(Start {
+            local,
+            summary,
+            root_eye,
+            load_seconds,
+            partition_seconds,
+            scatter_seconds: scatter_start.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// This rank's piece of the .pvtu, as its part, and the rendered field on it.
+    fn read_own_piece(args: &RenderArgs, rank: usize, ranks: usize) -> Result<(TetMesh, usize)> {
+        check_pieces(args)?;
+        let n = pieces::piece_count(&args.mesh)?;
+        if n != ranks {
+            if rank as i32 != ROOT {
+                bail!("rank {rank}: stopped: the pieces and the ranks differ (rank 0 says how)");
+            }
+            bail!(
+                "{}: {n} pieces for {ranks} ranks: --partitions pieces renders one piece per \
+                 rank (mpirun -n {n}), or give --partitions {ranks} to partition the mesh",
+                args.mesh.display()
+            );
+        }
+        let (mesh, _) = pieces::load_piece(&args.mesh, rank)?;
+        let field = select_field(args, &mesh)?;
+        let at = mesh.fields.iter().position(|f| std::ptr::eq(f, field));
+        Ok((mesh, at.expect("the field is the mesh's")))
+    }
+
+    /// Every rank reads its own piece: no rank reads, partitions or sends the whole mesh.
+    /// The whole mesh's box, tet count and field range are reduced over the pieces.
+    fn own_pieces(args: &RenderArgs, world: &SimpleCommunicator, ranks: usize) -> Result<Start> {
+        let rank = world.rank() as usize;
+        let start = Instant::now();
+        let read = read_own_piece(args, rank, ranks);
+        if !all_ok(world, read.is_ok()) {
+            return Err(match read {
+                Err(e) => e,
+                Ok(_) => anyhow!(
+                    "rank {rank}: stopped: another rank could not read its piece (its \
+                     message says why)"
+                ),
+            });
+        }
+        let (mut mesh, at) = read?;
+        let load_seconds = slowest(world, start.elapsed().as_secs_f64());
+        let (whole, globals) = reduce_globals(world, Extent::of(&mesh));
+        let field = mesh.fields.swap_remove(at);
+        if rank as i32 == ROOT && field.source == FieldSource::CellAveraged {
+            // Ghost cells are dropped before the average: a shared point sees one side.
+            eprintln!(
+                "warning: cell field \"{}\" is averaged to points within each piece: at \
+                 the points pieces share it differs from the merged mesh's average (which \
+                 --partitions pieces in one process uses)",
+                field.name
+            );
+        }
+        let summary = SceneSummary {
+            lo: whole.lo,
+            hi: whole.hi,
+            field_range: reduce_range(world, mesh.field_range(&field)),
+            field_name: field.name.clone(),
+            tets: whole.tets as usize,
+        };
+        mesh.fields = vec![field];
+        Ok(Start {
+            local: LocalPart {
+                part: rank as u32,
+                field: mesh.fields[0].values.clone(),
+                mesh,
+                globals,
+                scatter_bytes: 0,
+            },
+            summary,
+            root_eye: None,
+            load_seconds,
+            partition_seconds: 0.0,
+            scatter_seconds: 0.0,
         })
     }
 
@@ -203,7 +334,9 @@ mod with_mpi {
     const R_TILES: usize = 14;
     const R_VIEW_DEP: usize = 15;
     const R_INTERLEAVED: usize = 16;
-    const REPORT: usize = 17;
+    const R_TETS: usize = 17;
+    const R_SEGMENTS: usize = 18;
+    const REPORT: usize = 19;
 
     pub(crate) fn run(args: &RenderArgs, launch: Launch) -> Result<()> {
         let world = launch.universe.world();
@@ -211,8 +344,9 @@ mod with_mpi {
         if args.backend != Backend::Gpu {
             bail!("under mpirun tetcast renders with --backend gpu (the f64 reference runs in one process)");
         }
-        if args.partitions.is_some_and(|p| p != ranks) {
-            bail!("--partitions under mpirun is the number of ranks ({ranks})");
+        let pieces = args.partitions == Some(Partitions::Pieces);
+        if matches!(args.partitions, Some(Partitions::Count(p)) if p != ranks) {
+            bail!("--partitions under mpirun is the number of ranks ({ranks}), or pieces");
         }
         // Ranks share the cores: lavapipe's threads per rank, unless the user set them.
         if std::env::var_os("LP_NUM_THREADS").is_none() {
@@ -221,39 +355,26 @@ mod with_mpi {
         }
         let settings = settings(args)?;
         let frame_start = Instant::now();
-        let root_scene = if rank == ROOT {
-            match prepare_root(args, ranks) {
-                Ok(scene) => Some(scene),
-                Err(e) => {
-                    agree(&world, false);
-                    return Err(e);
-                }
-            }
+        let start = if pieces {
+            own_pieces(args, &world, ranks)?
         } else {
-            None
+            scattered(args, &world, ranks)?
         };
-        if !agree(&world, true) {
-            bail!("rank {rank}: rank 0 could not prepare the frame (its message says why)");
-        }
-        let summary = broadcast_summary(&world, root_scene.as_ref().map(|s| &s.summary));
+        let Start {
+            local,
+            summary,
+            mut root_eye,
+            ..
+        } = start;
         let (loaded_tf, camera) = tf_and_camera(args, &summary)?;
         if rank == ROOT {
             for w in &loaded_tf.warnings {
                 eprintln!("warning: {w}");
             }
-        }
-        // Scatter (the paper leaves this step out of its timings; we report it).
-        let scatter_start = Instant::now();
-        let (mut root_scene, parts) = match root_scene {
-            Some(mut s) => {
-                let parts = std::mem::take(&mut s.parts);
-                (Some(s), Some(parts))
+            if args.verbose && pieces {
+                eprintln!("{}", describe_globals(&local.globals));
             }
-            None => (None, None),
-        };
-        let globals = root_scene.as_ref().map(|s| s.globals);
-        let local = scatter_parts(&world, ROOT, parts.zip(globals), &summary.field_name);
-        let scatter_seconds = scatter_start.elapsed().as_secs_f64();
+        }
         // View-independent preprocessing of the part, on its rank.
         let prep_start = Instant::now();
         ensure_runtime_dir();
@@ -281,11 +402,18 @@ mod with_mpi {
         )?;
         renderer.prepare(args.size.0, args.size.1)?;
         let prep_seconds = prep_start.elapsed().as_secs_f64();
-        // The eye, located once in the whole mesh by rank 0.
-        let eye = root_scene
-            .as_mut()
-            .and_then(|s| s.eye.locate(&camera, args.size.0, args.size.1));
-        let eye = broadcast_eye(&world, ROOT, eye);
+        // The eye, located once in the whole mesh by rank 0, or by each rank in its piece.
+        let eye = if pieces {
+            first_eye(
+                &world,
+                renderer.locate_eye(&camera, args.size.0, args.size.1),
+            )
+        } else {
+            let eye = root_eye
+                .as_mut()
+                .and_then(|e| e.locate(&camera, args.size.0, args.size.1));
+            broadcast_eye(&world, ROOT, eye)
+        };
         let my_eye = eye.filter(|(p, _)| *p == local.part).map(|(_, e)| e);
         let options = GpuRenderOptions {
             integrator: settings.integrator,
@@ -311,7 +439,18 @@ mod with_mpi {
             let (owned, delivery) = exchange_segments(&world, &segments, args.ownership, args.size);
             let deliver = deliver_start.elapsed().as_secs_f64();
             let owned = composite_owned(owned);
-            let image = gather_image(&world, ROOT, &owned.pixels, args.size);
+            let mut image = gather_image(&world, ROOT, &owned.pixels, args.size);
+            if let Some(image) = &mut image {
+                // Composited depths are segments' rebased t_in: from the eye, as P = 1's.
+                let uniform = CameraUniform::rebased(
+                    &camera,
+                    args.size.0,
+                    args.size.1,
+                    local.globals.origin,
+                    local.globals.radius,
+                );
+                add_eye_offsets(image, &uniform);
+            }
             if settings.frames == 1 || frame > 0 {
                 frame_seconds.push(start.elapsed().as_secs_f64());
             }
@@ -333,11 +472,13 @@ mod with_mpi {
             report[R_INTERLEAVED] = owned.interleaved_pixels as f64;
             report[R_SCATTER_BYTES] = local.scatter_bytes as f64;
             report[R_TILES] = stats.entry_tiles as f64;
+            report[R_TETS] = local.mesh.tets.len() as f64;
+            report[R_SEGMENTS] = segments.len() as f64;
             last = Some((image, report));
         }
         let (image, report) = last.ok_or_else(|| anyhow!("no frame rendered"))?;
         let reports = gather_reports(&world, ROOT, report);
-        let (Some(scene), Some(image), Some(reports)) = (root_scene, image, reports) else {
+        let (Some(image), Some(reports)) = (image, reports) else {
             return Ok(());
         };
         let sum = |k: usize| reports.iter().map(|r| r[k]).sum::<f64>() as u64;
@@ -365,7 +506,7 @@ mod with_mpi {
             .enumerate()
             .map(|(p, rep)| PartStats {
                 part: p,
-                tets: scene.part_tets[p],
+                tets: rep[R_TETS] as usize,
                 rays: rep[R_RAYS] as u64,
                 entries: rep[R_ENTRIES] as u64,
                 starts: rep[R_STARTS] as u64,
@@ -380,11 +521,19 @@ mod with_mpi {
             .zip(&image.depth)
             .filter(|(_, d)| d.is_finite())
             .count();
-        if args.verbose {
+        if args.verbose && pieces {
             eprintln!(
-                "{ranks} ranks: partition {:.3} s, scatter {scatter_seconds:.3} s ({} bytes), \
+                "{ranks} ranks: the file's {ranks} pieces, each read by its rank in {:.3} s \
+                 (the slowest), nothing partitioned or scattered, set-up {setup_seconds:.3} s",
+                start.load_seconds
+            );
+        } else if args.verbose {
+            eprintln!(
+                "{ranks} ranks: read {:.3} s, partition {:.3} s, scatter {:.3} s ({} bytes), \
                  set-up {setup_seconds:.3} s",
-                scene.partition_seconds,
+                start.load_seconds,
+                start.partition_seconds,
+                start.scatter_seconds,
                 sum(R_SCATTER_BYTES)
             );
         }
@@ -399,7 +548,7 @@ mod with_mpi {
                 entry_tiles: Some(sum(R_TILES)),
             },
             seconds: StageSeconds {
-                view_indep_prep: Some(scene.partition_seconds + prep_seconds),
+                view_indep_prep: Some(start.partition_seconds + prep_seconds),
                 upload: None,
                 march: median(&reports.iter().map(|r| r[R_CAST]).collect::<Vec<_>>()),
                 frame: median(&frame_seconds),
@@ -408,13 +557,18 @@ mod with_mpi {
             adapter: Some(adapter),
             distributed: Some(DistributedStats {
                 partitions: ranks,
-                partitioner: args.partitioner.to_string(),
+                partitioner: if pieces {
+                    "pieces".to_string()
+                } else {
+                    args.partitioner.to_string()
+                },
                 ranks: ranks_json,
                 parts: parts_json,
                 imbalance_time: Some(imbalance(reports.iter().map(|r| r[R_CAST]))),
                 imbalance_steps: imbalance(reports.iter().map(|r| r[R_STEPS])),
-                segments: sum(R_SENT) + sum(R_RECEIVED),
+                segments: sum(R_SEGMENTS),
                 interleaved_pixels: sum(R_INTERLEAVED),
+                scatter_seconds: Some(start.scatter_seconds),
             }),
         };
         finish(
@@ -424,7 +578,7 @@ mod with_mpi {
             &loaded_tf,
             &camera,
             rendered,
-            scene.load_seconds,
+            start.load_seconds,
         )
     }
 }

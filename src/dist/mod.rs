@@ -1,7 +1,9 @@
 //! Distribution over MPI ranks, behind the `mpi` feature: the distributed frame
 //! (`render`: scatter of the parts, segment delivery, compositing by owner, the image
-//! gathered on rank 0) and, for the MPI self-check, a broadcast of a whole mesh.
+//! gathered on rank 0), what ranks that read their own pieces agree on (`pieces`) and,
+//! for the MPI self-check, a broadcast of a whole mesh.
 
+pub mod pieces;
 pub mod render;
 
 use crate::mesh::{Field, FieldKind, FieldSource, TetMesh};

@@ -178,7 +178,9 @@ impl SegmentCompositor {
 
     fn max_binding(&self) -> u64 {
         let limits = &self.ctx.limits;
-        limits.max_storage_buffer_binding_size.min(limits.max_buffer_size)
+        limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size)
     }
 
     fn encoder(&self, label: &str) -> wgpu::CommandEncoder {

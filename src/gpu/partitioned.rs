@@ -113,11 +113,17 @@ pub fn parts_needed(tets: usize, limits: &wgpu::Limits) -> usize {
 
 /// Whether every part of `partition` fits one binding (its planes being the largest).
 pub fn parts_fit(partition: &Partition, limits: &wgpu::Limits) -> bool {
+    oversized_part(partition, limits).is_none()
+}
+
+/// The first part of `partition` that does not fit one binding, and its tets.
+pub fn oversized_part(partition: &Partition, limits: &wgpu::Limits) -> Option<(usize, usize)> {
     let binding = binding_bytes(limits);
     partition
         .counts()
-        .iter()
-        .all(|&n| n as u64 * PLANE_BYTES_PER_TET <= binding)
+        .into_iter()
+        .enumerate()
+        .find(|&(_, n)| n as u64 * PLANE_BYTES_PER_TET > binding)
 }
 
 /// Where a perspective eye is, as a start in one part: located in the whole mesh's

@@ -19,7 +19,7 @@ use crate::gpu::march::{
 use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays, MeshBuffersError};
 use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::integrate::TfTable;
-use crate::gpu::twin::{base_dt, step_cap, v3, Integrator, DEFAULT_TERMINATION};
+use crate::gpu::twin::{base_dt_of, step_cap, v3, Integrator, DEFAULT_TERMINATION};
 use crate::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
 use crate::mesh::TetMesh;
 use crate::topology::Topology;
@@ -157,14 +157,20 @@ impl PartGlobals {
     /// The globals of the whole `mesh` (what a one-part renderer uses).
     pub fn of(mesh: &TetMesh) -> Self {
         let (lo, hi) = mesh.bounds();
+        Self::of_bounds(lo, hi, mesh.tets.len())
+    }
+
+    /// The globals of a mesh of `tets` tets whose tets' points span `lo`..`hi`: what
+    /// ranks that each hold one piece compute from the pieces' reduced bounds and counts.
+    pub fn of_bounds(lo: glam::DVec3, hi: glam::DVec3, tets: usize) -> Self {
         Self {
-            origin: if mesh.tets.is_empty() {
+            origin: if tets == 0 {
                 glam::DVec3::ZERO
             } else {
                 (lo + hi) * 0.5
             },
-            base_dt: base_dt(mesh),
-            step_cap: step_cap(mesh.tets.len()),
+            base_dt: base_dt_of(lo, hi, tets),
+            step_cap: step_cap(tets),
             radius: 0.5 * (hi - lo).length(),
         }
     }

@@ -22,7 +22,15 @@ pub(crate) const GHOST_HIDDEN_CELL: u8 = 32;
 const ZERO_VOLUME_RELATIVE: f64 = 1e-12;
 
 /// Builds the tet mesh of `raw`, read from `file`.
-pub fn build_tet_mesh(file: &Path, mut raw: RawMesh) -> Result<TetMesh, LoadError> {
+pub fn build_tet_mesh(file: &Path, raw: RawMesh) -> Result<TetMesh, LoadError> {
+    build_tet_mesh_cells(file, raw).map(|(mesh, _)| mesh)
+}
+
+/// [`build_tet_mesh`], also giving the raw cell each tet came from.
+pub fn build_tet_mesh_cells(
+    file: &Path,
+    mut raw: RawMesh,
+) -> Result<(TetMesh, Vec<u32>), LoadError> {
     let err = ErrAt(file);
     let n_points = raw.points.len();
     let n_cells = raw.cells.len();
@@ -195,12 +203,13 @@ pub fn build_tet_mesh(file: &Path, mut raw: RawMesh) -> Result<TetMesh, LoadErro
             }
         ));
     }
-    Ok(TetMesh {
+    let mesh = TetMesh {
         points,
         tets,
         fields,
         report,
-    })
+    };
+    Ok((mesh, tet_cell))
 }
 
 fn check_array_length(

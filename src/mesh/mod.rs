@@ -13,11 +13,12 @@ pub mod build;
 pub mod cell_split;
 pub mod error;
 pub mod generate;
+pub mod pvtu_writer;
 pub mod raw;
 pub mod readers;
 pub mod vtu_writer;
 
-pub use build::build_tet_mesh;
+pub use build::{build_tet_mesh, build_tet_mesh_cells};
 pub use error::LoadError;
 pub use raw::{RawArray, RawCells, RawMesh};
 pub use readers::{load_mesh, load_mesh_reporting, LoadStage};

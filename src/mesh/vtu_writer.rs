@@ -14,6 +14,14 @@ use vtkio::model::{
 pub enum VtuWriteError {
     #[error("{}: the file name must end in .vtu", path.display())]
     NotVtu { path: PathBuf },
+    #[error("{}: the file name must end in .pvtu", path.display())]
+    NotPvtu { path: PathBuf },
+    #[error("{}: writing failed: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("{}: cell {cell} has VTK cell type {code}, which vtkio cannot write", path.display())]
     UnsupportedCellType {
         path: PathBuf,

@@ -10,6 +10,7 @@
 
 pub mod graph;
 mod metis;
+pub mod pieces;
 pub mod plot;
 mod rcb;
 pub mod stats;

@@ -153,8 +153,13 @@ pub fn step_cap(tets: usize) -> u32 {
 /// The paper's Δt before `dt_scale`: 0.5 · min(l_x, l_y, l_z) / ∛n_e.
 pub fn base_dt(mesh: &TetMesh) -> f32 {
     let (lo, hi) = mesh.bounds();
+    base_dt_of(lo, hi, mesh.tets.len())
+}
+
+/// [`base_dt`] of a mesh with bounds `lo`, `hi` and `tets` tets.
+pub fn base_dt_of(lo: glam::DVec3, hi: glam::DVec3, tets: usize) -> f32 {
     let l = hi - lo;
-    (0.5 * l.min_element() / (mesh.tets.len().max(1) as f64).cbrt()) as f32
+    (0.5 * l.min_element() / (tets.max(1) as f64).cbrt()) as f32
 }
 
 /// Everything the twin needs for one mesh, field and transfer function.

@@ -1,8 +1,9 @@
 //! Reader of parallel VTK XML unstructured grids (`.pvtu`): reads each `<Piece Source>`
 //! (a `.vtu` relative to the `.pvtu`'s folder), drops every piece's ghost cells (and the
 //! points only they used), then merges the pieces, welding the points of a later piece
-//! that are bit-identical to a point of an earlier piece. Also home of [`merge`], which
-//! the `.vtu` reader uses (without welding) for files of several pieces.
+//! that are bit-identical to a point of an earlier piece; or reads one piece alone
+//! ([`read_piece`], for the rank that renders it). Also home of [`merge`], which the
+//! `.vtu` reader uses (without welding) for files of several pieces.
 
 use super::vtu;
 use crate::mesh::build::{GHOST_ARRAY, GHOST_DUPLICATE_CELL, GHOST_HIDDEN_CELL};
@@ -14,25 +15,23 @@ use std::path::Path;
 
 /// Reads a `.pvtu` and the pieces it names.
 pub fn read(path: &Path, bytes: &[u8]) -> Result<RawMesh, LoadError> {
+    read_with_pieces(path, bytes).map(|(raw, _)| raw)
+}
+
+/// [`read`], also giving the number of cells each piece kept, in piece order: the merged
+/// mesh's cells are piece 0's, then piece 1's, and so on.
+pub fn read_with_pieces(path: &Path, bytes: &[u8]) -> Result<(RawMesh, Vec<usize>), LoadError> {
     let err = ErrAt(path);
     let (sources, ghost_level) = parse(err, bytes)?;
-    let dir = path.parent().unwrap_or(Path::new(""));
     let mut pieces = Vec::with_capacity(sources.len());
     let (mut ghost_cells, mut ghost_points) = (0, 0);
     for source in &sources {
-        let piece_path = dir.join(source);
-        let piece_bytes = std::fs::read(&piece_path).map_err(|e| {
-            err.at(
-                format!("Piece Source=\"{source}\""),
-                format!("cannot read {}: {e}", piece_path.display()),
-            )
-        })?;
-        let mut piece = vtu::read(&piece_path, &piece_bytes)?;
-        let (c, p) = drop_ghosts(ErrAt(&piece_path), &mut piece)?;
+        let (piece, c, p) = read_source(path, source)?;
         ghost_cells += c;
         ghost_points += p;
         pieces.push(piece);
     }
+    let cells = pieces.iter().map(|p| p.cells.len()).collect();
     let mut raw = merge(err, pieces, true)?;
     raw.ghost_cells_dropped = ghost_cells;
     let mut notes = vec![format!(
@@ -44,7 +43,52 @@ pub fn read(path: &Path, bytes: &[u8]) -> Result<RawMesh, LoadError> {
     )];
     notes.append(&mut raw.notes);
     raw.notes = notes;
+    Ok((raw, cells))
+}
+
+/// The number of pieces a `.pvtu` names (its pieces are not read).
+pub fn piece_count(path: &Path, bytes: &[u8]) -> Result<usize, LoadError> {
+    Ok(parse(ErrAt(path), bytes)?.0.len())
+}
+
+/// Piece `k` of a `.pvtu` alone, its ghost cells (and the points only they used)
+/// dropped; no other piece is read.
+pub fn read_piece(path: &Path, bytes: &[u8], k: usize) -> Result<RawMesh, LoadError> {
+    let err = ErrAt(path);
+    let (sources, _) = parse(err, bytes)?;
+    let Some(source) = sources.get(k) else {
+        return Err(err.at(
+            "PUnstructuredGrid",
+            format!("no piece {k}: the file names {} pieces", sources.len()),
+        ));
+    };
+    let (mut raw, cells, points) = read_source(path, source)?;
+    raw.ghost_cells_dropped = cells;
+    raw.notes.insert(
+        0,
+        format!(
+            "PVTU: piece {k} of {} (\"{source}\"); {cells} ghost cells and {points} points \
+             only they used dropped",
+            sources.len()
+        ),
+    );
     Ok(raw)
+}
+
+/// The piece `source` (relative to the `.pvtu` at `path`), ghosts dropped, with the
+/// ghost cells and points dropped.
+fn read_source(path: &Path, source: &str) -> Result<(RawMesh, usize, usize), LoadError> {
+    let dir = path.parent().unwrap_or(Path::new(""));
+    let piece_path = dir.join(source);
+    let piece_bytes = std::fs::read(&piece_path).map_err(|e| {
+        ErrAt(path).at(
+            format!("Piece Source=\"{source}\""),
+            format!("cannot read {}: {e}", piece_path.display()),
+        )
+    })?;
+    let mut piece = vtu::read(&piece_path, &piece_bytes)?;
+    let (c, p) = drop_ghosts(ErrAt(&piece_path), &mut piece)?;
+    Ok((piece, c, p))
 }
 
 /// The `Source` of every `<Piece>` and the `GhostLevel`.

@@ -1,0 +1,133 @@
+//! The MPI rows of `tetcast bench distributed`: each orbit frame rendered by
+//! `mpiexec -n R tetcast render … --stats` (this binary, one part per rank: rank 0 reads,
+//! partitions and scatters, segments go to their pixels' owners), its per-rank stats
+//! read back. Every launch pays MPI start-up, the read and the scatter again; those land
+//! in `view_indep_prep`, the frame's stages are the ranks' own.
+
+use anyhow::{bail, Context, Result};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use tetcast::camera::Camera;
+
+/// The MPI launcher: MPICH's by name where Debian installs it beside another MPI (the
+/// binary links MPICH), else `mpiexec` on the PATH; `None` without either.
+pub fn launcher() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    for name in ["mpiexec.mpich", "mpiexec"] {
+        for dir in std::env::split_paths(&path) {
+            let candidate = dir.join(name);
+            if candidate.is_file() {
+                return Some(candidate);
+            }
+        }
+    }
+    None
+}
+
+/// What one MPI frame's stats give the bench: per stage the slowest rank's and the
+/// ranks' mean seconds, rank 0's frame, the imbalance and the work counters.
+#[derive(Debug, Clone, Default)]
+pub struct MpiFrame {
+    pub view_indep_prep: f64,
+    pub view_dep_prep_max: f64,
+    pub view_dep_prep_mean: f64,
+    pub ray_casting_max: f64,
+    pub ray_casting_mean: f64,
+    pub segment_deliver: f64,
+    pub segment_sort: f64,
+    pub segment_merge: f64,
+    pub frame: f64,
+    pub imbalance_steps: f64,
+    pub imbalance_time: f64,
+    pub tet_steps: f64,
+    pub starts: f64,
+    pub segments: f64,
+}
+
+/// Renders `camera` under `mpiexec -n ranks` with this binary and reads its stats.
+pub fn mpi_frame(
+    mpiexec: &Path,
+    ranks: usize,
+    mesh: &str,
+    tf: &str,
+    camera: &Camera,
+    size: u32,
+    scratch: &Path,
+) -> Result<MpiFrame> {
+    let exe = std::env::current_exe().context("finding this binary")?;
+    let camera_path = scratch.join("camera.json");
+    std::fs::write(&camera_path, serde_json::to_string(&camera.to_json())?)
+        .with_context(|| format!("writing {}", camera_path.display()))?;
+    let stats_path = scratch.join("stats.json");
+    let image_path = scratch.join("frame.png");
+    let size_arg = format!("{size}x{size}");
+    let output = Command::new(mpiexec)
+        .args(["-n", &ranks.to_string()])
+        .arg(&exe)
+        .args(["render", mesh, "--tf", tf, "--size", &size_arg])
+        .args(["--termination", "1", "--camera"])
+        .args([&camera_path, Path::new("--stats"), &stats_path])
+        .args([Path::new("-o"), &image_path])
+        .output()
+        .with_context(|| format!("running {}", mpiexec.display()))?;
+    if !output.status.success() {
+        bail!(
+            "{} -n {ranks} tetcast render {mesh} failed: {}",
+            mpiexec.display(),
+            String::from_utf8_lossy(&output.stderr)
+                .lines()
+                .take(5)
+                .collect::<Vec<_>>()
+                .join(" / ")
+        );
+    }
+    let text = std::fs::read_to_string(&stats_path)
+        .with_context(|| format!("reading {}", stats_path.display()))?;
+    let stats: Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not JSON", stats_path.display()))?;
+    parse(&stats).with_context(|| format!("{}: missing keys", stats_path.display()))
+}
+
+fn parse(stats: &Value) -> Option<MpiFrame> {
+    let ranks = stats["ranks"].as_array()?;
+    let stage = |key: &str| -> Option<Vec<f64>> {
+        ranks
+            .iter()
+            .map(|r| Some(r["seconds"][key].as_f64().unwrap_or(0.0)))
+            .collect()
+    };
+    let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let (prep, view_dep, cast) = (
+        stage("view_indep_prep")?,
+        stage("view_dep_prep")?,
+        stage("ray_casting")?,
+    );
+    let (deliver, sort, merge) = (
+        stage("segment_deliver")?,
+        stage("segment_sort")?,
+        stage("segment_merge")?,
+    );
+    let starts = stats["parts"]
+        .as_array()?
+        .iter()
+        .map(|p| p["starts"].as_f64().unwrap_or(0.0))
+        .sum();
+    Some(MpiFrame {
+        view_indep_prep: max(&prep),
+        view_dep_prep_max: max(&view_dep),
+        view_dep_prep_mean: mean(&view_dep),
+        ray_casting_max: max(&cast),
+        ray_casting_mean: mean(&cast),
+        segment_deliver: max(&deliver),
+        segment_sort: max(&sort),
+        segment_merge: max(&merge),
+        frame: stats["seconds"]["frame"].as_f64()?,
+        imbalance_steps: stats["imbalance_steps"].as_f64()?,
+        imbalance_time: stats["imbalance_time"].as_f64().unwrap_or(f64::NAN),
+        tet_steps: stats["tet_steps"].as_f64()?,
+        starts,
+        segments: stats["segments"].as_f64()?,
+    })
+}
