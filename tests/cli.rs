@@ -419,3 +419,47 @@ fn a_non_finite_field_is_reported_and_refused_by_both_backends() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+/// Started by an MPI launcher as one of several ranks, a `tetcast` without MPI refuses
+/// before it reads or writes anything, and names `--partitions P` (src/cli/render_mpi.rs;
+/// `TETCAST_REFUSE_MPI` makes this MPI build take that path; PMI_SIZE is what MPICH's
+/// launcher sets, OMPI_COMM_WORLD_SIZE Open MPI's).
+#[test]
+fn a_tetcast_without_mpi_under_a_launcher_refuses_and_writes_nothing() {
+    let mesh = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/cube.vtu");
+    for (var, ranks) in [("PMI_SIZE", "3"), ("OMPI_COMM_WORLD_SIZE", "2")] {
+        let out_path = scratch(&format!("refused-{var}.png"));
+        let _ = std::fs::remove_file(&out_path);
+        let out = Command::new(env!("CARGO_BIN_EXE_tetcast"))
+            .args(["render", mesh.to_str().unwrap(), "--size", "16x16", "-o"])
+            .arg(&out_path)
+            .env("TETCAST_REFUSE_MPI", "1")
+            .env(var, ranks)
+            .output()
+            .expect("tetcast runs");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{var}={ranks}: ran ({err})");
+        assert!(
+            err.contains("built without MPI")
+                && err.contains(&format!("one of {ranks} ranks"))
+                && err.contains(&format!("--partitions {ranks}")),
+            "{err}"
+        );
+        assert!(!out_path.exists(), "{var}: wrote {}", out_path.display());
+    }
+    // One rank (a launcher with -n 1) is a plain run.
+    let out_path = scratch("one-rank.png");
+    let out = Command::new(env!("CARGO_BIN_EXE_tetcast"))
+        .args(["render", mesh.to_str().unwrap(), "--size", "16x16", "-o"])
+        .arg(&out_path)
+        .env("TETCAST_REFUSE_MPI", "1")
+        .env("PMI_SIZE", "1")
+        .output()
+        .expect("tetcast runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out_path.exists());
+}

@@ -26,14 +26,17 @@ pub(crate) struct Launch {
     universe: mpi::environment::Universe,
 }
 
+/// Set (to anything), an MPI build takes the refusal path of a build without MPI, so that
+/// the tests can run that path (tests/cli.rs) in a binary that has MPI.
+const REFUSE_MPI_VAR: &str = "TETCAST_REFUSE_MPI";
+
 /// `Some` when this process is one of several MPI ranks (MPI is then initialised).
 pub(crate) fn launched() -> Result<Option<Launch>> {
     let ranks = launcher_ranks();
     if ranks <= 1 {
         return Ok(None);
     }
-    #[cfg(not(feature = "mpi"))]
-    {
+    if !cfg!(feature = "mpi") || std::env::var_os(REFUSE_MPI_VAR).is_some() {
         anyhow::bail!(
             "this tetcast was built without MPI, but an MPI launcher started it as one of \
              {ranks} ranks: each would render the whole mesh and write the same output. \
@@ -42,6 +45,8 @@ pub(crate) fn launched() -> Result<Option<Launch>> {
              one process"
         );
     }
+    #[cfg(not(feature = "mpi"))]
+    unreachable!("refused above");
     #[cfg(feature = "mpi")]
     {
         let universe =
