@@ -69,6 +69,13 @@ enum Command {
 }
 
 fn main() -> Result<()> {
+    // Rust ignores SIGPIPE, so a closed pipe (`tetcast stress --list | head`) made
+    // println! panic; like other Unix tools, end quietly instead.
+    #[cfg(unix)]
+    // SAFETY: restores a signal's default disposition before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     match Cli::parse().command {
         Command::Info { mesh, json } => cli::info(&mesh, json),
         Command::Render(args) => cli::render::run(&args),

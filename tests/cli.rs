@@ -463,3 +463,24 @@ fn a_tetcast_without_mpi_under_a_launcher_refuses_and_writes_nothing() {
     );
     assert!(out_path.exists());
 }
+
+/// A reader that closes the pipe (`tetcast stress --list | head -0`) ends tetcast by
+/// SIGPIPE, quietly, not by a panic in println! (the read end is closed before tetcast
+/// writes, so its first line meets a closed pipe).
+#[cfg(unix)]
+#[test]
+fn a_closed_pipe_ends_the_listing_without_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_tetcast"))
+        .args(["stress", "--list"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("tetcast runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("ends");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    // SIGPIPE is signal 13 on Linux.
+    assert_eq!(out.status.signal(), Some(13), "{:?}: {err}", out.status);
+}
