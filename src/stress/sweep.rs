@@ -12,7 +12,8 @@
 //!   (termination off) against 1 − exp(−τL) at every pixel, L the f64 sum over the
 //!   boundary faces of exit t minus entry t (the mesh's boundary is closed), judged like
 //!   the catalogue's chord property: relative to max(L, diagonal / 10), within 1e-5 plus
-//!   a grazing term ([`SweepSettings::chord_rel`]).
+//!   the march's own Plücker error bound over the most grazing boundary crossing's
+//!   |cos| ([`SweepSettings::chord_rel`]).
 //!
 //! The views lie in front of their cameras (no near-plane cut), as the chord sum assumes.
 
@@ -96,13 +97,19 @@ pub struct SweepSettings {
     pub march_every: u32,
     /// The constant τ of the chord check (per world unit).
     pub tau: f64,
-    /// The chord bound, relative: `chord_rel + grazing_rel / |cos|` at a pixel whose
-    /// most grazing crossing has |cos| between ray and face normal. f32 places a crossing
-    /// in a face's plane to within a few u of the coordinates, which the ray turns into
-    /// an error in t of that over |cos|: measured on the reported view at 1023², the
-    /// product of relative error and |cos| stays below 4.1e-8 on grazing pixels.
+    /// The chord bound, relative to max(L, diagonal / 10):
+    /// `chord_rel + grazing_ulps · u · R / (max(L, diagonal / 10) · |cos|)` at a pixel
+    /// whose most grazing boundary crossing has |cos| between ray and face normal, R
+    /// twice the mesh's sphere radius (a bound on |p| + |o| in the rebased frame). Only
+    /// boundary crossings move a chord (interior ones hand t on unchanged), and the march
+    /// places one from Plücker sides whose error is at most 24 u (|p| + |o|) times an
+    /// edge (`plucker::side_error_bound`): along a ray at |cos| to the face that is
+    /// 24 u R / |cos| of t, for each of the entry and the exit. Measured: relative
+    /// error × |cos| ≤ 4.1e-8 on the reported view at 1023², 4.6e-7 at the worst pixel
+    /// of all (fb-nx 896², a ray within 1e-3 px of an edge of the body, |cos| 3.0e-4):
+    /// about 5.5 u R, within the 48 u R allowed.
     pub chord_rel: f64,
-    pub grazing_rel: f64,
+    pub grazing_ulps: f64,
 }
 
 impl Default for SweepSettings {
@@ -111,9 +118,9 @@ impl Default for SweepSettings {
             sizes: (64, 1024),
             march_every: 16,
             tau: 0.2,
-            // The 1e-5, and 5× the grazing error measured (≈ 3.4 u).
+            // The 1e-5, and the Plücker error bound's 24 u for entry and exit.
             chord_rel: 1e-5,
-            grazing_rel: 2e-7,
+            grazing_ulps: 48.0,
         }
     }
 }
@@ -481,6 +488,9 @@ impl Sweep {
         let (lo, hi) = self.mesh.bounds();
         let floor = (hi - lo).length() / 10.0;
         let mut worst = (0.0, (0, 0));
+        // grazing_ulps · u · R (R = 2 × radius bounds |p| + |o|, rebased).
+        let grazing =
+            self.settings.grazing_ulps * f64::from(f32::EPSILON / 2.0) * 2.0 * self.globals.radius;
         let mut over = 0.0f64;
         for (k, (c, px)) in exact.iter().zip(&image.rgba).enumerate() {
             let measured = -(-f64::from(px[3])).ln_1p() / self.settings.tau;
@@ -489,7 +499,7 @@ impl Sweep {
             if rel > worst.0 || rel.is_nan() {
                 worst = (rel, at);
             }
-            let bound = self.settings.chord_rel + self.settings.grazing_rel / c.grazing;
+            let bound = self.settings.chord_rel + grazing / (c.chord.max(floor) * c.grazing);
             over = over.max(rel / bound);
             if rel.is_nan() || rel > bound {
                 if c.near_edge {
