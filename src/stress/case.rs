@@ -99,7 +99,9 @@ pub struct Bounds {
     /// The reference's alpha against 1 − exp(−τL), absolute (constant τ only).
     pub cpu_chord_abs: f64,
     /// The twin's / GPU's chord −ln(1 − α)/τ against L, relative to max(L, diagonal/10)
-    /// (below a tenth of the mesh's diagonal, f32 alpha's own rounding dominates).
+    /// (below a tenth of the mesh's diagonal, f32 alpha's own rounding dominates), plus,
+    /// where the chords are analytic, the Plücker error bound over the grazing |cos| of
+    /// the box faces a ray enters and leaves by (`check::chord_verdict`).
     pub chord_rel: f64,
     /// Fixed-Δt integrators against the reference: PSNR and max abs.
     pub fixed_min_psnr_db: f64,

@@ -26,6 +26,11 @@ pub struct Chords {
     pub analytic: bool,
     /// The floor of the relative chord error: a tenth of the mesh's diagonal.
     pub floor: f64,
+    /// Per pixel, the smallest |cos| between the ray and the normal of a box face it
+    /// enters or leaves by (analytic chords; 1 otherwise), and the radius of the mesh's
+    /// sphere: the grazing term of the GPU's chord bound ([`chord_verdict`]).
+    pub grazing: Vec<f64>,
+    pub radius: f64,
 }
 
 impl Chords {
@@ -33,18 +38,22 @@ impl Chords {
         let rays = case.camera.rays(case.width, case.height);
         let mut exact = Vec::new();
         let mut cpu_alpha = Vec::new();
+        let mut grazing = Vec::new();
         for j in 0..case.height {
             for i in 0..case.width {
                 let ray = rays.ray(i, j);
                 let alpha = scene.trace(&ray, None).alpha;
                 cpu_alpha.push(alpha);
+                let mut cos = 1.0f64;
                 exact.push(match &case.slabs {
                     Some(boxes) => boxes.iter().fold((0.0, false), |(l, amb), &(lo, hi)| {
-                        let (length, ambiguous) = slab(&ray, lo, hi);
+                        let (length, ambiguous, c) = slab(&ray, lo, hi);
+                        cos = cos.min(c);
                         (l + length, amb || ambiguous)
                     }),
                     None => (-(-alpha).ln_1p() / tau, false),
                 });
+                grazing.push(cos);
             }
         }
         let (lo, hi) = scene.mesh.bounds();
@@ -54,6 +63,8 @@ impl Chords {
             cpu_alpha,
             analytic: case.slabs.is_some(),
             floor: (hi - lo).length() / 10.0,
+            grazing,
+            radius: (hi - lo).length() / 2.0,
         }
     }
 
@@ -81,11 +92,17 @@ impl Chords {
     }
 }
 
-/// The worst relative chord error of `image` (f32 alpha turned into −ln(1 − α)/τ)
-/// against the exact chords, relative to max(L, floor), and where it is.
-pub fn chord_errors(chords: &Chords, image: &Image) -> (f64, (u32, u32)) {
+/// Of `image` (f32 alpha turned into −ln(1 − α)/τ) against the exact chords: the worst
+/// relative chord error (relative to max(L, floor)), where it is, and the largest ratio
+/// of error to its pixel's bound, `chord_rel + 48 u · 2r / (max(L, floor) · |cos|)`:
+/// the march places a boundary crossing from Plücker sides within 24 u (|p| + |o|) of
+/// exact, which a ray at |cos| to the face turns into that over |cos| of t, at entry and
+/// exit (interior crossings move no chord; src/stress/sweep.rs has the measured side).
+pub fn chord_verdict(chords: &Chords, image: &Image, chord_rel: f64) -> (f64, (u32, u32), f64) {
     let width = image.width.max(1) as usize;
+    let grazing_term = 48.0 * f64::from(f32::EPSILON / 2.0) * 2.0 * chords.radius;
     let mut worst = (0.0f64, 0usize);
+    let mut over = 0.0f64;
     for (k, (&(l, ambiguous), p)) in chords.exact.iter().zip(&image.rgba).enumerate() {
         let measured = -(-f64::from(p[3])).ln_1p() / chords.tau;
         let rel = |l: f64| (measured - l).abs() / l.max(chords.floor);
@@ -99,17 +116,22 @@ pub fn chord_errors(chords: &Chords, image: &Image) -> (f64, (u32, u32)) {
         if e > worst.0 {
             worst = (e, k);
         }
+        let bound = chord_rel + grazing_term / (l.max(chords.floor) * chords.grazing[k]);
+        over = over.max(e / bound);
     }
     (
         worst.0,
         ((worst.1 % width) as u32, (worst.1 / width) as u32),
+        over,
     )
 }
 
-/// The length of `ray` (over [t_near, t_far]) inside the box `[lo, hi]`, and whether
-/// the ray lies in one of the box's face planes.
-pub fn slab(ray: &Ray, lo: DVec3, hi: DVec3) -> (f64, bool) {
+/// The length of `ray` (over [t_near, t_far]) inside the box `[lo, hi]`, whether the ray
+/// lies in one of the box's face planes, and the smaller |cos| between the ray and the
+/// faces it enters and leaves by (1 for a miss or a near-plane start).
+pub fn slab(ray: &Ray, lo: DVec3, hi: DVec3) -> (f64, bool, f64) {
     let (mut t0, mut t1) = (ray.t_near, ray.t_far);
+    let (mut cos0, mut cos1) = (1.0f64, 1.0f64);
     let size = (hi - lo).max_element();
     let mut ambiguous = false;
     for a in 0..3 {
@@ -121,15 +143,21 @@ pub fn slab(ray: &Ray, lo: DVec3, hi: DVec3) -> (f64, bool) {
         }
         if d == 0.0 {
             if o < lo[a] || o > hi[a] {
-                return (0.0, ambiguous);
+                return (0.0, ambiguous, 1.0);
             }
             continue;
         }
         let (u, v) = ((lo[a] - o) / d, (hi[a] - o) / d);
-        t0 = t0.max(u.min(v));
-        t1 = t1.min(u.max(v));
+        if u.min(v) > t0 {
+            (t0, cos0) = (u.min(v), d.abs());
+        }
+        if u.max(v) < t1 {
+            (t1, cos1) = (u.max(v), d.abs());
+        }
     }
-    ((t1 - t0).max(0.0), ambiguous)
+    let length = (t1 - t0).max(0.0);
+    let cos = if length > 0.0 { cos0.min(cos1) } else { 1.0 };
+    (length, ambiguous, cos)
 }
 
 /// NaN or infinite values in colour and alpha, and NaN depths (depth is +∞ where a
@@ -203,11 +231,14 @@ pub(super) fn judge(
                 ),
             },
             _ => {
-                let (worst, at) = chord_errors(chords, &first.images[0]);
+                let (worst, at, over) = chord_verdict(chords, &first.images[0], b.chord_rel);
                 (
                     Some(worst),
-                    worst <= b.chord_rel,
-                    format!("relative chord error {worst:.2e} at pixel {at:?}"),
+                    over <= 1.0,
+                    format!(
+                        "relative chord error {worst:.2e} at pixel {at:?}, {over:.3} of its \
+                         bound at worst"
+                    ),
                 )
             }
         };

@@ -255,16 +255,6 @@ pub(super) fn random(c: &mut Vec<Case>) {
             (size, size),
         )
         .unit_slab();
-        let k = if seed == 2 {
-            k.known(
-                "chord: relative chord error 1.6e-5 (bound 1e-5) at pixel (47, 29), image \
-                 130 dB, max abs 3.6e-6, on twin and GPU alike (3.2e-5 before the rays were \
-                 rebased near the mesh): one f32 crossing on a perspective ray through the \
-                 jittered grid (march stage)",
-            )
-        } else {
-            k
-        };
         c.push(if seed < 10 { k.ci() } else { k });
     }
 }

@@ -66,11 +66,6 @@ impl Case {
         self.slab(DVec3::ZERO, DVec3::ONE)
     }
 
-    fn known(mut self, note: &'static str) -> Self {
-        self.known_failure = Some(note);
-        self
-    }
-
     fn exact_only(mut self) -> Self {
         self.integrators = vec![EXACT];
         self
