@@ -75,7 +75,7 @@ pub(super) fn transforms_and_tfs(c: &mut Vec<Case>) {
         )
         .ci(),
     );
-    c.push(case(
+    let mut jump = case(
         "tau-jump-1e6-one-tet",
         "τ from 1e-3 to 1e3 across one tet",
         MeshSpec::OneTet,
@@ -87,7 +87,17 @@ pub(super) fn transforms_and_tfs(c: &mut Vec<Case>) {
         ),
         with_tau(vec![(0.0, 1e-3), (1.0, 1e3)]),
         (48, 48),
-    ));
+    );
+    // Measured 24.9 dB, max abs 0.21, on twin and GPU alike, at the commit before this
+    // bound was stated too: a discretisation error, not f32's.
+    jump.bounds.fixed_min_psnr_db = 20.0;
+    jump.bounds.fixed_max_abs = 0.3;
+    jump.bound_note = Some(
+        "fixed Δt (half the paper's) samples τ that grows 1e6× inside the one tet a few \
+         times per ray, so its error is the lattice's (24.9 dB); the exact integrator \
+         keeps the default bounds (107.7 dB)",
+    );
+    c.push(jump);
     let mut rng = SplitMix64(1000);
     let tau: Vec<(f64, f64)> = (0..1000)
         .map(|k| (k as f64 / 999.0, 4.0 * rng.unit()))
