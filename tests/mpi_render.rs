@@ -6,6 +6,8 @@
 //! feature (CI enables it); MPICH's `mpiexec` must then be installed.
 #![cfg(feature = "mpi")]
 
+mod support;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use tetcast::film::read_npy;
@@ -26,14 +28,7 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Runs `tetcast render` (under `mpiexec -n ranks` when ranks > 1) and returns stderr.
 fn render(ranks: u32, view: &[String], out: &Path, extra: &[&str]) -> String {
-    let bin = env!("CARGO_BIN_EXE_tetcast");
-    let mut cmd = if ranks > 1 {
-        let mut c = Command::new("mpiexec");
-        c.args(["-n", &ranks.to_string(), bin]);
-        c
-    } else {
-        Command::new(bin)
-    };
+    let mut cmd = support::tetcast_on_ranks(ranks);
     cmd.arg("render")
         .args(view)
         .args([

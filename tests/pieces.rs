@@ -9,8 +9,9 @@
 //! tests need the `mpi` feature (CI enables it) and MPICH's `mpiexec`: its absence is a
 //! failure, as in tests/mpi_render.rs.
 
+mod support;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use tetcast::film::read_npy;
 use tetcast::gpu::renderer::PartGlobals;
 use tetcast::mesh::generate::{generate_raw, GridParams, MeshKind};
@@ -137,14 +138,7 @@ fn views(test: &str) -> Vec<(&'static str, Vec<String>)> {
 /// Runs `tetcast render MESH` (under `mpiexec -n ranks` when ranks > 1) with `args`;
 /// returns (success, stderr).
 fn render(ranks: u32, mesh: &Path, out: &Path, args: &[String]) -> (bool, String) {
-    let bin = env!("CARGO_BIN_EXE_tetcast");
-    let mut cmd = if ranks > 1 {
-        let mut c = Command::new("mpiexec");
-        c.args(["-n", &ranks.to_string(), bin]);
-        c
-    } else {
-        Command::new(bin)
-    };
+    let mut cmd = support::tetcast_on_ranks(ranks);
     cmd.arg("render")
         .arg(mesh)
         .args(["--size", "40x40", "--termination", "1", "-o"])

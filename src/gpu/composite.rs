@@ -15,7 +15,7 @@
 
 use crate::film::Image;
 use crate::gpu::device::{GpuContext, GpuError};
-use crate::gpu::entries::MAX_PIXEL_ENTRIES;
+use crate::gpu::entries::{EntriesPipelines, MAX_PIXEL_ENTRIES};
 use crate::gpu::layout::{BlockParams, FrameSegmentGpu, SegmentGatherGpu};
 use crate::gpu::renderer::RaySegment;
 
@@ -84,12 +84,19 @@ pub struct SegmentCompositor {
 }
 
 impl SegmentCompositor {
-    pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Result<Self, GpuError> {
+    /// For `width` × `height` frames; `entries` gives the entry lists' scan pipelines.
+    pub fn new(
+        ctx: &GpuContext,
+        entries: &EntriesPipelines,
+        width: u32,
+        height: u32,
+    ) -> Result<Self, GpuError> {
+        let [blocks, scan, offsets] = entries.scan().map(Clone::clone);
         let pipelines = Pipelines {
             gather: ctx.compute_pipeline("segments_gather.wgsl")?,
-            blocks: ctx.compute_pipeline("entry_blocks.wgsl")?,
-            scan: ctx.compute_pipeline("scan_blocks.wgsl")?,
-            offsets: ctx.compute_pipeline("entry_offsets.wgsl")?,
+            blocks,
+            scan,
+            offsets,
             fill: ctx.compute_pipeline("segments_fill.wgsl")?,
             composite: ctx.compute_pipeline("segments_composite.wgsl")?,
         };

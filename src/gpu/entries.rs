@@ -105,6 +105,12 @@ pub struct EntriesPipelines {
 }
 
 impl EntriesPipelines {
+    /// The scan's three pipelines (blocks, block scan, offsets), which the segment
+    /// compositor runs over its own counts (src/gpu/composite.rs).
+    pub(crate) fn scan(&self) -> [&wgpu::ComputePipeline; 3] {
+        [&self.blocks, &self.scan, &self.offsets]
+    }
+
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
         Ok(Self {
             grid: ctx.compute_pipeline("raster_grid.wgsl")?,

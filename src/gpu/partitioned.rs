@@ -287,7 +287,8 @@ impl PartitionedRenderer {
         let mut segments: Vec<RaySegment> = Vec::new();
         if self.gpu_composite {
             if self.compositor.as_ref().map(|c| c.size()) != Some((width, height)) {
-                self.compositor = Some(SegmentCompositor::new(&self.ctx, width, height)?);
+                let entries = self.parts[0].entries_pipelines();
+                self.compositor = Some(SegmentCompositor::new(&self.ctx, entries, width, height)?);
             }
             let compositor = self.compositor.as_mut().expect("made above");
             compositor.begin()?;

@@ -290,6 +290,11 @@ impl GpuRenderer {
     }
 
     /// The host's copy of the arrays (mesh-local f32, as uploaded).
+    /// The raster's pipelines (the segment compositor reuses their scan).
+    pub(crate) fn entries_pipelines(&self) -> &EntriesPipelines {
+        &self.entries_pipelines
+    }
+
     pub fn arrays(&self) -> &MeshArrays {
         &self.arrays
     }

@@ -147,3 +147,16 @@ pub fn forebody_eye_inside() -> Camera {
         )
     }
 }
+
+/// `tetcast` run as `mpiexec -n ranks tetcast` when ranks > 1, else directly (the MPI
+/// tests: tests/mpi_render.rs, tests/pieces.rs).
+pub fn tetcast_on_ranks(ranks: u32) -> std::process::Command {
+    let bin = env!("CARGO_BIN_EXE_tetcast");
+    if ranks > 1 {
+        let mut c = std::process::Command::new("mpiexec");
+        c.args(["-n", &ranks.to_string(), bin]);
+        c
+    } else {
+        std::process::Command::new(bin)
+    }
+}
