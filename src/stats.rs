@@ -88,13 +88,17 @@ pub struct RankStats {
 }
 
 /// A rank's stage times; view-dependent prep is the visible faces and the raster, ray
-/// casting the march (`null` where a stage is not timed apart).
+/// casting the march (`null` where a stage is not timed apart). With `--send-chunks`,
+/// `segment_deliver` is the delivery left after casting (what the frame waits for) and
+/// `segment_deliver_overlapped` the MPI time spent while casting went on (it is inside
+/// `ray_casting`); otherwise the latter is `null`.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct RankSeconds {
     pub view_indep_prep: Option<f64>,
     pub view_dep_prep: Option<f64>,
     pub ray_casting: Option<f64>,
     pub segment_deliver: Option<f64>,
+    pub segment_deliver_overlapped: Option<f64>,
     pub segment_sort: Option<f64>,
     pub segment_merge: Option<f64>,
 }

@@ -323,6 +323,10 @@ fn render_refuses_bad_arguments_with_clear_errors() {
     assert!(!ok && err.contains("unknown image format"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--size", "0x10"]);
     assert!(!ok && err.contains("size"), "{err}");
+    let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "0"]);
+    assert!(!ok && err.contains("--send-chunks"), "{err}");
+    let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "8"]);
+    assert!(!ok && err.contains("applies under mpirun"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--preset", "no-such-preset"]);
     assert!(
         !ok && err.contains("cool-warm"),

@@ -178,3 +178,64 @@ fn a_bad_mesh_under_mpi_fails_every_rank_with_its_name() {
     assert!(!o.status.success(), "{err}");
     assert!(err.contains("/nonexistent/mesh.vtu"), "{err}");
 }
+
+/// Segments sent band by band while casting goes on (`--send-chunks`) are the segments
+/// sent all at once: the same image, bit for bit, and the same traffic. 7 bands do not
+/// divide the pixels; 4096 make one band per pixel (more bands than pixels).
+#[test]
+fn segments_sent_while_casting_give_the_same_image_bit_for_bit() {
+    let sent = |stats: &Path| -> (u64, u64, Vec<serde_json::Value>) {
+        let json: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(stats).unwrap()).unwrap();
+        let ranks = json["ranks"].as_array().unwrap().clone();
+        let sum = |k: &str| ranks.iter().map(|r| r[k].as_u64().unwrap()).sum::<u64>();
+        let overlapped = ranks
+            .iter()
+            .map(|r| r["seconds"]["segment_deliver_overlapped"].clone())
+            .collect();
+        (sum("segments_sent"), sum("segments_received"), overlapped)
+    };
+    for (name, view) in views() {
+        // The demo view, and the eye inside (its eye slots are streamed too).
+        if !matches!(name, "forebody demo" | "forebody eye inside") {
+            continue;
+        }
+        let tag = name.replace(' ', "_");
+        let (once, once_stats) = (scratch(&format!("{tag}-once.npy")), scratch("once.json"));
+        render(4, &view, &once, &["--stats", once_stats.to_str().unwrap()]);
+        let (sent_once, received_once, overlapped) = sent(&once_stats);
+        assert!(sent_once > 0, "{name}: no segment crossed ranks");
+        assert_eq!(sent_once, received_once, "{name}: sent ≠ received");
+        assert!(
+            overlapped.iter().all(|o| o.is_null()),
+            "{name}: {overlapped:?}"
+        );
+        for chunks in ["7", "4096"] {
+            let out = scratch(&format!("{tag}-chunks{chunks}.npy"));
+            let stats = scratch("chunks.json");
+            render(
+                4,
+                &view,
+                &out,
+                &["--send-chunks", chunks, "--stats", stats.to_str().unwrap()],
+            );
+            assert_eq!(
+                std::fs::read(&out).unwrap(),
+                std::fs::read(&once).unwrap(),
+                "{name}: --send-chunks {chunks} changed the image"
+            );
+            let (sent_chunked, received_chunked, overlapped) = sent(&stats);
+            assert_eq!(
+                (sent_chunked, received_chunked),
+                (sent_once, received_once),
+                "{name}: --send-chunks {chunks} moved other segments"
+            );
+            assert!(
+                overlapped
+                    .iter()
+                    .all(|o| o.as_f64().is_some_and(|s| s >= 0.0)),
+                "{name}: {overlapped:?}"
+            );
+        }
+    }
+}

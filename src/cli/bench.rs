@@ -57,6 +57,11 @@ pub struct DistributedArgs {
     /// launcher is found and the binary has the `mpi` feature), `none`, or rank counts.
     #[arg(long, default_value = "auto")]
     pub mpi_ranks: String,
+    /// MPI rows: `render --send-chunks` values, one row each (1 = every segment sent
+    /// after casting; more = sent band by band while casting goes on). Each orbit frame
+    /// runs every value in turn, so that they share the machine's drift.
+    #[arg(long, value_delimiter = ',', default_value = "1", value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub send_chunks: Vec<u32>,
     /// Write the results as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -117,6 +122,8 @@ struct Row {
     size: u32,
     /// Where the segments were composited ("gpu", or "cpu" for any frame on the host).
     composite: &'static str,
+    /// MPI rows: the chunks each rank's segments were sent in (`render --send-chunks`).
+    send_chunks: Option<u32>,
     /// Partition + split + upload, once (seconds).
     view_indep_prep: f64,
     /// Per frame, the slowest part's and the parts' mean (seconds).
@@ -239,6 +246,7 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
                         parts: p,
                         size,
                         composite: if s.gpu_composite { "gpu" } else { "cpu" },
+                        send_chunks: None,
                         view_indep_prep,
                         view_dep_prep_max: view_dep.iter().copied().fold(0.0, f64::max),
                         view_dep_prep_mean: mean(&view_dep),
@@ -297,14 +305,23 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
         if let Some(mpiexec) = &mpiexec {
             for &ranks in &mpi_ranks {
                 let size = args.sizes[0];
-                let row = mpi_row(mpiexec, ranks, mesh_path, tf_path, &cameras, size, base)?;
-                eprintln!(
-                    "{mesh_path} mpiexec -n {ranks} {size}²: cast max {:.3} s, imbalance \
-                     {:.1} % (steps)",
-                    row.ray_casting_max,
-                    100.0 * row.imbalance_steps
-                );
-                rows.push(row);
+                let scene = MpiScene {
+                    mpiexec,
+                    mesh: mesh_path,
+                    tf: tf_path,
+                    size,
+                };
+                for row in mpi_rows(&scene, ranks, &args.send_chunks, &cameras, base)? {
+                    eprintln!(
+                        "{mesh_path} mpiexec -n {ranks} {size}², {} send chunks: frame \
+                         {:.3} s, cast max {:.3} s, imbalance {:.1} % (steps)",
+                        row.send_chunks.unwrap_or(1),
+                        row.frame,
+                        row.ray_casting_max,
+                        100.0 * row.imbalance_steps
+                    );
+                    rows.push(row);
+                }
             }
         }
     }
@@ -316,56 +333,83 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
     Ok(())
 }
 
-/// The mean over the orbit of `mpiexec -n ranks` frames, as a row; overheads against
-/// the in-process P = 1 (`base`: tet steps, starts, view-dependent prep + casting).
-fn mpi_row(
-    mpiexec: &std::path::Path,
-    ranks: usize,
-    mesh: &str,
-    tf: &str,
-    cameras: &[Camera],
+/// What every MPI frame of one scene shares.
+struct MpiScene<'a> {
+    mpiexec: &'a std::path::Path,
+    mesh: &'a str,
+    tf: &'a str,
     size: u32,
+}
+
+/// The means over the orbit of `mpiexec -n ranks` frames, one row per send-chunks
+/// value; overheads against the in-process P = 1 (`base`: tet steps, starts,
+/// view-dependent prep + casting).
+fn mpi_rows(
+    scene: &MpiScene,
+    ranks: usize,
+    send_chunks: &[u32],
+    cameras: &[Camera],
     base: Option<(f64, f64, f64)>,
-) -> Result<Row> {
+) -> Result<Vec<Row>> {
     let scratch = std::env::temp_dir().join(format!("tetcast-bench-mpi-{}", std::process::id()));
     std::fs::create_dir_all(&scratch).with_context(|| format!("making {}", scratch.display()))?;
-    let frames: Vec<MpiFrame> = cameras
-        .iter()
-        .map(|c| mpi_frame(mpiexec, ranks, mesh, tf, c, size, &scratch))
-        .collect::<Result<_>>()?;
-    let _ = std::fs::remove_dir_all(&scratch);
-    let avg = |f: fn(&MpiFrame) -> f64| mean(&frames.iter().map(f).collect::<Vec<_>>());
-    let mut row = Row {
-        mesh: mesh.to_string(),
-        mode: "mpi",
-        parts: ranks,
-        size,
-        composite: "cpu",
-        view_indep_prep: avg(|f| f.view_indep_prep),
-        view_dep_prep_max: avg(|f| f.view_dep_prep_max),
-        view_dep_prep_mean: avg(|f| f.view_dep_prep_mean),
-        ray_casting_max: avg(|f| f.ray_casting_max),
-        ray_casting_mean: avg(|f| f.ray_casting_mean),
-        segment_deliver: avg(|f| f.segment_deliver),
-        segment_sort: avg(|f| f.segment_sort),
-        segment_merge: avg(|f| f.segment_merge),
-        frame: avg(|f| f.frame),
-        imbalance_steps: avg(|f| f.imbalance_steps),
-        imbalance_time: avg(|f| f.imbalance_time),
-        tet_steps: avg(|f| f.tet_steps),
-        starts: avg(|f| f.starts),
-        segments: avg(|f| f.segments),
-        overhead_steps: None,
-        overhead_starts: None,
-        overhead_time: None,
-    };
-    if let Some((steps, starts, time)) = base {
-        row.overhead_steps = Some(row.tet_steps / steps - 1.0);
-        row.overhead_starts = Some(row.starts / starts - 1.0);
-        let work = ranks as f64 * (row.view_dep_prep_mean + row.ray_casting_mean);
-        row.overhead_time = Some(work / time - 1.0);
+    // frames[k][c]: chunk value k, camera c; the values take turns on each camera.
+    let mut frames: Vec<Vec<MpiFrame>> = vec![Vec::new(); send_chunks.len()];
+    for camera in cameras {
+        for (k, &chunks) in send_chunks.iter().enumerate() {
+            let frame = mpi_frame(
+                scene.mpiexec,
+                ranks,
+                chunks,
+                (scene.mesh, scene.tf),
+                camera,
+                scene.size,
+                &scratch,
+            )?;
+            frames[k].push(frame);
+        }
     }
-    Ok(row)
+    let _ = std::fs::remove_dir_all(&scratch);
+    let rows = frames
+        .iter()
+        .zip(send_chunks)
+        .map(|(frames, &chunks)| {
+            let avg = |f: fn(&MpiFrame) -> f64| mean(&frames.iter().map(f).collect::<Vec<_>>());
+            let mut row = Row {
+                mesh: scene.mesh.to_string(),
+                mode: "mpi",
+                parts: ranks,
+                size: scene.size,
+                composite: "cpu",
+                send_chunks: Some(chunks),
+                view_indep_prep: avg(|f| f.view_indep_prep),
+                view_dep_prep_max: avg(|f| f.view_dep_prep_max),
+                view_dep_prep_mean: avg(|f| f.view_dep_prep_mean),
+                ray_casting_max: avg(|f| f.ray_casting_max),
+                ray_casting_mean: avg(|f| f.ray_casting_mean),
+                segment_deliver: avg(|f| f.segment_deliver),
+                segment_sort: avg(|f| f.segment_sort),
+                segment_merge: avg(|f| f.segment_merge),
+                frame: avg(|f| f.frame),
+                imbalance_steps: avg(|f| f.imbalance_steps),
+                imbalance_time: avg(|f| f.imbalance_time),
+                tet_steps: avg(|f| f.tet_steps),
+                starts: avg(|f| f.starts),
+                segments: avg(|f| f.segments),
+                overhead_steps: None,
+                overhead_starts: None,
+                overhead_time: None,
+            };
+            if let Some((steps, starts, time)) = base {
+                row.overhead_steps = Some(row.tet_steps / steps - 1.0);
+                row.overhead_starts = Some(row.starts / starts - 1.0);
+                let work = ranks as f64 * (row.view_dep_prep_mean + row.ray_casting_mean);
+                row.overhead_time = Some(work / time - 1.0);
+            }
+            row
+        })
+        .collect();
+    Ok(rows)
 }
 
 /// A table line: its name and how a row shows in it.
@@ -378,7 +422,8 @@ fn print_tables(rows: &[Row], first_size: u32) {
         m.dedup();
         m
     };
-    let lines: [TableLine; 13] = [
+    let lines: [TableLine; 14] = [
+        ("frame", |r| format!("{:.3}", r.frame)),
         ("view indep prep", |r| format!("{:.3}", r.view_indep_prep)),
         ("view dep prep (max)", |r| {
             format!("{:.4}", r.view_dep_prep_max)
@@ -420,6 +465,11 @@ fn print_tables(rows: &[Row], first_size: u32) {
             print!("{:<22}", "ranks");
             for r in &mpi {
                 print!("{:>10}", r.parts);
+            }
+            println!();
+            print!("{:<22}", "send chunks");
+            for r in &mpi {
+                print!("{:>10}", r.send_chunks.unwrap_or(1));
             }
             println!();
             for (name, f) in &lines {
@@ -464,7 +514,7 @@ fn print_tables(rows: &[Row], first_size: u32) {
                 print!("{:>10}", format!("{}²", r.size));
             }
             println!();
-            for (name, f) in lines.iter().take(9) {
+            for (name, f) in lines.iter().take(10) {
                 print!("{name:<22}");
                 for r in &by_size {
                     print!("{:>10}", f(r));

@@ -45,12 +45,13 @@ pub struct MpiFrame {
     pub segments: f64,
 }
 
-/// Renders `camera` under `mpiexec -n ranks` with this binary and reads its stats.
+/// Renders `camera` under `mpiexec -n ranks` with this binary (segments sent in
+/// `send_chunks` chunks) and reads its stats.
 pub fn mpi_frame(
     mpiexec: &Path,
     ranks: usize,
-    mesh: &str,
-    tf: &str,
+    send_chunks: u32,
+    (mesh, tf): (&str, &str),
     camera: &Camera,
     size: u32,
     scratch: &Path,
@@ -66,6 +67,7 @@ pub fn mpi_frame(
         .args(["-n", &ranks.to_string()])
         .arg(&exe)
         .args(["render", mesh, "--tf", tf, "--size", &size_arg])
+        .args(["--send-chunks", &send_chunks.to_string()])
         .args(["--termination", "1", "--camera"])
         .args([&camera_path, Path::new("--stats"), &stats_path])
         .args([Path::new("-o"), &image_path])

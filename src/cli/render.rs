@@ -124,6 +124,11 @@ pub struct RenderArgs {
     /// interleaved (row r on rank r mod P) or tiles (16 × 16 tiles dealt round-robin).
     #[arg(long, value_enum, default_value = "interleaved")]
     pub ownership: Ownership,
+    /// Under mpirun: send each rank's segments in N chunks (equal bands of pixels, in
+    /// order) while its casting goes on, the paper's overlap of casting and compositing;
+    /// 1 sends them all at once after casting.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub send_chunks: u32,
 }
 
 fn parse_partitioner(s: &str) -> Result<Partitioner, String> {
@@ -333,6 +338,13 @@ pub(crate) fn tf_and_camera(
 pub fn run(args: &RenderArgs) -> Result<()> {
     if let Some(launch) = super::render_mpi::launched()? {
         return super::render_mpi::run(args, launch);
+    }
+    if args.send_chunks > 1 {
+        bail!(
+            "--send-chunks {} applies under mpirun, where segments cross ranks; in one \
+             process they are composited where they are cast",
+            args.send_chunks
+        );
     }
     let settings = settings(args)?;
     let (mesh, pieces, load_seconds) = if args.partitions == Some(Partitions::Pieces) {

@@ -83,11 +83,14 @@ mod with_mpi {
         broadcast_eye, composite_owned, exchange_segments, gather_image, gather_reports,
         scatter_parts, LocalPart,
     };
+    use tetcast::dist::stream::deliver_while_casting;
     use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
     use tetcast::gpu::layout::CameraUniform;
     use tetcast::gpu::mesh_buffers::MeshArrays;
     use tetcast::gpu::partitioned::{imbalance, PartEye};
-    use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer, PartGlobals};
+    use tetcast::gpu::renderer::{
+        GpuRenderOptions, GpuRenderer, PartGlobals, RaySegment, SegmentStream,
+    };
     use tetcast::mesh::{FieldSource, TetMesh};
     use tetcast::partition::partition;
     use tetcast::partition::pieces::{self, Extent};
@@ -98,6 +101,40 @@ mod with_mpi {
     use tetcast::topology::Topology;
 
     const ROOT: i32 = 0;
+
+    /// Counts the segments a streamed cast produces on their way to the delivery.
+    struct Counted<'s> {
+        inner: &'s mut dyn SegmentStream,
+        segments: u64,
+    }
+
+    impl SegmentStream for Counted<'_> {
+        fn window(&mut self, segments: Vec<RaySegment>, pixels_done: u32) {
+            self.segments += segments.len() as u64;
+            self.inner.window(segments, pixels_done);
+        }
+        fn idle(&mut self) {
+            self.inner.idle();
+        }
+    }
+
+    /// A rank's cast, once every rank has said whether its own succeeded: a failed cast
+    /// stops all ranks (its rank says why), not just one while the rest wait for it.
+    fn agreed<T, E: Into<anyhow::Error>>(
+        world: &SimpleCommunicator,
+        rank: i32,
+        cast: std::result::Result<T, E>,
+    ) -> Result<T> {
+        if all_ok(world, cast.is_ok()) {
+            return cast.map_err(Into::into);
+        }
+        match cast {
+            Err(e) => Err(e.into()),
+            Ok(_) => {
+                bail!("rank {rank}: stopped: another rank's cast failed (its message says why)")
+            }
+        }
+    }
 
     /// What rank 0 prepares from the whole mesh before anything is scattered.
     struct RootScene {
@@ -341,7 +378,8 @@ mod with_mpi {
     const R_INTERLEAVED: usize = 16;
     const R_TETS: usize = 17;
     const R_SEGMENTS: usize = 18;
-    const REPORT: usize = 19;
+    const R_OVERLAP: usize = 19;
+    const REPORT: usize = 20;
 
     pub(crate) fn run(args: &RenderArgs, launch: Launch) -> Result<()> {
         let world = launch.universe.world();
@@ -431,18 +469,54 @@ mod with_mpi {
         for frame in 0..settings.frames {
             world.barrier();
             let start = Instant::now();
-            let (segments, stats) = renderer.render_segments(
-                &camera,
-                args.size.0,
-                args.size.1,
-                &options,
-                my_eye,
-                local.part,
-            )?;
-            let cast = start.elapsed().as_secs_f64();
-            let deliver_start = Instant::now();
-            let (owned, delivery) = exchange_segments(&world, &segments, args.ownership, args.size);
-            let deliver = deliver_start.elapsed().as_secs_f64();
+            let (width, height) = args.size;
+            let (cast, owned, delivery, deliver, produced, overlapped) = if args.send_chunks > 1 {
+                let (cast, owned, streamed) = deliver_while_casting(
+                    &world,
+                    args.ownership,
+                    args.size,
+                    args.send_chunks as usize,
+                    |stream| {
+                        let mut counted = Counted {
+                            inner: stream,
+                            segments: 0,
+                        };
+                        let r = renderer.render_segments_streamed(
+                            &camera,
+                            width,
+                            height,
+                            &options,
+                            my_eye,
+                            local.part,
+                            &mut counted,
+                        );
+                        r.map(|stats| (stats, counted.segments))
+                    },
+                );
+                let (stats, produced) = agreed(&world, rank, cast)?;
+                let streamed_seconds = (streamed.exposed_seconds, streamed.overlapped_seconds);
+                (
+                    stats,
+                    owned,
+                    streamed.delivery,
+                    streamed_seconds.0,
+                    produced,
+                    Some(streamed_seconds.1),
+                )
+            } else {
+                let cast =
+                    renderer.render_segments(&camera, width, height, &options, my_eye, local.part);
+                // A failed cast still takes part in the exchange (with nothing), as a
+                // streamed one does, so that delivery times mean the same in both.
+                let segments = cast.as_ref().map_or(&[][..], |(s, _)| &s[..]);
+                let deliver_start = Instant::now();
+                let (owned, delivery) =
+                    exchange_segments(&world, segments, args.ownership, args.size);
+                let deliver = deliver_start.elapsed().as_secs_f64();
+                let (segments, stats) = agreed(&world, rank, cast)?;
+                (stats, owned, delivery, deliver, segments.len() as u64, None)
+            };
+            let stats = cast;
             let owned = composite_owned(owned);
             let mut image = gather_image(&world, ROOT, &owned.pixels, args.size);
             if let Some(image) = &mut image {
@@ -469,7 +543,8 @@ mod with_mpi {
             report[R_RECEIVED] = delivery.segments_received as f64;
             report[R_BYTES] = delivery.bytes_sent as f64;
             report[R_PREP] = prep_seconds;
-            report[R_CAST] = stats.seconds.march.unwrap_or(cast);
+            report[R_CAST] = stats.seconds.march.unwrap_or(0.0);
+            report[R_OVERLAP] = overlapped.unwrap_or(0.0);
             report[R_VIEW_DEP] = stats.seconds.raster.unwrap_or(0.0);
             report[R_DELIVER] = deliver;
             report[R_SORT] = owned.sort_seconds;
@@ -478,7 +553,7 @@ mod with_mpi {
             report[R_SCATTER_BYTES] = local.scatter_bytes as f64;
             report[R_TILES] = stats.entry_tiles as f64;
             report[R_TETS] = local.mesh.tets.len() as f64;
-            report[R_SEGMENTS] = segments.len() as f64;
+            report[R_SEGMENTS] = produced as f64;
             last = Some((image, report));
         }
         let (image, report) = last.ok_or_else(|| anyhow!("no frame rendered"))?;
@@ -501,6 +576,7 @@ mod with_mpi {
                     view_dep_prep: Some(rep[R_VIEW_DEP]),
                     ray_casting: Some(rep[R_CAST]),
                     segment_deliver: Some(rep[R_DELIVER]),
+                    segment_deliver_overlapped: (args.send_chunks > 1).then_some(rep[R_OVERLAP]),
                     segment_sort: Some(rep[R_SORT]),
                     segment_merge: Some(rep[R_MERGE]),
                 },

@@ -114,6 +114,7 @@ pub(crate) fn render_partitioned(
                 view_dep_prep: p.seconds.raster,
                 ray_casting: p.seconds.march,
                 segment_deliver: Some(0.0),
+                segment_deliver_overlapped: None,
                 segment_sort: (rank == 0).then_some(stats.sort_seconds),
                 segment_merge: (rank == 0).then_some(stats.merge_seconds),
             },

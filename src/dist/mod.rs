@@ -1,10 +1,12 @@
 //! Distribution over MPI ranks, behind the `mpi` feature: the distributed frame
 //! (`render`: scatter of the parts, segment delivery, compositing by owner, the image
-//! gathered on rank 0), what ranks that read their own pieces agree on (`pieces`) and,
+//! gathered on rank 0), delivery that overlaps casting (`stream`), what ranks that read
+//! their own pieces agree on (`pieces`) and,
 //! for the MPI self-check, a broadcast of a whole mesh.
 
 pub mod pieces;
 pub mod render;
+pub mod stream;
 
 use crate::mesh::{Field, FieldKind, FieldSource, TetMesh};
 use glam::DVec3;

@@ -153,9 +153,9 @@ pub fn broadcast_eye(
 }
 
 /// Words of one segment on the wire.
-const SEGMENT_WORDS: usize = 8;
+pub(super) const SEGMENT_WORDS: usize = 8;
 
-fn encode(s: &RaySegment) -> [u32; SEGMENT_WORDS] {
+pub(super) fn encode(s: &RaySegment) -> [u32; SEGMENT_WORDS] {
     [
         s.pixel,
         s.part,
@@ -168,7 +168,7 @@ fn encode(s: &RaySegment) -> [u32; SEGMENT_WORDS] {
     ]
 }
 
-fn decode(w: &[u32]) -> RaySegment {
+pub(super) fn decode(w: &[u32]) -> RaySegment {
     RaySegment {
         pixel: w[0],
         part: w[1],

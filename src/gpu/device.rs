@@ -376,6 +376,28 @@ impl GpuContext {
         Ok(())
     }
 
+    /// [`GpuContext::submit_and_wait`] that runs `idle` every `slice` of waiting, so that
+    /// the host can do other work (MPI progress, src/dist/stream.rs) while the device
+    /// computes. The wait between calls blocks on the device's fence, so it does not spin.
+    pub fn submit_and_wait_idle(
+        &self,
+        encoder: wgpu::CommandEncoder,
+        slice: std::time::Duration,
+        idle: &mut dyn FnMut(),
+    ) -> Result<(), GpuError> {
+        let index = self.queue.submit([encoder.finish()]);
+        loop {
+            match self.device.poll(wgpu::PollType::Wait {
+                submission_index: Some(index.clone()),
+                timeout: Some(slice),
+            }) {
+                Ok(_) => return Ok(()),
+                Err(wgpu::PollError::Timeout) => idle(),
+                Err(e) => return Err(e.into()),
+            }
+        }
+    }
+
     /// Copies `bytes` bytes from the start of `buffer` (a COPY_SRC buffer) to the host,
     /// after all work submitted so far. `bytes` is rounded up to 4 for the copy.
     pub fn read_buffer(

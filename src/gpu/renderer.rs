@@ -9,7 +9,6 @@
 
 use crate::camera::Camera;
 use crate::film::Image;
-use crate::gpu::composite::SegmentCompositor;
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::entries::{Entries, EntriesError, EntriesPipelines};
 use crate::gpu::layout::CameraUniform;
@@ -27,6 +26,9 @@ use crate::transfer::TransferFunction;
 use glam::Vec3;
 use std::sync::mpsc;
 use std::time::Instant;
+
+mod segments;
+pub use segments::{RaySegment, SegmentStream, IDLE_SLICE};
 
 /// Why a GPU frame (or the renderer) could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -174,18 +176,6 @@ impl PartGlobals {
             radius: 0.5 * (hi - lo).length(),
         }
     }
-}
-
-/// One segment of a ray through one part (src/composite/mod.rs composites them).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RaySegment {
-    pub pixel: u32,
-    pub part: u32,
-    /// t of the first and last points integrated.
-    pub t_in: f32,
-    pub t_out: f32,
-    /// Premultiplied RGB and alpha of the segment alone.
-    pub rgba: [f32; 4],
 }
 
 /// A mesh, field and transfer function on one device, ready to render any camera.
@@ -569,186 +559,6 @@ impl GpuRenderer {
             .get_or_insert_with(|| EyeLocator::new(arrays))
             .locate(arrays, eye_at)
     }
-
-    /// One frame of a part ([`GpuRenderer::new_part`]): every start's segment, read back
-    /// window by window. `eye` is the eye start, given by the caller to the one part that
-    /// holds the eye's tet (as a tet of this part).
-    pub fn render_segments(
-        &mut self,
-        camera: &Camera,
-        width: u32,
-        height: u32,
-        options: &GpuRenderOptions,
-        eye: Option<EyeStart>,
-        part: u32,
-    ) -> Result<(Vec<RaySegment>, GpuFrameStats), GpuRenderError> {
-        let mut segments = Vec::new();
-        let sink = SegmentSink::Host(&mut segments);
-        let stats = self.segments_to(camera, width, height, options, eye, part, sink)?;
-        Ok((segments, stats))
-    }
-
-    /// [`GpuRenderer::render_segments`] with the segments left on the device: each
-    /// window's are gathered into `compositor`'s frame (src/gpu/composite.rs) after its
-    /// march, on the same device (`compositor` must be of this renderer's context).
-    #[allow(clippy::too_many_arguments)]
-    pub fn render_segments_on_device(
-        &mut self,
-        camera: &Camera,
-        width: u32,
-        height: u32,
-        options: &GpuRenderOptions,
-        eye: Option<EyeStart>,
-        part: u32,
-        compositor: &mut SegmentCompositor,
-    ) -> Result<GpuFrameStats, GpuRenderError> {
-        let sink = SegmentSink::Device(compositor);
-        self.segments_to(camera, width, height, options, eye, part, sink)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn segments_to(
-        &mut self,
-        camera: &Camera,
-        width: u32,
-        height: u32,
-        options: &GpuRenderOptions,
-        eye: Option<EyeStart>,
-        part: u32,
-        mut sink: SegmentSink,
-    ) -> Result<GpuFrameStats, GpuRenderError> {
-        assert!(self.segment_mode, "render_segments needs a part renderer");
-        self.prepare(width, height)?;
-        let start = Instant::now();
-        let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
-        let settings = self.march_settings(options);
-        let ctx = &self.ctx;
-        let frame = self.frame.as_mut().expect("prepared above");
-        let pixels = width as u64 * height as u64;
-        self.visible.write_camera(ctx, &uniform);
-        frame.entries.write_camera(ctx, &uniform);
-        let encoder = |label| {
-            ctx.device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
-        };
-        let mut enc = encoder("part count");
-        self.visible.encode(&mut enc);
-        frame.entries.encode_count(&mut enc);
-        ctx.queue.submit([enc.finish()]);
-        let total = frame.entries.read_total(ctx)?;
-        // View-dependent prep (visible faces and raster) and ray casting (march and the
-        // segments' readback), timed apart by a wait after each window's fill.
-        let mut view_dep = start.elapsed().as_secs_f64();
-        let mut casting = 0.0;
-        frame
-            .march
-            .set_segment_slots(ctx, frame.entries.capacity(), pixels)?;
-        frame
-            .march
-            .set_frame(ctx, &uniform, &self.tf, eye, &settings);
-        let offsets = ctx.read_u32s(
-            "entry offsets",
-            frame.entries.offsets(),
-            pixels as usize + 1,
-        )?;
-        let lists = frame.entry_lists();
-        let windows = frame.entries.windows().to_vec();
-        let eye_base = frame.entries.capacity();
-        for (tile, window) in windows.iter().enumerate() {
-            if tile > 0 {
-                frame.entries.set_window(ctx, tile);
-            }
-            let lap = Instant::now();
-            let mut enc = encoder("part fill");
-            frame.entries.encode_fill(&mut enc);
-            ctx.submit_and_wait(enc)?;
-            view_dep += lap.elapsed().as_secs_f64();
-            let lap = Instant::now();
-            let (begin, end) = (window.pixel_begin as usize, window.pixel_end as usize);
-            let base = window.entry_base as u64;
-            let used = offsets[end] as u64 - base;
-            // Entry slots, then the eye slots (read only when there is an eye start).
-            let slots = if eye.is_some() {
-                eye_base + (end - begin) as u64
-            } else {
-                used
-            };
-            let mut enc = encoder("part march");
-            frame
-                .march
-                .encode_window(ctx, &mut enc, &self.mesh, &self.tf, &lists, tile == 0);
-            let segments = match &mut sink {
-                SegmentSink::Device(compositor) => {
-                    // At most one live segment per entry and per eye slot.
-                    let eye_slots = if eye.is_some() { end - begin } else { 0 };
-                    compositor.reserve(used + eye_slots as u64)?;
-                    compositor.encode_gather(
-                        &mut enc,
-                        part,
-                        frame.entries.window(),
-                        frame.entries.offsets(),
-                        frame.march.segments(),
-                        eye.map(|_| eye_base as u32),
-                    );
-                    None
-                }
-                SegmentSink::Host(segments) => Some(segments),
-            };
-            ctx.submit_and_wait(enc)?;
-            let Some(segments) = segments.filter(|_| slots > 0) else {
-                casting += lap.elapsed().as_secs_f64();
-                continue;
-            };
-            let bytes = ctx.read_buffer(
-                "march segments",
-                frame.march.segments(),
-                slots * SEGMENT_BYTES,
-            )?;
-            let words: &[[f32; 8]] = bytemuck::cast_slice(&bytes);
-            let mut take = |p: usize, slot: u64| {
-                let w = words[slot as usize];
-                if w[7] != 0.0 {
-                    segments.push(RaySegment {
-                        pixel: p as u32,
-                        part,
-                        t_in: w[4],
-                        t_out: w[5],
-                        rgba: [w[0], w[1], w[2], w[3]],
-                    });
-                }
-            };
-            for p in begin..end {
-                if eye.is_some() {
-                    take(p, eye_base + (p - begin) as u64);
-                }
-                for e in offsets[p] as u64..offsets[p + 1] as u64 {
-                    take(p, e - base);
-                }
-            }
-            casting += lap.elapsed().as_secs_f64();
-        }
-        let counters = frame.march.read_counters(ctx)?;
-        let seconds = GpuStageSeconds {
-            raster: Some(view_dep),
-            march: Some(casting),
-            frame: start.elapsed().as_secs_f64(),
-            ..GpuStageSeconds::default()
-        };
-        Ok(GpuFrameStats::of(
-            pixels,
-            total,
-            &counters,
-            windows.len(),
-            eye.is_some(),
-            seconds,
-        ))
-    }
-}
-
-/// Where a part frame's segments go: read back to the host, or gathered on the device.
-enum SegmentSink<'a> {
-    Host(&'a mut Vec<RaySegment>),
-    Device(&'a mut SegmentCompositor),
 }
 
 /// The mesh-local box of the points, grown by 1e-3 of its diagonal (empty: a point).

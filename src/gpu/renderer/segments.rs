@@ -1,0 +1,258 @@
+//! Part frames ([`GpuRenderer::new_part`]): a frame cast into ray segments, one per
+//! start (entry or eye), read back window by window to the host (optionally streamed to
+//! a caller while the next window marches) or gathered on the device for compositing.
+
+use super::{GpuFrameStats, GpuRenderError, GpuRenderOptions, GpuRenderer, GpuStageSeconds};
+use crate::camera::Camera;
+use crate::gpu::composite::SegmentCompositor;
+use crate::gpu::device::{GpuContext, GpuError};
+use crate::gpu::layout::CameraUniform;
+use crate::gpu::march::SEGMENT_BYTES;
+use crate::gpu::twin::entries::EyeStart;
+use std::time::Instant;
+
+/// One segment of a ray through one part (src/composite/mod.rs composites them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RaySegment {
+    pub pixel: u32,
+    pub part: u32,
+    /// t of the first and last points integrated.
+    pub t_in: f32,
+    pub t_out: f32,
+    /// Premultiplied RGB and alpha of the segment alone.
+    pub rgba: [f32; 4],
+}
+
+/// Where a part frame's segments go as they are read back, window by window
+/// ([`GpuRenderer::render_segments_streamed`]), so that a caller can deliver them while
+/// the next window marches (src/dist/stream.rs).
+pub trait SegmentStream {
+    /// The segments of the pixels below `pixels_done` not given before, in pixel order.
+    fn window(&mut self, segments: Vec<RaySegment>, pixels_done: u32);
+    /// Called every [`IDLE_SLICE`] while the device works on a window.
+    fn idle(&mut self) {}
+}
+
+/// Collects every segment.
+impl SegmentStream for Vec<RaySegment> {
+    fn window(&mut self, mut segments: Vec<RaySegment>, _pixels_done: u32) {
+        self.append(&mut segments);
+    }
+}
+
+/// How long a streamed frame waits on the device between [`SegmentStream::idle`] calls.
+pub const IDLE_SLICE: std::time::Duration = std::time::Duration::from_micros(500);
+
+impl GpuRenderer {
+    /// One frame of a part ([`GpuRenderer::new_part`]): every start's segment, read back
+    /// window by window. `eye` is the eye start, given by the caller to the one part that
+    /// holds the eye's tet (as a tet of this part).
+    pub fn render_segments(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        eye: Option<EyeStart>,
+        part: u32,
+    ) -> Result<(Vec<RaySegment>, GpuFrameStats), GpuRenderError> {
+        let mut segments = Vec::new();
+        let sink = SegmentSink::Stream(&mut segments);
+        let stats = self.segments_to(camera, width, height, options, eye, part, sink)?;
+        Ok((segments, stats))
+    }
+
+    /// [`GpuRenderer::render_segments`] with each window's segments given to `stream` as
+    /// soon as they are read back, and `stream`'s idle work run while the device marches.
+    #[allow(clippy::too_many_arguments)]
+    pub fn render_segments_streamed(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        eye: Option<EyeStart>,
+        part: u32,
+        stream: &mut dyn SegmentStream,
+    ) -> Result<GpuFrameStats, GpuRenderError> {
+        let sink = SegmentSink::Stream(stream);
+        self.segments_to(camera, width, height, options, eye, part, sink)
+    }
+
+    /// [`GpuRenderer::render_segments`] with the segments left on the device: each
+    /// window's are gathered into `compositor`'s frame (src/gpu/composite.rs) after its
+    /// march, on the same device (`compositor` must be of this renderer's context).
+    #[allow(clippy::too_many_arguments)]
+    pub fn render_segments_on_device(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        eye: Option<EyeStart>,
+        part: u32,
+        compositor: &mut SegmentCompositor,
+    ) -> Result<GpuFrameStats, GpuRenderError> {
+        let sink = SegmentSink::Device(compositor);
+        self.segments_to(camera, width, height, options, eye, part, sink)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn segments_to(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        eye: Option<EyeStart>,
+        part: u32,
+        mut sink: SegmentSink,
+    ) -> Result<GpuFrameStats, GpuRenderError> {
+        assert!(self.segment_mode, "render_segments needs a part renderer");
+        self.prepare(width, height)?;
+        let start = Instant::now();
+        let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
+        let settings = self.march_settings(options);
+        let ctx = &self.ctx;
+        let frame = self.frame.as_mut().expect("prepared above");
+        let pixels = width as u64 * height as u64;
+        self.visible.write_camera(ctx, &uniform);
+        frame.entries.write_camera(ctx, &uniform);
+        let encoder = |label| {
+            ctx.device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
+        };
+        let mut enc = encoder("part count");
+        self.visible.encode(&mut enc);
+        frame.entries.encode_count(&mut enc);
+        ctx.queue.submit([enc.finish()]);
+        let total = frame.entries.read_total(ctx)?;
+        // View-dependent prep (visible faces and raster) and ray casting (march and the
+        // segments' readback), timed apart by a wait after each window's fill.
+        let mut view_dep = start.elapsed().as_secs_f64();
+        let mut casting = 0.0;
+        frame
+            .march
+            .set_segment_slots(ctx, frame.entries.capacity(), pixels)?;
+        frame
+            .march
+            .set_frame(ctx, &uniform, &self.tf, eye, &settings);
+        let offsets = ctx.read_u32s(
+            "entry offsets",
+            frame.entries.offsets(),
+            pixels as usize + 1,
+        )?;
+        let lists = frame.entry_lists();
+        let windows = frame.entries.windows().to_vec();
+        let eye_base = frame.entries.capacity();
+        for (tile, window) in windows.iter().enumerate() {
+            if tile > 0 {
+                frame.entries.set_window(ctx, tile);
+            }
+            let lap = Instant::now();
+            let mut enc = encoder("part fill");
+            frame.entries.encode_fill(&mut enc);
+            sink.wait(ctx, enc)?;
+            view_dep += lap.elapsed().as_secs_f64();
+            let lap = Instant::now();
+            let (begin, end) = (window.pixel_begin as usize, window.pixel_end as usize);
+            let base = window.entry_base as u64;
+            let used = offsets[end] as u64 - base;
+            // Entry slots, then the eye slots (read only when there is an eye start).
+            let slots = if eye.is_some() {
+                eye_base + (end - begin) as u64
+            } else {
+                used
+            };
+            let mut enc = encoder("part march");
+            frame
+                .march
+                .encode_window(ctx, &mut enc, &self.mesh, &self.tf, &lists, tile == 0);
+            if let SegmentSink::Device(compositor) = &mut sink {
+                // At most one live segment per entry and per eye slot.
+                let eye_slots = if eye.is_some() { end - begin } else { 0 };
+                compositor.reserve(used + eye_slots as u64)?;
+                compositor.encode_gather(
+                    &mut enc,
+                    part,
+                    frame.entries.window(),
+                    frame.entries.offsets(),
+                    frame.march.segments(),
+                    eye.map(|_| eye_base as u32),
+                );
+            }
+            sink.wait(ctx, enc)?;
+            let SegmentSink::Stream(stream) = &mut sink else {
+                casting += lap.elapsed().as_secs_f64();
+                continue;
+            };
+            if slots == 0 {
+                stream.window(Vec::new(), end as u32);
+                casting += lap.elapsed().as_secs_f64();
+                continue;
+            }
+            let bytes = ctx.read_buffer(
+                "march segments",
+                frame.march.segments(),
+                slots * SEGMENT_BYTES,
+            )?;
+            let words: &[[f32; 8]] = bytemuck::cast_slice(&bytes);
+            let mut segments = Vec::new();
+            let mut take = |p: usize, slot: u64| {
+                let w = words[slot as usize];
+                if w[7] != 0.0 {
+                    segments.push(RaySegment {
+                        pixel: p as u32,
+                        part,
+                        t_in: w[4],
+                        t_out: w[5],
+                        rgba: [w[0], w[1], w[2], w[3]],
+                    });
+                }
+            };
+            for p in begin..end {
+                if eye.is_some() {
+                    take(p, eye_base + (p - begin) as u64);
+                }
+                for e in offsets[p] as u64..offsets[p + 1] as u64 {
+                    take(p, e - base);
+                }
+            }
+            stream.window(segments, end as u32);
+            casting += lap.elapsed().as_secs_f64();
+        }
+        let counters = frame.march.read_counters(ctx)?;
+        let seconds = GpuStageSeconds {
+            raster: Some(view_dep),
+            march: Some(casting),
+            frame: start.elapsed().as_secs_f64(),
+            ..GpuStageSeconds::default()
+        };
+        Ok(GpuFrameStats::of(
+            pixels,
+            total,
+            &counters,
+            windows.len(),
+            eye.is_some(),
+            seconds,
+        ))
+    }
+}
+
+/// Where a part frame's segments go: read back to the host, or gathered on the device.
+enum SegmentSink<'a> {
+    Stream(&'a mut dyn SegmentStream),
+    Device(&'a mut SegmentCompositor),
+}
+
+impl SegmentSink<'_> {
+    /// Submits `enc` and waits, running a stream's idle work meanwhile.
+    fn wait(&mut self, ctx: &GpuContext, enc: wgpu::CommandEncoder) -> Result<(), GpuError> {
+        match self {
+            SegmentSink::Stream(stream) => {
+                ctx.submit_and_wait_idle(enc, IDLE_SLICE, &mut || stream.idle())
+            }
+            SegmentSink::Device(_) => ctx.submit_and_wait(enc),
+        }
+    }
+}
