@@ -89,7 +89,8 @@ fn main(
         let f = faces[face];
         let plane = planes[f.tet_face];
         let slack = facing_slack(points[f.v0].xyz, points[f.v1].xyz, points[f.v2].xyz);
-        if facing(plane) > -(EDGE_ON_EPS * facing_scale(plane) + slack) {
+        // v0 = v1: a cleared slot past the active faces (skip_compact.wgsl), no face.
+        if f.v0 != f.v1 && facing(plane) > -(EDGE_ON_EPS * facing_scale(plane) + slack) {
             flag = 1u;
         }
         flags[face] = flag;

@@ -81,6 +81,37 @@ pub struct ExteriorFace {
     pub vertices: [u32; 3],
 }
 
+/// The faces where a set of tets (`inside`) meets the rest: every face of a tet in the set
+/// with no tet, or a tet outside the set, across it (`neighbors` as
+/// [`Topology::neighbors`]), in slot order (tet, then local face), outward. With every
+/// tet inside these are the mesh's exterior faces; with a part's tets, its exterior and
+/// cut faces (src/partition/subdomain.rs builds them into the part's own topology); with
+/// the tets a transfer function can make visible, the faces where rays enter and leave
+/// the visible volume (empty-space skipping: src/gpu/twin/skip.rs, and on the device
+/// shaders/skip_count.wgsl, the same rule).
+pub fn locally_exterior_faces(
+    tets: &[[u32; 4]],
+    neighbors: &[[u32; 4]],
+    inside: impl Fn(u32) -> bool,
+) -> Vec<ExteriorFace> {
+    let mut faces = Vec::new();
+    for (t, (tet, across)) in tets.iter().zip(neighbors).enumerate() {
+        if !inside(t as u32) {
+            continue;
+        }
+        for (face, &n) in across.iter().enumerate() {
+            if n == NO_NEIGHBOR || !inside(n) {
+                faces.push(ExteriorFace {
+                    tet: t as u32,
+                    face: face as u8,
+                    vertices: outward_face_vertices(*tet, face),
+                });
+            }
+        }
+    }
+    faces
+}
+
 /// A face shared by more than two tets: a broken mesh (overlapping or duplicated tets).
 ///
 /// Choice: the first sharer (lowest tet) is paired with the first later sharer that lies

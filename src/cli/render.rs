@@ -108,6 +108,11 @@ pub struct RenderArgs {
     /// on the CPU reference.
     #[arg(long, value_name = "A")]
     pub termination: Option<f64>,
+    /// GPU: march every tet, also those whose τ is zero over their whole field range
+    /// (empty-space skipping, on by default, starts rays at the faces of the tets the TF
+    /// can make visible and ends them where those end).
+    #[arg(long)]
+    pub no_skip: bool,
     /// GPU: render in P parts, the paper's algorithm in one process (each part ray-cast
     /// into segments, all composited by depth). Default: 1, or the fewest parts that fit
     /// the device's bindings when the whole mesh does not (-v says so). `pieces` (a .pvtu
@@ -208,6 +213,9 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     });
     if !(termination > 0.0 && termination <= 1.0) {
         bail!("--termination {termination} must be in (0, 1]");
+    }
+    if args.backend == Backend::Cpu && args.no_skip {
+        bail!("--no-skip applies to --backend gpu (the reference marches every tet)");
     }
     if args.backend == Backend::Cpu && args.integrator != IntegratorArg::Exact {
         bail!("--backend cpu supports only --integrator exact");
@@ -679,6 +687,7 @@ fn render_gpu(
     let start = Instant::now();
     let cpu_adapter = ctx.info.device_type == wgpu::DeviceType::Cpu;
     let mut renderer = GpuRenderer::new(ctx, mesh, &topology, field, tf)?;
+    renderer.set_skipping(!args.no_skip)?;
     renderer.prepare(width, height)?;
     let upload_seconds = start.elapsed().as_secs_f64();
     if let (true, Integrator::Fixed { dt_scale }) = (cpu_adapter, options.integrator) {

@@ -443,6 +443,7 @@ mod with_mpi {
             &loaded_tf.tf,
             local.globals,
         )?;
+        renderer.set_skipping(!args.no_skip)?;
         renderer.prepare(args.size.0, args.size.1)?;
         let prep_seconds = prep_start.elapsed().as_secs_f64();
         // The eye, located once in the whole mesh by rank 0, or by each rank in its piece.

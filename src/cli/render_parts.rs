@@ -72,6 +72,7 @@ pub(crate) fn render_partitioned(
     };
     let partition_seconds = start.elapsed().as_secs_f64();
     let mut renderer = PartitionedRenderer::new(ctx, mesh, setup.topology, field, tf, &partition)?;
+    renderer.set_skipping(!args.no_skip)?;
     renderer.prepare(width, height)?;
     let upload_seconds = start.elapsed().as_secs_f64() - partition_seconds;
     if args.verbose {

@@ -319,7 +319,9 @@ impl Entries {
             return Ok(());
         }
         let capacity = (needed + needed / 4).min(most);
-        let entries = ctx.storage_buffer_zeroed("entries", capacity * entry_bytes);
+        // At least one entry: a binding of vec2 entries needs 8 bytes (a part whose
+        // rays meet no active face has none).
+        let entries = ctx.storage_buffer_zeroed("entries", capacity.max(1) * entry_bytes);
         let fill_group = ctx.bind_group(
             "raster fill",
             &self.pipelines.fill,

@@ -187,7 +187,8 @@ impl MeshArrays {
     }
 }
 
-/// The mesh's storage buffers on one device.
+/// The mesh's storage buffers on one device (handles: a clone shares the buffers).
+#[derive(Clone)]
 pub struct GpuMesh {
     /// World position of the mesh-local zero.
     pub origin: DVec3,

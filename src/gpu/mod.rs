@@ -15,6 +15,7 @@ pub mod partitioned;
 pub mod raster_hw;
 pub mod renderer;
 pub mod shaders;
+pub mod skip;
 pub mod twin;
 pub mod visible_faces;
 

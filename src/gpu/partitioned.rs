@@ -251,6 +251,21 @@ impl PartitionedRenderer {
         Ok(())
     }
 
+    /// Turns empty-space skipping on or off in every part ([`GpuRenderer::set_skipping`]).
+    pub fn set_skipping(&mut self, on: bool) -> Result<(), GpuRenderError> {
+        for part in &mut self.parts {
+            part.set_skipping(on)?;
+        }
+        Ok(())
+    }
+
+    /// Replaces every part's transfer function ([`GpuRenderer::set_transfer_function`]).
+    pub fn set_transfer_function(&mut self, tf: &TransferFunction) {
+        for part in &mut self.parts {
+            part.set_transfer_function(tf);
+        }
+    }
+
     /// Per part, the seconds of its view-independent set-up (arrays, upload, pipelines).
     pub fn part_setup_seconds(&self) -> &[f64] {
         &self.setup_seconds

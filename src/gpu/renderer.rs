@@ -16,8 +16,10 @@ use crate::gpu::march::{
     GpuEntryLists, GpuTf, MarchCounters, MarchPass, MarchSettings, COUNTERS, SEGMENT_BYTES,
 };
 use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays, MeshBuffersError};
+use crate::gpu::skip::{ActiveSet, SkipPipelines};
 use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::integrate::TfTable;
+use crate::gpu::twin::skip::{active_arrays, ZeroIntervals};
 use crate::gpu::twin::{base_dt_of, step_cap, v3, Integrator, DEFAULT_TERMINATION};
 use crate::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
 use crate::mesh::TetMesh;
@@ -190,7 +192,16 @@ pub struct GpuRenderer {
     /// in no tet (the locator's tolerance is 1e-6 of a tet), so most views never build
     /// the BVH.
     eye_box: (Vec3, Vec3),
+    /// The mesh as uploaded.
+    base_mesh: GpuMesh,
+    /// The mesh as the passes see it: `base_mesh`, or with skipping its active sub-mesh's
+    /// neighbours and exterior faces (src/gpu/skip.rs).
     mesh: GpuMesh,
+    /// Empty-space skipping's buffers while it is on.
+    skip: Option<ActiveSet>,
+    skip_pipelines: SkipPipelines,
+    visible_pipelines: VisibleFacesPipelines,
+    tf_table: TfTable,
     tf: GpuTf,
     base_dt: f32,
     step_cap: u32,
@@ -243,17 +254,24 @@ impl GpuRenderer {
         let arrays = MeshArrays::new_at(mesh, topology, field, globals.origin)?;
         let eye_box = padded_box(&arrays);
         let gpu_mesh = GpuMesh::from_arrays(&ctx, &arrays)?;
-        let gpu_tf = GpuTf::new(&ctx, &TfTable::new(tf));
+        let tf_table = TfTable::new(tf);
+        let gpu_tf = GpuTf::new(&ctx, &tf_table);
         let visible_pipelines = VisibleFacesPipelines::new(&ctx)?;
         let visible = VisibleFaces::new(&ctx, &visible_pipelines, &gpu_mesh)?;
         let entries_pipelines = EntriesPipelines::new(&ctx)?;
+        let skip_pipelines = SkipPipelines::new(&ctx)?;
         let submit_overhead = measure_submit_overhead(&ctx)?;
-        Ok(Self {
+        let mut renderer = Self {
             ctx,
             arrays,
             eye_locator: None,
             eye_box,
+            base_mesh: gpu_mesh.clone(),
             mesh: gpu_mesh,
+            skip: None,
+            skip_pipelines,
+            visible_pipelines,
+            tf_table,
             tf: gpu_tf,
             base_dt: globals.base_dt,
             step_cap: globals.step_cap,
@@ -263,7 +281,67 @@ impl GpuRenderer {
             submit_overhead,
             segment_mode,
             radius: globals.radius,
-        })
+        };
+        renderer.set_skipping(true)?;
+        Ok(renderer)
+    }
+
+    /// Turns empty-space skipping on or off (on by default): with it, rays march only
+    /// the tets whose τ can be non-zero and start at the faces of that sub-mesh
+    /// (src/gpu/skip.rs). Images agree within rounding either way; depth is then that
+    /// of the first active tet. Turning it on or off rebuilds the frame's buffers (and
+    /// drops a [`GpuRenderer::set_entry_limit`]).
+    pub fn set_skipping(&mut self, on: bool) -> Result<(), GpuRenderError> {
+        if on == self.skip.is_some() {
+            return Ok(());
+        }
+        let ctx = &self.ctx;
+        if on {
+            let skip = ActiveSet::new(ctx, &self.skip_pipelines, &self.arrays, &self.base_mesh)?;
+            skip.update(ctx, &self.base_mesh, &ZeroIntervals::of(&self.tf_table));
+            self.mesh = skip.view_of(&self.base_mesh);
+            self.skip = Some(skip);
+        } else {
+            self.mesh = self.base_mesh.clone();
+            self.skip = None;
+        }
+        self.visible = VisibleFaces::new(ctx, &self.visible_pipelines, &self.mesh)?;
+        self.frame = None;
+        Ok(())
+    }
+
+    /// Whether empty-space skipping is on.
+    pub fn skipping(&self) -> bool {
+        self.skip.is_some()
+    }
+
+    /// The skipping buffers while skipping is on (tests read them back).
+    pub fn active_set(&self) -> Option<&ActiveSet> {
+        self.skip.as_ref()
+    }
+
+    /// Replaces the transfer function: the TF table is uploaded again and, with skipping,
+    /// the active sub-mesh is recomputed on the device; nothing else moves.
+    pub fn set_transfer_function(&mut self, tf: &TransferFunction) {
+        self.tf_table = TfTable::new(tf);
+        self.tf = GpuTf::new(&self.ctx, &self.tf_table);
+        if let Some(skip) = &self.skip {
+            skip.update(
+                &self.ctx,
+                &self.base_mesh,
+                &ZeroIntervals::of(&self.tf_table),
+            );
+        }
+    }
+
+    /// The host arrays as the march sees them (with skipping, the twin's active
+    /// sub-mesh: src/gpu/twin/skip.rs), for the CPU twins of a frame.
+    pub fn march_arrays(&self) -> MeshArrays {
+        if self.skip.is_some() {
+            active_arrays(&self.arrays, &ZeroIntervals::of(&self.tf_table))
+        } else {
+            self.arrays.clone()
+        }
     }
 
     /// The march's settings for `options`, with this mesh's Δt and step cap.

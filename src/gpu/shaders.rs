@@ -21,6 +21,18 @@ pub const FILES: &[(&str, &str)] = &[
     ),
     ("compact.wgsl", include_str!("../../shaders/compact.wgsl")),
     (
+        "skip_active.wgsl",
+        include_str!("../../shaders/skip_active.wgsl"),
+    ),
+    (
+        "skip_count.wgsl",
+        include_str!("../../shaders/skip_count.wgsl"),
+    ),
+    (
+        "skip_compact.wgsl",
+        include_str!("../../shaders/skip_compact.wgsl"),
+    ),
+    (
         "march_common.wgsl",
         include_str!("../../shaders/march_common.wgsl"),
     ),
@@ -81,6 +93,9 @@ pub const ENTRY_POINTS: &[&str] = &[
     "visible_faces.wgsl",
     "scan_blocks.wgsl",
     "compact.wgsl",
+    "skip_active.wgsl",
+    "skip_count.wgsl",
+    "skip_compact.wgsl",
     "march.wgsl",
     "raster_grid.wgsl",
     "raster_count.wgsl",

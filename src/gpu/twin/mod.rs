@@ -14,6 +14,7 @@ pub mod entries;
 pub mod integrate;
 pub mod march;
 pub mod plucker;
+pub mod skip;
 
 use crate::camera::Camera;
 use crate::film::Image;
