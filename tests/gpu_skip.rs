@@ -1,0 +1,149 @@
+//! Empty-space skipping (src/gpu/skip.rs, twin src/gpu/twin/skip.rs): the device's
+//! active set is its twin's — active flags, masked neighbours, the active sub-mesh's
+//! exterior faces in slot order — for the forebody's TF, for a TF that hides 90 % of the
+//! tets and again after `set_transfer_function` (recomputed on the device); images with
+//! skipping equal those without on the demo view, an axis view and an eye inside the
+//! mesh (rays leave the active tets and re-enter, around the cavity too) under both
+//! integrators, with fewer tet steps; a TF that is zero everywhere renders nothing.
+
+mod support;
+
+use glam::DVec3;
+use tetcast::film::{assert_images_close, compare};
+use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
+use tetcast::gpu::twin::integrate::TfTable;
+use tetcast::gpu::twin::skip::{active_arrays, active_tets, ZeroIntervals};
+use tetcast::gpu::twin::Integrator;
+use tetcast::topology::{locally_exterior_faces, ExteriorFace};
+use tetcast::transfer::TransferFunction;
+
+use support::{axis_camera, context, forebody_eye_inside, load_shared, Shared};
+
+/// The forebody's TF with τ cut to zero below the field value that 90 % of the tets stay
+/// under (each tet's largest vertex value): about 90 % of the tets become inactive.
+fn hide_90_percent(s: &Shared) -> TransferFunction {
+    let mut highest: Vec<f64> = s
+        .mesh
+        .tets
+        .iter()
+        .map(|t| t.iter().map(|&v| s.field[v as usize]).fold(f64::MIN, f64::max))
+        .collect();
+    highest.sort_by(f64::total_cmp);
+    let cut = highest[highest.len() * 9 / 10];
+    let top = *highest.last().expect("tets");
+    let tau = s.tf.max_tau().max(1.0);
+    TransferFunction {
+        color: s.tf.color.clone(),
+        tau: vec![(cut, 0.0), (top, tau)],
+    }
+}
+
+fn inactive_share(flags: &[bool]) -> f64 {
+    flags.iter().filter(|a| !**a).count() as f64 / flags.len() as f64
+}
+
+#[test]
+fn the_device_active_set_is_its_twin_and_follows_the_tf() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let hide = hide_90_percent(&s);
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    assert!(renderer.skipping(), "skipping is on by default");
+    for (name, tf, least_inactive) in [("tf_fb", &s.tf, 0.4), ("hide 90 %", &hide, 0.85)] {
+        renderer.set_transfer_function(tf);
+        let zero = ZeroIntervals::of(&TfTable::new(tf));
+        let twin = active_arrays(renderer.arrays(), &zero);
+        let flags = active_tets(renderer.arrays(), &zero);
+        let got = renderer
+            .active_set()
+            .expect("skipping")
+            .read(renderer.context())
+            .expect("readback");
+        let share = inactive_share(&flags);
+        eprintln!(
+            "{name}: {:.1} % of {} tets inactive, {} active exterior faces (mesh: {})",
+            100.0 * share,
+            flags.len(),
+            twin.exterior_faces.len(),
+            renderer.arrays().exterior_faces.len()
+        );
+        assert!(share >= least_inactive, "{name}: {share}");
+        assert_eq!(got.active, flags, "{name}: active flags");
+        assert_eq!(got.neighbors, twin.neighbors, "{name}: masked neighbours");
+        assert_eq!(got.faces, twin.exterior_faces, "{name}: active faces");
+        assert_eq!(renderer.march_arrays(), twin, "{name}");
+    }
+}
+
+#[test]
+fn skipping_keeps_the_image_and_saves_steps() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let hide = hide_90_percent(&s);
+    let axis = {
+        let mut c = axis_camera(DVec3::X, DVec3::Z);
+        c.position = DVec3::new(-6.0, 0.0, 0.0);
+        c.focal_point = DVec3::ZERO;
+        c.parallel_scale = 1.2;
+        c
+    };
+    let views = [
+        ("demo", s.camera.clone()),
+        ("axis +x", axis),
+        ("eye inside", forebody_eye_inside()),
+    ];
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    for (tf_name, tf) in [("tf_fb", &s.tf), ("hide 90 %", &hide)] {
+        renderer.set_transfer_function(tf);
+        for (view, camera) in &views {
+            for integrator in [Integrator::Exact, Integrator::Fixed { dt_scale: 1.0 }] {
+                let options = GpuRenderOptions {
+                    integrator,
+                    termination: 1.0,
+                };
+                let name = format!("skip-{tf_name}-{view}-{integrator:?}");
+                renderer.set_skipping(false).expect("off");
+                let (all, all_stats) = renderer.render(camera, 64, 64, &options).expect("frame");
+                renderer.set_skipping(true).expect("on");
+                let (skipped, stats) = renderer.render(camera, 64, 64, &options).expect("frame");
+                eprintln!(
+                    "{name}: {} vs every tet; tet steps {} → {}",
+                    compare(&skipped, &all).unwrap(),
+                    all_stats.tet_steps,
+                    stats.tet_steps
+                );
+                assert_images_close(&name, &skipped, &all, 100.0, 1e-5);
+                assert!(stats.tet_steps < all_stats.tet_steps, "{name}: {stats:?}");
+                assert_eq!(stats.step_cap_hits, 0, "{name}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_tf_that_is_zero_everywhere_steps_no_tet() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let (lo, hi) = (s.field.iter().copied().fold(f64::MAX, f64::min), 1e9);
+    let nothing = TransferFunction {
+        color: s.tf.color.clone(),
+        tau: vec![(lo, 0.0), (hi, 0.0)],
+    };
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &nothing).expect("renderer");
+    let (image, stats) = renderer
+        .render(&s.camera, 32, 32, &GpuRenderOptions::default())
+        .expect("frame");
+    assert_eq!((stats.tet_steps, stats.entries), (0, 0), "{stats:?}");
+    assert!(image.rgba.iter().all(|p| *p == [0.0; 4]));
+}
+
+#[test]
+fn every_tet_inside_gives_the_mesh_exterior_faces() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let key = |f: &ExteriorFace| (f.tet, f.face, f.vertices);
+    let mut all = locally_exterior_faces(&s.mesh.tets, &s.topology.neighbors, |_| true);
+    let mut mesh = s.topology.exterior_faces.clone();
+    all.sort_by_key(key);
+    mesh.sort_by_key(key);
+    assert_eq!(all, mesh);
+}
