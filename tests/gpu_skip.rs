@@ -26,7 +26,11 @@ fn hide_90_percent(s: &Shared) -> TransferFunction {
         .mesh
         .tets
         .iter()
-        .map(|t| t.iter().map(|&v| s.field[v as usize]).fold(f64::MIN, f64::max))
+        .map(|t| {
+            t.iter()
+                .map(|&v| s.field[v as usize])
+                .fold(f64::MIN, f64::max)
+        })
         .collect();
     highest.sort_by(f64::total_cmp);
     let cut = highest[highest.len() * 9 / 10];

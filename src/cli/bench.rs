@@ -31,6 +31,9 @@ use tetcast::transfer::{load_transfer_function, TfContext};
 pub enum BenchCommand {
     /// The paper's Tables 1–3: stage times, load imbalance and overhead over P parts.
     Distributed(DistributedArgs),
+    /// Each way of skipping work on and off: ms per frame, tet steps, PSNR against the
+    /// reference (empty-space skipping, early ray termination).
+    Skip(super::bench_skip::SkipArgs),
 }
 
 #[derive(Debug, Args)]
@@ -109,6 +112,7 @@ pub enum CompositeOn {
 pub fn run(command: &BenchCommand) -> Result<()> {
     match command {
         BenchCommand::Distributed(args) => distributed(args),
+        BenchCommand::Skip(args) => super::bench_skip::run(args),
     }
 }
 
@@ -154,7 +158,51 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
-fn default_scenes() -> Vec<String> {
+/// A bench scene: the mesh with its default field, topology, TF and camera.
+pub(super) struct Scene {
+    pub mesh_path: String,
+    pub tf_path: String,
+    pub mesh: tetcast::mesh::TetMesh,
+    pub topology: Topology,
+    pub field: Vec<f64>,
+    pub tf: tetcast::transfer::TransferFunction,
+    pub camera: Camera,
+}
+
+/// Loads `MESH:CAMERA:TF` (the TF in the field's units, d0 = 1).
+pub(super) fn load_scene(scene: &str) -> Result<Scene> {
+    let [mesh_path, camera_path, tf_path]: [&str; 3] = scene
+        .split(':')
+        .collect::<Vec<_>>()
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("--scene {scene}: expected MESH:CAMERA:TF"))?;
+    let (mesh, _) = load_with_progress(mesh_path.as_ref())?;
+    let topology = Topology::build(&mesh);
+    let field = mesh
+        .default_field()
+        .with_context(|| format!("{mesh_path}: no field"))?;
+    let tf = load_transfer_function(
+        tf_path.as_ref(),
+        &TfContext {
+            field_range: mesh.field_range(field),
+            range: None,
+            unit_distance: 1.0,
+        },
+    )?
+    .tf;
+    let (camera, _) = Camera::from_json_file(camera_path)?;
+    Ok(Scene {
+        mesh_path: mesh_path.to_string(),
+        tf_path: tf_path.to_string(),
+        field: field.values.clone(),
+        mesh,
+        topology,
+        tf,
+        camera,
+    })
+}
+
+pub(super) fn default_scenes() -> Vec<String> {
     vec![
         "data/cube.vtu:data/cam_cube.json:data/tf_cube.json".into(),
         "data/forebody.vtu:data/cam_fb.json:data/tf_fb.json".into(),
@@ -176,26 +224,16 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
     };
     let mut rows = Vec::new();
     for scene in &scenes {
-        let [mesh_path, camera_path, tf_path]: [&str; 3] = scene
-            .split(':')
-            .collect::<Vec<_>>()
-            .try_into()
-            .map_err(|_| anyhow::anyhow!("--scene {scene}: expected MESH:CAMERA:TF"))?;
-        let (mesh, _) = load_with_progress(mesh_path.as_ref())?;
-        let topology = Topology::build(&mesh);
-        let field = mesh
-            .default_field()
-            .with_context(|| format!("{mesh_path}: no field"))?;
-        let tf = load_transfer_function(
-            tf_path.as_ref(),
-            &TfContext {
-                field_range: mesh.field_range(field),
-                range: None,
-                unit_distance: 1.0,
-            },
-        )?
-        .tf;
-        let (camera, _) = Camera::from_json_file(camera_path)?;
+        let Scene {
+            mesh_path,
+            tf_path,
+            mesh,
+            topology,
+            field,
+            tf,
+            camera,
+        } = load_scene(scene)?;
+        let (mesh_path, tf_path) = (mesh_path.as_str(), tf_path.as_str());
         let cameras = orbit_frames(&camera, args.frames);
         let options = GpuRenderOptions {
             integrator: Integrator::Exact,
@@ -211,14 +249,8 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
             };
             let start = Instant::now();
             let parts = partition(&mesh, &topology, p, args.partitioner, None)?;
-            let mut renderer = PartitionedRenderer::new(
-                ctx.clone(),
-                &mesh,
-                &topology,
-                &field.values,
-                &tf,
-                &parts,
-            )?;
+            let mut renderer =
+                PartitionedRenderer::new(ctx.clone(), &mesh, &topology, &field, &tf, &parts)?;
             match args.composite {
                 CompositeOn::Auto => {}
                 on => renderer.set_gpu_composite(on == CompositeOn::Gpu),

@@ -2,6 +2,7 @@
 
 pub mod bench;
 mod bench_mpi;
+mod bench_skip;
 pub mod partition;
 pub mod render;
 pub mod render_mpi;

@@ -1,0 +1,169 @@
+//! `tetcast bench skip`: each way of skipping work, on and off, in one run — ms per
+//! frame, tet steps and the error against the f64 reference — for the shipped cube and
+//! forebody (or the scenes given), so that every default rests on a measurement.
+//!
+//! Mechanisms (the `render` flags that turn them off): empty-space skipping
+//! (`--no-skip`, src/gpu/skip.rs) and early ray termination at A = 0.995
+//! (`--termination 1`). Two renderers share the device, one with skipping and one
+//! without, so that no frame pays for rebuilding buffers; the configurations take turns
+//! frame by frame so that they share the machine's drift, and the median is reported.
+
+use super::bench::{load_scene, Scene};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use serde::Serialize;
+use std::path::PathBuf;
+use tetcast::film::compare;
+use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
+use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
+use tetcast::reference::RenderOptions;
+use tetcast::stats::median;
+
+#[derive(Debug, Args)]
+pub struct SkipArgs {
+    /// Scenes as MESH:CAMERA:TF (default: the shipped cube and forebody in data/).
+    #[arg(long = "scene", value_name = "MESH:CAMERA:TF")]
+    pub scenes: Vec<String>,
+    /// Image size (square).
+    #[arg(long, default_value = "512")]
+    pub size: u32,
+    /// Timed frames per configuration (after one warm-up each); the median is reported.
+    #[arg(long, default_value = "3")]
+    pub frames: usize,
+    /// Write the results as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// One configuration of one scene.
+#[derive(Debug, Clone, Serialize)]
+struct SkipRow {
+    mesh: String,
+    size: u32,
+    /// The render flags of this configuration ("" = the defaults).
+    flags: &'static str,
+    skip: bool,
+    termination: f64,
+    ms_per_frame: f64,
+    tet_steps: u64,
+    entries: u64,
+    psnr_db: f64,
+    max_abs: f64,
+    /// ms per frame of everything off over this row's.
+    speedup: f64,
+}
+
+/// (flags, skipping, termination) of each configuration; the last is everything off.
+const CONFIGS: [(&str, bool, f32); 4] = [
+    ("", true, DEFAULT_TERMINATION),
+    ("--no-skip", false, DEFAULT_TERMINATION),
+    ("--termination 1", true, 1.0),
+    ("--no-skip --termination 1", false, 1.0),
+];
+
+pub fn run(args: &SkipArgs) -> Result<()> {
+    if args.frames == 0 || args.size == 0 {
+        bail!("--frames and --size must be at least 1");
+    }
+    ensure_runtime_dir();
+    let ctx = GpuContext::new(None).context("no usable Vulkan adapter")?;
+    println!("adapter: {}", ctx.describe());
+    let scenes = if args.scenes.is_empty() {
+        super::bench::default_scenes()
+    } else {
+        args.scenes.clone()
+    };
+    let mut rows = Vec::new();
+    for scene in &scenes {
+        let s = load_scene(scene)?;
+        rows.extend(bench_scene(&ctx, scene, &s, args)?);
+    }
+    print_table(&rows);
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&rows)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+fn bench_scene(ctx: &GpuContext, name: &str, s: &Scene, args: &SkipArgs) -> Result<Vec<SkipRow>> {
+    let size = args.size;
+    let mesh_name = name.split(':').next().unwrap_or(name).to_string();
+    eprintln!("{mesh_name}: the f64 reference at {size}²");
+    let (reference, _) = tetcast::reference::render(
+        &s.mesh,
+        &s.topology,
+        &s.field,
+        &s.tf,
+        &s.camera,
+        &RenderOptions::new(size, size),
+    );
+    let new_renderer = |skip: bool| -> Result<GpuRenderer> {
+        let mut r = GpuRenderer::new(ctx.clone(), &s.mesh, &s.topology, &s.field, &s.tf)?;
+        r.set_skipping(skip)?;
+        Ok(r)
+    };
+    let mut with_skip = new_renderer(true)?;
+    let mut without = new_renderer(false)?;
+    let options = |termination: f32| GpuRenderOptions {
+        integrator: Integrator::Exact,
+        termination,
+    };
+    let mut seconds = vec![Vec::new(); CONFIGS.len()];
+    let mut last = Vec::new();
+    // Frame 0 is the warm-up (pipelines, buffers); the configurations take turns.
+    for frame in 0..=args.frames {
+        last.clear();
+        for (k, &(_, skip, termination)) in CONFIGS.iter().enumerate() {
+            let renderer = if skip { &mut with_skip } else { &mut without };
+            let (image, stats) = renderer.render(&s.camera, size, size, &options(termination))?;
+            if frame > 0 {
+                seconds[k].push(stats.seconds.frame);
+            }
+            last.push((image, stats));
+        }
+    }
+    let off = median(&seconds[CONFIGS.len() - 1]).unwrap_or(f64::NAN);
+    let rows = CONFIGS
+        .iter()
+        .zip(&seconds)
+        .zip(&last)
+        .map(|((&(flags, skip, termination), secs), (image, stats))| {
+            let diff = compare(image, &reference).expect("same size");
+            let frame = median(secs).unwrap_or(f64::NAN);
+            SkipRow {
+                mesh: mesh_name.clone(),
+                size,
+                flags,
+                skip,
+                termination: termination as f64,
+                ms_per_frame: 1e3 * frame,
+                tet_steps: stats.tet_steps,
+                entries: stats.entries,
+                psnr_db: diff.psnr_db,
+                max_abs: diff.max_abs,
+                speedup: off / frame,
+            }
+        })
+        .collect();
+    Ok(rows)
+}
+
+fn print_table(rows: &[SkipRow]) {
+    println!(
+        "\n{:<22} {:<28} {:>10} {:>12} {:>10} {:>9} {:>9}",
+        "mesh", "flags", "ms/frame", "tet steps", "PSNR dB", "max abs", "speed-up"
+    );
+    for r in rows {
+        let flags = if r.flags.is_empty() {
+            "(defaults: all on)"
+        } else {
+            r.flags
+        };
+        println!(
+            "{:<22} {:<28} {:>10.1} {:>12} {:>10.2} {:>9.1e} {:>8.2}×",
+            r.mesh, flags, r.ms_per_frame, r.tet_steps, r.psnr_db, r.max_abs, r.speedup
+        );
+    }
+}
