@@ -305,7 +305,8 @@ impl GpuRenderer {
             self.mesh = self.base_mesh.clone();
             self.skip = None;
         }
-        self.visible = VisibleFaces::new(ctx, &self.visible_pipelines, &self.mesh)?;
+        let sized = self.skip.as_ref().map(ActiveSet::sizing);
+        self.visible = VisibleFaces::new_sized(ctx, &self.visible_pipelines, &self.mesh, sized)?;
         self.frame = None;
         Ok(())
     }

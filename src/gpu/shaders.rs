@@ -33,6 +33,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../shaders/skip_compact.wgsl"),
     ),
     (
+        "skip_dispatch.wgsl",
+        include_str!("../../shaders/skip_dispatch.wgsl"),
+    ),
+    (
         "march_common.wgsl",
         include_str!("../../shaders/march_common.wgsl"),
     ),
@@ -96,6 +100,7 @@ pub const ENTRY_POINTS: &[&str] = &[
     "skip_active.wgsl",
     "skip_count.wgsl",
     "skip_compact.wgsl",
+    "skip_dispatch.wgsl",
     "march.wgsl",
     "raster_grid.wgsl",
     "raster_count.wgsl",

@@ -10,12 +10,15 @@
 //! the tets and their faces (skip_active.wgsl, skip_count.wgsl, then scan_blocks.wgsl
 //! and skip_compact.wgsl for a deterministic compaction in slot order), no readback.
 //! The faces buffer holds [`face_capacity`] slots, the most any TF can need; slots past
-//! the count are cleared to zero, which the visible-face pass reads as no face.
+//! the count are cleared to zero, which the visible-face pass reads as no face. A last
+//! one-thread dispatch (skip_dispatch.wgsl) sizes the visible-face pass to the count, so
+//! that it runs over the active faces, not every slot.
 
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::{BlockParams, ExteriorFaceGpu, WORKGROUP_SIZE};
 use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays};
 use crate::gpu::twin::skip::{face_capacity, ZeroIntervals};
+use crate::gpu::visible_faces::DeviceSized;
 
 /// The skipping pipelines (made once per device).
 #[derive(Clone)]
@@ -24,6 +27,7 @@ pub struct SkipPipelines {
     count: wgpu::ComputePipeline,
     scan: wgpu::ComputePipeline,
     compact: wgpu::ComputePipeline,
+    dispatch: wgpu::ComputePipeline,
 }
 
 impl SkipPipelines {
@@ -33,6 +37,7 @@ impl SkipPipelines {
             count: ctx.compute_pipeline("skip_count.wgsl")?,
             scan: ctx.compute_pipeline("scan_blocks.wgsl")?,
             compact: ctx.compute_pipeline("skip_compact.wgsl")?,
+            dispatch: ctx.compute_pipeline("skip_dispatch.wgsl")?,
         })
     }
 }
@@ -54,6 +59,9 @@ pub struct ActiveSet {
     /// The active sub-mesh's exterior faces in slot order, then zeroed slots.
     faces: wgpu::Buffer,
     face_capacity: u32,
+    /// The visible-face pass's sizes for the active faces (skip_dispatch.wgsl).
+    sized: DeviceSized,
+    limits: wgpu::Buffer,
     tets: u32,
     memory_bytes: u64,
 }
@@ -86,6 +94,17 @@ impl ActiveSet {
         let face_bytes = capacity * std::mem::size_of::<ExteriorFaceGpu>() as u64;
         let block_bytes = slot_params.block_count as u64 * 4;
         let neighbor_bytes = tets as u64 * 16;
+        let params = ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("skip visible params"),
+            size: std::mem::size_of::<BlockParams>() as u64,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::STORAGE,
+            mapped_at_creation: false,
+        });
+        let sized = DeviceSized {
+            params,
+            dispatch: ctx.storage_buffer_zeroed("skip visible dispatch", 12),
+        };
+        let limits = ctx.uniform_buffer("skip limits", bytemuck::bytes_of(&[max, 0, 0, 0]));
         Ok(Self {
             pipelines: pipelines.clone(),
             tet_params: ctx.uniform_buffer("skip tet params", bytemuck::bytes_of(&tet_params)),
@@ -98,6 +117,8 @@ impl ActiveSet {
             neighbors: ctx.storage_buffer_zeroed("skip neighbors", neighbor_bytes),
             faces: ctx.storage_buffer_zeroed("skip faces", face_bytes),
             face_capacity,
+            sized,
+            limits,
             tets,
             memory_bytes: tets as u64 * 4 + block_bytes + 4 + neighbor_bytes + face_bytes,
         })
@@ -150,6 +171,16 @@ impl ActiveSet {
                 &self.faces,
             ],
         );
+        let dispatch_group = ctx.bind_group(
+            "skip dispatch",
+            &p.dispatch,
+            &[
+                &self.total,
+                &self.sized.params,
+                &self.sized.dispatch,
+                &self.limits,
+            ],
+        );
         let mut encoder = ctx
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -175,6 +206,9 @@ impl ActiveSet {
             pass.set_pipeline(&p.compact);
             pass.set_bind_group(0, &compact_group, &[]);
             pass.dispatch_workgroups(x, y, 1);
+            pass.set_pipeline(&p.dispatch);
+            pass.set_bind_group(0, &dispatch_group, &[]);
+            pass.dispatch_workgroups(1, 1, 1);
         }
         ctx.queue.submit([encoder.finish()]);
     }
@@ -187,6 +221,11 @@ impl ActiveSet {
         view.exterior_faces = self.faces.clone();
         view.exterior_face_count = self.face_capacity;
         view
+    }
+
+    /// The visible-face pass's sizes, which follow the active faces' count on the device.
+    pub fn sizing(&self) -> &DeviceSized {
+        &self.sized
     }
 
     /// The active flags, masked neighbours and active faces (count, then the faces) of

@@ -135,6 +135,15 @@ impl VisibleFacesPipelines {
     }
 }
 
+/// How many faces the selection runs over: the mesh's (fixed), or a count the device
+/// writes (empty-space skipping's active faces, src/gpu/skip.rs): `params` holds the
+/// [`BlockParams`] (UNIFORM usage) and `dispatch` the workgroups (INDIRECT usage) of
+/// that count, both at most the mesh's `exterior_face_count` slots.
+pub struct DeviceSized {
+    pub params: wgpu::Buffer,
+    pub dispatch: wgpu::Buffer,
+}
+
 /// The selection's buffers and bind groups for one mesh; the camera is rewritten per
 /// frame and the result stays on the device ([`VisibleFaces::ids`],
 /// [`VisibleFaces::total`]) for the raster stage.
@@ -148,6 +157,8 @@ pub struct VisibleFaces {
     scan_group: wgpu::BindGroup,
     compact_group: wgpu::BindGroup,
     grid: [u32; 2],
+    /// The indirect dispatch of a device-sized selection.
+    dispatch: Option<wgpu::Buffer>,
     face_count: u32,
     memory_bytes: u64,
 }
@@ -159,6 +170,17 @@ impl VisibleFaces {
         pipelines: &VisibleFacesPipelines,
         mesh: &GpuMesh,
     ) -> Result<Self, GpuError> {
+        Self::new_sized(ctx, pipelines, mesh, None)
+    }
+
+    /// Buffers for the first of `mesh`'s exterior face slots, as many as `sized` says
+    /// when given (else all).
+    pub fn new_sized(
+        ctx: &GpuContext,
+        pipelines: &VisibleFacesPipelines,
+        mesh: &GpuMesh,
+        sized: Option<&DeviceSized>,
+    ) -> Result<Self, GpuError> {
         let face_count = mesh.exterior_face_count;
         let max = ctx.limits.max_compute_workgroups_per_dimension;
         let Some((params, grid)) = BlockParams::new(face_count, max) else {
@@ -169,7 +191,10 @@ impl VisibleFaces {
             });
         };
         let camera = ctx.uniform_buffer("camera", bytemuck::bytes_of(&CameraUniform::zeroed()));
-        let params_buffer = ctx.uniform_buffer("visible faces params", bytemuck::bytes_of(&params));
+        let params_buffer = match sized {
+            Some(sized) => sized.params.clone(),
+            None => ctx.uniform_buffer("visible faces params", bytemuck::bytes_of(&params)),
+        };
         let face_bytes = face_count as u64 * 4;
         let block_bytes = params.block_count as u64 * 4;
         let flags = ctx.storage_buffer_zeroed("visible flags", face_bytes);
@@ -209,6 +234,7 @@ impl VisibleFaces {
             scan_group,
             compact_group,
             grid,
+            dispatch: sized.map(|s| s.dispatch.clone()),
             face_count,
             memory_bytes: 2 * face_bytes
                 + block_bytes
@@ -231,15 +257,19 @@ impl VisibleFaces {
             timestamp_writes: None,
         });
         let [x, y] = self.grid;
+        let dispatch = |pass: &mut wgpu::ComputePass| match &self.dispatch {
+            Some(indirect) => pass.dispatch_workgroups_indirect(indirect, 0),
+            None => pass.dispatch_workgroups(x, y, 1),
+        };
         pass.set_pipeline(&self.pipelines.select);
         pass.set_bind_group(0, &self.select_group, &[]);
-        pass.dispatch_workgroups(x, y, 1);
+        dispatch(&mut pass);
         pass.set_pipeline(&self.pipelines.scan);
         pass.set_bind_group(0, &self.scan_group, &[]);
         pass.dispatch_workgroups(1, 1, 1);
         pass.set_pipeline(&self.pipelines.compact);
         pass.set_bind_group(0, &self.compact_group, &[]);
-        pass.dispatch_workgroups(x, y, 1);
+        dispatch(&mut pass);
     }
 
     /// Runs the selection for `camera` and waits for it (no readback).
