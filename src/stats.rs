@@ -112,6 +112,8 @@ pub struct PartStats {
     pub starts: u64,
     pub tet_steps: u64,
     pub step_cap_hits: u64,
+    /// The part did no work: outside the view, or wholly transparent under the TF.
+    pub culled: bool,
     /// The part's frame, its submits waited on one after another (CPU clock: lavapipe's
     /// timestamps do not time compute).
     pub seconds: f64,

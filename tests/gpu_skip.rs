@@ -5,15 +5,21 @@
 //! skipping equal those without on the demo view, an axis view and an eye inside the
 //! mesh (rays leave the active tets and re-enter, around the cavity too) under both
 //! integrators, with fewer tet steps; a TF that is zero everywhere renders nothing.
+//! Culling: a partitioned frame that skips the parts outside the view or wholly
+//! transparent is the frame that casts them all, bit for bit, and every part it skipped
+//! had no entry and no step there.
 
 mod support;
 
 use glam::DVec3;
+use tetcast::camera::Camera;
 use tetcast::film::{assert_images_close, compare};
+use tetcast::gpu::partitioned::PartitionedRenderer;
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::integrate::TfTable;
 use tetcast::gpu::twin::skip::{active_arrays, active_tets, ZeroIntervals};
 use tetcast::gpu::twin::Integrator;
+use tetcast::partition::{partition, Partitioner};
 use tetcast::topology::{locally_exterior_faces, ExteriorFace};
 use tetcast::transfer::TransferFunction;
 
@@ -150,4 +156,80 @@ fn every_tet_inside_gives_the_mesh_exterior_faces() {
     all.sort_by_key(key);
     mesh.sort_by_key(key);
     assert_eq!(all, mesh);
+}
+
+#[test]
+fn culled_parts_are_parts_without_work() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let parts = partition(&s.mesh, &s.topology, 16, Partitioner::Metis, None).expect("parts");
+    let mut renderer =
+        PartitionedRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf, &parts)
+            .expect("renderer");
+    let options = GpuRenderOptions {
+        integrator: Integrator::Exact,
+        termination: 1.0,
+    };
+    let zoom = Camera {
+        view_angle: 6.0,
+        ..s.camera.clone()
+    };
+    let mut culled_somewhere = 0;
+    for (view, camera) in [("demo", &s.camera), ("zoom", &zoom)] {
+        renderer.set_culling(false);
+        let (all, all_stats) = renderer.render(camera, 48, 48, &options).expect("frame");
+        renderer.set_culling(true);
+        let (culled, stats) = renderer.render(camera, 48, 48, &options).expect("frame");
+        assert_eq!(culled.rgba, all.rgba, "{view}");
+        assert_eq!(culled.depth, all.depth, "{view}");
+        let skipped: Vec<usize> = (0..stats.parts.len())
+            .filter(|&k| stats.parts[k].culled)
+            .collect();
+        eprintln!("{view}: parts culled {skipped:?}");
+        for &k in &skipped {
+            let cast = &all_stats.parts[k];
+            assert!(!cast.culled);
+            assert_eq!(
+                (cast.entries, cast.tet_steps),
+                (0, 0),
+                "{view}: part {k} had work"
+            );
+        }
+        culled_somewhere += skipped.len();
+    }
+    assert!(culled_somewhere > 0, "no part was culled");
+}
+
+#[test]
+fn the_view_frustum_sees_boxes_in_front_only() {
+    let camera = Camera::new(DVec3::ZERO, DVec3::new(0.0, 0.0, -1.0), DVec3::Y);
+    let unit = |c: DVec3| (c - DVec3::splat(0.5), c + DVec3::splat(0.5));
+    let (lo, hi) = unit(DVec3::new(0.0, 0.0, -5.0));
+    assert!(camera.sees_box(lo, hi, 64, 64, 0.0), "ahead");
+    let (lo, hi) = unit(DVec3::new(0.0, 0.0, 5.0));
+    assert!(!camera.sees_box(lo, hi, 64, 64, 0.0), "behind");
+    // 30° vertical: at distance 5 the view reaches 5 tan 15° = 1.34 up and down.
+    let (lo, hi) = unit(DVec3::new(0.0, 2.3, -5.0));
+    assert!(!camera.sees_box(lo, hi, 64, 64, 0.0), "above the view");
+    let (lo, hi) = unit(DVec3::new(0.0, 1.7, -5.0));
+    assert!(
+        camera.sees_box(lo, hi, 64, 64, 0.0),
+        "reaching into the view"
+    );
+    // A wide image sees further to the side than a square one.
+    let (lo, hi) = unit(DVec3::new(2.3, 0.0, -5.0));
+    assert!(!camera.sees_box(lo, hi, 64, 64, 0.0));
+    assert!(camera.sees_box(lo, hi, 128, 64, 0.0));
+    // Orthographic: parallel scale 1 and the far plane.
+    let ortho = Camera {
+        parallel: true,
+        parallel_scale: 1.0,
+        clipping_range: (0.0, 10.0),
+        ..camera.clone()
+    };
+    let (lo, hi) = unit(DVec3::new(0.0, 1.4, -5.0));
+    assert!(ortho.sees_box(lo, hi, 64, 64, 0.0));
+    let (lo, hi) = unit(DVec3::new(0.0, 1.6, -5.0));
+    assert!(!ortho.sees_box(lo, hi, 64, 64, 0.0));
+    let (lo, hi) = unit(DVec3::new(0.0, 0.0, -11.0));
+    assert!(!ortho.sees_box(lo, hi, 64, 64, 0.0), "past far");
 }

@@ -128,6 +128,47 @@ impl Camera {
         }
     }
 
+    /// Whether any ray of a `width` × `height` image can meet the box `[lo, hi]` (world
+    /// coordinates): false only when all eight corners lie outside one plane of the view
+    /// frustum (its sides through the image's edges, near and far), so a box it rejects
+    /// holds no point a pixel ray reaches. `margin` widens the frustum by that distance
+    /// on every side (for the renderer's f32 rounding).
+    pub fn sees_box(&self, lo: DVec3, hi: DVec3, width: u32, height: u32, margin: f64) -> bool {
+        let b = self.basis();
+        let aspect = width as f64 / height.max(1) as f64;
+        let corners = (0..8).map(|k| {
+            let c = DVec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            );
+            let d = c - self.position;
+            (d.dot(b.right), d.dot(b.up), d.dot(b.forward))
+        });
+        let corners: Vec<(f64, f64, f64)> = corners.collect();
+        let outside =
+            |f: &dyn Fn(f64, f64, f64) -> f64| corners.iter().all(|&(x, y, z)| f(x, y, z) > margin);
+        let (near, far) = self.clipping_range;
+        if outside(&|_, _, z| near - z) || outside(&|_, _, z| z - far) {
+            return false;
+        }
+        if self.parallel {
+            let (h, w) = (self.parallel_scale, self.parallel_scale * aspect);
+            return !(outside(&|x, _, _| x - w)
+                || outside(&|x, _, _| -x - w)
+                || outside(&|_, y, _| y - h)
+                || outside(&|_, y, _| -y - h));
+        }
+        // Side planes through the eye, as signed distances (unit normals).
+        let tan_y = (self.view_angle.to_radians() * 0.5).tan();
+        let tan_x = tan_y * aspect;
+        let (nx, ny) = ((1.0 + tan_x * tan_x).sqrt(), (1.0 + tan_y * tan_y).sqrt());
+        !(outside(&|x, _, z| (x - z * tan_x) / nx)
+            || outside(&|x, _, z| (-x - z * tan_x) / nx)
+            || outside(&|_, y, z| (y - z * tan_y) / ny)
+            || outside(&|_, y, z| (-y - z * tan_y) / ny))
+    }
+
     /// The `--orbit AZ,EL` camera framing the box `[bounds_min, bounds_max]`: z up,
     /// azimuth from +x toward +y, elevation from the xy-plane, both in degrees. The box's
     /// bounding sphere (centre = box centre, radius = half diagonal) fits a 30° view at

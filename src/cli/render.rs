@@ -113,6 +113,10 @@ pub struct RenderArgs {
     /// can make visible and ends them where those end).
     #[arg(long)]
     pub no_skip: bool,
+    /// GPU, in parts: cast every part, also those whose box is outside the view or whose
+    /// tets the TF makes wholly transparent (culling them is on by default).
+    #[arg(long)]
+    pub no_cull: bool,
     /// GPU: render in P parts, the paper's algorithm in one process (each part ray-cast
     /// into segments, all composited by depth). Default: 1, or the fewest parts that fit
     /// the device's bindings when the whole mesh does not (-v says so). `pieces` (a .pvtu
@@ -214,8 +218,8 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     if !(termination > 0.0 && termination <= 1.0) {
         bail!("--termination {termination} must be in (0, 1]");
     }
-    if args.backend == Backend::Cpu && args.no_skip {
-        bail!("--no-skip applies to --backend gpu (the reference marches every tet)");
+    if args.backend == Backend::Cpu && (args.no_skip || args.no_cull) {
+        bail!("--no-skip and --no-cull apply to --backend gpu (the reference marches every tet)");
     }
     if args.backend == Backend::Cpu && args.integrator != IntegratorArg::Exact {
         bail!("--backend cpu supports only --integrator exact");

@@ -379,7 +379,8 @@ mod with_mpi {
     const R_TETS: usize = 17;
     const R_SEGMENTS: usize = 18;
     const R_OVERLAP: usize = 19;
-    const REPORT: usize = 20;
+    const R_CULLED: usize = 20;
+    const REPORT: usize = 21;
 
     pub(crate) fn run(args: &RenderArgs, launch: Launch) -> Result<()> {
         let world = launch.universe.world();
@@ -444,6 +445,7 @@ mod with_mpi {
             local.globals,
         )?;
         renderer.set_skipping(!args.no_skip)?;
+        renderer.set_culling(!args.no_cull);
         renderer.prepare(args.size.0, args.size.1)?;
         let prep_seconds = prep_start.elapsed().as_secs_f64();
         // The eye, located once in the whole mesh by rank 0, or by each rank in its piece.
@@ -555,6 +557,7 @@ mod with_mpi {
             report[R_TILES] = stats.entry_tiles as f64;
             report[R_TETS] = local.mesh.tets.len() as f64;
             report[R_SEGMENTS] = produced as f64;
+            report[R_CULLED] = f64::from(u8::from(stats.culled));
             last = Some((image, report));
         }
         let (image, report) = last.ok_or_else(|| anyhow!("no frame rendered"))?;
@@ -594,6 +597,7 @@ mod with_mpi {
                 starts: rep[R_STARTS] as u64,
                 tet_steps: rep[R_STEPS] as u64,
                 step_cap_hits: rep[R_CAP] as u64,
+                culled: rep[R_CULLED] != 0.0,
                 seconds: rep[R_CAST],
             })
             .collect();

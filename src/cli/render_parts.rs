@@ -73,6 +73,7 @@ pub(crate) fn render_partitioned(
     let partition_seconds = start.elapsed().as_secs_f64();
     let mut renderer = PartitionedRenderer::new(ctx, mesh, setup.topology, field, tf, &partition)?;
     renderer.set_skipping(!args.no_skip)?;
+    renderer.set_culling(!args.no_cull);
     renderer.prepare(width, height)?;
     let upload_seconds = start.elapsed().as_secs_f64() - partition_seconds;
     if args.verbose {
@@ -133,6 +134,7 @@ pub(crate) fn render_partitioned(
             starts: p.starts,
             tet_steps: p.tet_steps,
             step_cap_hits: p.step_cap_hits,
+            culled: p.culled,
             seconds: p.seconds.frame,
         })
         .collect();

@@ -259,6 +259,13 @@ impl PartitionedRenderer {
         Ok(())
     }
 
+    /// Turns culling on or off in every part ([`GpuRenderer::set_culling`]).
+    pub fn set_culling(&mut self, on: bool) {
+        for part in &mut self.parts {
+            part.set_culling(on);
+        }
+    }
+
     /// Replaces every part's transfer function ([`GpuRenderer::set_transfer_function`]).
     pub fn set_transfer_function(&mut self, tf: &TransferFunction) {
         for part in &mut self.parts {

@@ -19,7 +19,7 @@ use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays, MeshBuffersError};
 use crate::gpu::skip::{ActiveSet, SkipPipelines};
 use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::integrate::TfTable;
-use crate::gpu::twin::skip::{active_arrays, ZeroIntervals};
+use crate::gpu::twin::skip::{active_arrays, active_tets, ZeroIntervals};
 use crate::gpu::twin::{base_dt_of, step_cap, v3, Integrator, DEFAULT_TERMINATION};
 use crate::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
 use crate::mesh::TetMesh;
@@ -94,6 +94,9 @@ pub struct GpuFrameStats {
     pub entry_tiles: u64,
     /// Whether the eye was found inside the mesh (perspective only).
     pub eye_inside: bool,
+    /// A part frame that did no work: its box is outside the view, or (with skipping)
+    /// its TF makes every tet transparent ([`GpuRenderer::set_culling`]).
+    pub culled: bool,
     pub seconds: GpuStageSeconds,
 }
 
@@ -118,6 +121,7 @@ impl GpuFrameStats {
             entry_retries: 0,
             entry_tiles: tiles as u64,
             eye_inside,
+            culled: false,
             seconds,
         }
     }
@@ -199,6 +203,12 @@ pub struct GpuRenderer {
     mesh: GpuMesh,
     /// Empty-space skipping's buffers while it is on.
     skip: Option<ActiveSet>,
+    /// Part frames: skip a part outside the view or wholly transparent.
+    culling: bool,
+    /// The box (world coordinates) of the tets a frame marches, for the view test.
+    world_box: (glam::DVec3, glam::DVec3),
+    /// Whether any tet can be seen under the TF (part renderers; else always true).
+    any_active: bool,
     skip_pipelines: SkipPipelines,
     visible_pipelines: VisibleFacesPipelines,
     tf_table: TfTable,
@@ -269,6 +279,9 @@ impl GpuRenderer {
             base_mesh: gpu_mesh.clone(),
             mesh: gpu_mesh,
             skip: None,
+            culling: true,
+            world_box: mesh.bounds(),
+            any_active: true,
             skip_pipelines,
             visible_pipelines,
             tf_table,
@@ -295,6 +308,7 @@ impl GpuRenderer {
         if on == self.skip.is_some() {
             return Ok(());
         }
+        self.any_active = true;
         let ctx = &self.ctx;
         if on {
             let skip = ActiveSet::new(ctx, &self.skip_pipelines, &self.arrays, &self.base_mesh)?;
@@ -308,7 +322,56 @@ impl GpuRenderer {
         let sized = self.skip.as_ref().map(ActiveSet::sizing);
         self.visible = VisibleFaces::new_sized(ctx, &self.visible_pipelines, &self.mesh, sized)?;
         self.frame = None;
+        self.update_any_active();
         Ok(())
+    }
+
+    /// Turns culling of part frames on or off (on by default): a part whose box lies
+    /// outside the view frustum, or whose tets the TF makes wholly transparent while
+    /// skipping is on, casts nothing and dispatches nothing.
+    pub fn set_culling(&mut self, on: bool) {
+        self.culling = on;
+    }
+
+    /// Whether a part frame of `camera` does no work (see [`GpuRenderer::set_culling`]).
+    pub fn culls(&self, camera: &Camera, width: u32, height: u32) -> bool {
+        if !self.culling || !self.segment_mode {
+            return false;
+        }
+        if self.skip.is_some() && !self.any_active {
+            return true;
+        }
+        let (lo, hi) = self.world_box;
+        // A relative margin far above the f32 rebasing of the rays (~1e-7 of the scene).
+        let scale = (hi - lo).length() + (camera.position - (lo + hi) * 0.5).length();
+        !camera.sees_box(lo, hi, width, height, 1e-5 * scale)
+    }
+
+    /// Part renderers: whether the TF leaves any tet that can be seen, and the box of
+    /// those tets (with skipping only they are marched; else every tet's box).
+    fn update_any_active(&mut self) {
+        if !self.segment_mode {
+            return;
+        }
+        let arrays = &self.arrays;
+        let active = match self.skip {
+            Some(_) => active_tets(arrays, &ZeroIntervals::of(&self.tf_table)),
+            None => vec![true; arrays.tets.len()],
+        };
+        let mut lo = glam::DVec3::splat(f64::INFINITY);
+        let mut hi = glam::DVec3::splat(f64::NEG_INFINITY);
+        for (tet, _) in arrays.tets.iter().zip(&active).filter(|(_, a)| **a) {
+            for &v in tet {
+                let [x, y, z, _] = arrays.points[v as usize];
+                let p = glam::DVec3::new(x as f64, y as f64, z as f64);
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+        }
+        self.any_active = lo.x <= hi.x;
+        if self.any_active {
+            self.world_box = (lo + arrays.origin, hi + arrays.origin);
+        }
     }
 
     /// Whether empty-space skipping is on.
@@ -326,6 +389,7 @@ impl GpuRenderer {
     pub fn set_transfer_function(&mut self, tf: &TransferFunction) {
         self.tf_table = TfTable::new(tf);
         self.tf = GpuTf::new(&self.ctx, &self.tf_table);
+        self.update_any_active();
         if let Some(skip) = &self.skip {
             skip.update(
                 &self.ctx,

@@ -109,6 +109,13 @@ impl GpuRenderer {
         mut sink: SegmentSink,
     ) -> Result<GpuFrameStats, GpuRenderError> {
         assert!(self.segment_mode, "render_segments needs a part renderer");
+        if self.culls(camera, width, height) {
+            return Ok(GpuFrameStats {
+                pixels: width as u64 * height as u64,
+                culled: true,
+                ..GpuFrameStats::default()
+            });
+        }
         self.prepare(width, height)?;
         let start = Instant::now();
         let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
