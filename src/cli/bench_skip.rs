@@ -7,16 +7,21 @@
 //! (`--termination 1`). Two renderers share the device, one with skipping and one
 //! without, so that no frame pays for rebuilding buffers; the configurations take turns
 //! frame by frame so that they share the machine's drift, and the median is reported.
+//! Culling (`--no-cull`) works on parts: a second table renders each scene zoomed in
+//! (a fifth of the view angle) in `--parts` METIS parts with culling on and off.
 
 use super::bench::{load_scene, Scene};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde::Serialize;
 use std::path::PathBuf;
+use tetcast::camera::Camera;
 use tetcast::film::compare;
 use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::partitioned::PartitionedRenderer;
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
+use tetcast::partition::{partition, Partitioner};
 use tetcast::reference::RenderOptions;
 use tetcast::stats::median;
 
@@ -31,9 +36,33 @@ pub struct SkipArgs {
     /// Timed frames per configuration (after one warm-up each); the median is reported.
     #[arg(long, default_value = "3")]
     pub frames: usize,
+    /// Parts of the culling table (0: no culling table).
+    #[arg(long, default_value = "32")]
+    pub parts: usize,
     /// Write the results as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
+}
+
+/// Culling on and off for one scene in parts.
+#[derive(Debug, Clone, Serialize)]
+struct CullRow {
+    mesh: String,
+    size: u32,
+    parts: usize,
+    view_angle: f64,
+    ms_culling: f64,
+    ms_no_culling: f64,
+    parts_culled: usize,
+    /// Largest |Δ| between the two images (0: the same image).
+    max_abs: f64,
+}
+
+/// Both tables of a run.
+#[derive(Debug, Clone, Serialize)]
+struct SkipBench {
+    mechanisms: Vec<SkipRow>,
+    culling: Vec<CullRow>,
 }
 
 /// One configuration of one scene.
@@ -75,13 +104,22 @@ pub fn run(args: &SkipArgs) -> Result<()> {
         args.scenes.clone()
     };
     let mut rows = Vec::new();
+    let mut culling = Vec::new();
     for scene in &scenes {
         let s = load_scene(scene)?;
         rows.extend(bench_scene(&ctx, scene, &s, args)?);
+        if args.parts > 0 {
+            culling.push(bench_culling(&ctx, scene, &s, args)?);
+        }
     }
     print_table(&rows);
+    print_culling(&culling);
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&rows)?)
+        let all = SkipBench {
+            mechanisms: rows,
+            culling,
+        };
+        std::fs::write(path, serde_json::to_string_pretty(&all)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
@@ -148,6 +186,65 @@ fn bench_scene(ctx: &GpuContext, name: &str, s: &Scene, args: &SkipArgs) -> Resu
         })
         .collect();
     Ok(rows)
+}
+
+fn bench_culling(ctx: &GpuContext, name: &str, s: &Scene, args: &SkipArgs) -> Result<CullRow> {
+    let size = args.size;
+    let mesh_name = name.split(':').next().unwrap_or(name).to_string();
+    let parts = partition(&s.mesh, &s.topology, args.parts, Partitioner::Metis, None)?;
+    let mut renderer =
+        PartitionedRenderer::new(ctx.clone(), &s.mesh, &s.topology, &s.field, &s.tf, &parts)?;
+    let zoom = Camera {
+        view_angle: s.camera.view_angle / 5.0,
+        ..s.camera.clone()
+    };
+    let options = GpuRenderOptions::default();
+    let (mut on, mut off) = (Vec::new(), Vec::new());
+    let mut last = None;
+    for frame in 0..=args.frames {
+        renderer.set_culling(true);
+        let (culled, stats) = renderer.render(&zoom, size, size, &options)?;
+        renderer.set_culling(false);
+        let (all, all_stats) = renderer.render(&zoom, size, size, &options)?;
+        if frame > 0 {
+            on.push(stats.frame_seconds);
+            off.push(all_stats.frame_seconds);
+        }
+        last = Some((culled, all, stats));
+    }
+    let (culled, all, stats) = last.expect("frames");
+    Ok(CullRow {
+        mesh: mesh_name,
+        size,
+        parts: args.parts,
+        view_angle: zoom.view_angle,
+        ms_culling: 1e3 * median(&on).unwrap_or(f64::NAN),
+        ms_no_culling: 1e3 * median(&off).unwrap_or(f64::NAN),
+        parts_culled: stats.parts.iter().filter(|p| p.culled).count(),
+        max_abs: compare(&culled, &all).expect("same size").max_abs,
+    })
+}
+
+fn print_culling(rows: &[CullRow]) {
+    if rows.is_empty() {
+        return;
+    }
+    println!(
+        "\nculling, zoomed in (a fifth of the view angle), default settings\n{:<22} {:>6} {:>8} {:>12} {:>12} {:>9} {:>9}",
+        "mesh", "parts", "culled", "ms culling", "ms --no-cull", "speed-up", "max |Δ|"
+    );
+    for r in rows {
+        println!(
+            "{:<22} {:>6} {:>8} {:>12.1} {:>12.1} {:>8.2}× {:>9.1e}",
+            r.mesh,
+            r.parts,
+            r.parts_culled,
+            r.ms_culling,
+            r.ms_no_culling,
+            r.ms_no_culling / r.ms_culling,
+            r.max_abs
+        );
+    }
 }
 
 fn print_table(rows: &[SkipRow]) {

@@ -4,7 +4,8 @@
 //! RGB is premultiplied by alpha (the image composited over black), alpha is opacity
 //! A = 1 − T. `depth` is the distance along the pixel's ray from the camera position
 //! (orthographic: from the plane through the position) to the first point that counts
-//! (at or beyond `near`), +∞ where the ray meets nothing.
+//! (at or beyond `near`; on the GPU with empty-space skipping, in the first tet whose τ
+//! can be non-zero, src/gpu/skip.rs), +∞ where the ray meets nothing.
 //!
 //! Files carry metadata as (key, text) pairs — the tetcast version, camera, transfer
 //! function and integrator (see [`render_metadata`]) — in PNG text chunks and EXR header
