@@ -17,7 +17,7 @@ use tetcast::film::{assert_images_close, compare};
 use tetcast::gpu::partitioned::PartitionedRenderer;
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::integrate::TfTable;
-use tetcast::gpu::twin::skip::{active_arrays, active_tets, ZeroIntervals};
+use tetcast::gpu::twin::skip::{active_arrays, active_tets, tf_hiding, ZeroIntervals};
 use tetcast::gpu::twin::Integrator;
 use tetcast::partition::{partition, Partitioner};
 use tetcast::topology::{locally_exterior_faces, ExteriorFace};
@@ -26,26 +26,9 @@ use tetcast::transfer::TransferFunction;
 use support::{axis_camera, context, forebody_eye_inside, load_shared, Shared};
 
 /// The forebody's TF with τ cut to zero below the field value that 90 % of the tets stay
-/// under (each tet's largest vertex value): about 90 % of the tets become inactive.
+/// under: about 90 % of the tets become inactive.
 fn hide_90_percent(s: &Shared) -> TransferFunction {
-    let mut highest: Vec<f64> = s
-        .mesh
-        .tets
-        .iter()
-        .map(|t| {
-            t.iter()
-                .map(|&v| s.field[v as usize])
-                .fold(f64::MIN, f64::max)
-        })
-        .collect();
-    highest.sort_by(f64::total_cmp);
-    let cut = highest[highest.len() * 9 / 10];
-    let top = *highest.last().expect("tets");
-    let tau = s.tf.max_tau().max(1.0);
-    TransferFunction {
-        color: s.tf.color.clone(),
-        tau: vec![(cut, 0.0), (top, tau)],
-    }
+    tf_hiding(&s.mesh.tets, &s.field, &s.tf, 0.9)
 }
 
 fn inactive_share(flags: &[bool]) -> f64 {

@@ -7,6 +7,9 @@
 //! (`--termination 1`). Two renderers share the device, one with skipping and one
 //! without, so that no frame pays for rebuilding buffers; the configurations take turns
 //! frame by frame so that they share the machine's drift, and the median is reported.
+//! Each scene runs with three TFs: its own, one that hides 90 % of the tets (τ = 0 on
+//! their field range) and its own with τ × 20 (rays then reach A = 0.995, so that
+//! termination has something to stop).
 //! Culling (`--no-cull`) works on parts: a second table renders each scene zoomed in
 //! (a fifth of the view angle) in `--parts` METIS parts with culling on and off.
 
@@ -20,10 +23,12 @@ use tetcast::film::compare;
 use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
 use tetcast::gpu::partitioned::PartitionedRenderer;
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
+use tetcast::gpu::twin::skip::tf_hiding;
 use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
 use tetcast::partition::{partition, Partitioner};
 use tetcast::reference::RenderOptions;
 use tetcast::stats::median;
+use tetcast::transfer::TransferFunction;
 
 #[derive(Debug, Args)]
 pub struct SkipArgs {
@@ -69,6 +74,9 @@ struct SkipBench {
 #[derive(Debug, Clone, Serialize)]
 struct SkipRow {
     mesh: String,
+    /// The TF: the scene's ("shipped"), "hide 90 %" (τ = 0 on the lower 90 % of the
+    /// tets), or "dense ×20" (the scene's τ times 20, where termination matters).
+    tf: &'static str,
     size: u32,
     /// The render flags of this configuration ("" = the defaults).
     flags: &'static str,
@@ -107,7 +115,18 @@ pub fn run(args: &SkipArgs) -> Result<()> {
     let mut culling = Vec::new();
     for scene in &scenes {
         let s = load_scene(scene)?;
-        rows.extend(bench_scene(&ctx, scene, &s, args)?);
+        let dense = TransferFunction {
+            color: s.tf.color.clone(),
+            tau: s.tf.tau.iter().map(|&(x, t)| (x, 20.0 * t)).collect(),
+        };
+        let variants = [
+            ("shipped", s.tf.clone()),
+            ("hide 90 %", tf_hiding(&s.mesh.tets, &s.field, &s.tf, 0.9)),
+            ("dense ×20", dense),
+        ];
+        for (tf_name, tf) in &variants {
+            rows.extend(bench_scene(&ctx, scene, &s, (tf_name, tf), args)?);
+        }
         if args.parts > 0 {
             culling.push(bench_culling(&ctx, scene, &s, args)?);
         }
@@ -125,20 +144,26 @@ pub fn run(args: &SkipArgs) -> Result<()> {
     Ok(())
 }
 
-fn bench_scene(ctx: &GpuContext, name: &str, s: &Scene, args: &SkipArgs) -> Result<Vec<SkipRow>> {
+fn bench_scene(
+    ctx: &GpuContext,
+    name: &str,
+    s: &Scene,
+    (tf_name, tf): (&'static str, &TransferFunction),
+    args: &SkipArgs,
+) -> Result<Vec<SkipRow>> {
     let size = args.size;
     let mesh_name = name.split(':').next().unwrap_or(name).to_string();
-    eprintln!("{mesh_name}: the f64 reference at {size}²");
+    eprintln!("{mesh_name}, TF {tf_name}: the f64 reference at {size}²");
     let (reference, _) = tetcast::reference::render(
         &s.mesh,
         &s.topology,
         &s.field,
-        &s.tf,
+        tf,
         &s.camera,
         &RenderOptions::new(size, size),
     );
     let new_renderer = |skip: bool| -> Result<GpuRenderer> {
-        let mut r = GpuRenderer::new(ctx.clone(), &s.mesh, &s.topology, &s.field, &s.tf)?;
+        let mut r = GpuRenderer::new(ctx.clone(), &s.mesh, &s.topology, &s.field, tf)?;
         r.set_skipping(skip)?;
         Ok(r)
     };
@@ -172,6 +197,7 @@ fn bench_scene(ctx: &GpuContext, name: &str, s: &Scene, args: &SkipArgs) -> Resu
             let frame = median(secs).unwrap_or(f64::NAN);
             SkipRow {
                 mesh: mesh_name.clone(),
+                tf: tf_name,
                 size,
                 flags,
                 skip,
@@ -249,8 +275,8 @@ fn print_culling(rows: &[CullRow]) {
 
 fn print_table(rows: &[SkipRow]) {
     println!(
-        "\n{:<22} {:<28} {:>10} {:>12} {:>10} {:>9} {:>9}",
-        "mesh", "flags", "ms/frame", "tet steps", "PSNR dB", "max abs", "speed-up"
+        "\n{:<20} {:<10} {:<28} {:>10} {:>12} {:>10} {:>9} {:>9}",
+        "mesh", "TF", "flags", "ms/frame", "tet steps", "PSNR dB", "max abs", "speed-up"
     );
     for r in rows {
         let flags = if r.flags.is_empty() {
@@ -259,8 +285,8 @@ fn print_table(rows: &[SkipRow]) {
             r.flags
         };
         println!(
-            "{:<22} {:<28} {:>10.1} {:>12} {:>10.2} {:>9.1e} {:>8.2}×",
-            r.mesh, flags, r.ms_per_frame, r.tet_steps, r.psnr_db, r.max_abs, r.speedup
+            "{:<20} {:<10} {:<28} {:>10.1} {:>12} {:>10.2} {:>9.1e} {:>8.2}×",
+            r.mesh, r.tf, flags, r.ms_per_frame, r.tet_steps, r.psnr_db, r.max_abs, r.speedup
         );
     }
 }

@@ -19,6 +19,7 @@ use super::integrate::{TfLut, TfTable};
 use crate::gpu::layout::ExteriorFaceGpu;
 use crate::gpu::mesh_buffers::MeshArrays;
 use crate::topology::{locally_exterior_faces, NO_NEIGHBOR};
+use crate::transfer::TransferFunction;
 
 /// How far each finite end of a zero interval is pulled in, relative to the TF's s-range.
 pub const EDGE_PAD: f64 = 1e-5;
@@ -131,6 +132,35 @@ impl ZeroIntervals {
     }
 }
 
+/// `tf`'s colours with τ zero below the field value that a `share` of the tets stay
+/// under (each tet's largest vertex value) and rising linearly from there to `tf`'s
+/// largest τ (at least 1) at the field's top: a TF under which about that share of the
+/// tets is inactive (the skipping bench and tests).
+pub fn tf_hiding(
+    tets: &[[u32; 4]],
+    field: &[f64],
+    tf: &TransferFunction,
+    share: f64,
+) -> TransferFunction {
+    let mut highest: Vec<f64> = tets
+        .iter()
+        .map(|t| {
+            t.iter()
+                .map(|&v| field[v as usize])
+                .fold(f64::MIN, f64::max)
+        })
+        .collect();
+    highest.sort_by(f64::total_cmp);
+    let n = highest.len();
+    let cut = highest[((n as f64 * share) as usize).min(n.saturating_sub(1))];
+    let top = highest[n - 1];
+    let top = if top > cut { top } else { cut + 1.0 };
+    TransferFunction {
+        color: tf.color.clone(),
+        tau: vec![(cut, 0.0), (top, tf.max_tau().max(1.0))],
+    }
+}
+
 /// The active flag of every tet of `arrays`.
 pub fn active_tets(arrays: &MeshArrays, zero: &ZeroIntervals) -> Vec<bool> {
     arrays
@@ -195,7 +225,6 @@ pub fn face_capacity(arrays: &MeshArrays) -> u64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::transfer::TransferFunction;
 
     fn table(points: &[(f64, f64)]) -> TfTable {
         TfTable::new(&TransferFunction {
