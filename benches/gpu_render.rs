@@ -1,5 +1,5 @@
 //! Times the whole GPU frame (`GpuRenderer::render`) on the demo meshes at 256² and 512²:
-//! both integrators (fixed at dt-scale 1) with termination off and on (0.995) —
+//! both integrators (fixed at dt-scale 1) with termination off and on (0.999, the default) —
 //! ms/frame (median of 5 after a warm-up), rays/s, tet steps/s, PSNR against the f64
 //! reference rendered in the same run (termination off), and the reference's own time.
 //! Names the adapter first, so figures from different adapters are never mixed.

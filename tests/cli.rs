@@ -375,7 +375,7 @@ fn gpu_is_the_default_backend_with_termination_on() {
     assert_eq!(s["entry_tiles"], 1, "{s}");
     // The GPU holds the threshold in f32.
     assert!(
-        (s["termination"].as_f64().unwrap() - 0.995).abs() < 1e-6,
+        (s["termination"].as_f64().unwrap() - 0.999).abs() < 1e-6,
         "{s}"
     );
     assert!(s["adapter"]["name"].is_string(), "{s}");

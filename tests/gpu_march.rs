@@ -181,7 +181,7 @@ fn eye_inside_near_cut_termination_and_fixed_match_the_twin() {
         clipping_range: (4.5, f64::INFINITY),
         ..s.camera.clone()
     };
-    // The forebody's view never reaches 0.995; a low threshold makes rays stop.
+    // The forebody's view never reaches the default 0.999; a low threshold makes rays stop.
     let on = TwinOptions {
         termination: 0.2,
         ..OFF

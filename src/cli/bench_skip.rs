@@ -3,12 +3,12 @@
 //! forebody (or the scenes given), so that every default rests on a measurement.
 //!
 //! Mechanisms (the `render` flags that turn them off): empty-space skipping
-//! (`--no-skip`, src/gpu/skip.rs) and early ray termination at A = 0.995
+//! (`--no-skip`, src/gpu/skip.rs) and early ray termination at A = 0.999
 //! (`--termination 1`). Two renderers share the device, one with skipping and one
 //! without, so that no frame pays for rebuilding buffers; the configurations take turns
 //! frame by frame so that they share the machine's drift, and the median is reported.
 //! Each scene runs with three TFs: its own, one that hides 90 % of the tets (τ = 0 on
-//! their field range) and its own with τ × 20 (rays then reach A = 0.995, so that
+//! their field range) and its own with τ × 20 (rays then reach A = 0.999, so that
 //! termination has something to stop).
 //! Culling (`--no-cull`) works on parts: a second table renders each scene zoomed in
 //! (a fifth of the view angle) in `--parts` METIS parts with culling on and off.

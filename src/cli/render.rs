@@ -104,7 +104,7 @@ pub struct RenderArgs {
     /// PNG with straight alpha instead of compositing over the background.
     #[arg(long)]
     pub transparent: bool,
-    /// Early ray termination at this opacity; 1 = off. Default: 0.995 on the GPU, 1 (off)
+    /// Early ray termination at this opacity; 1 = off. Default: 0.999 on the GPU, 1 (off)
     /// on the CPU reference.
     #[arg(long, value_name = "A")]
     pub termination: Option<f64>,

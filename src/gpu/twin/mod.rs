@@ -31,8 +31,11 @@ use march::{march_pixel, MarchInputs, PixelResult};
 use plucker::DecisionLine;
 use rayon::prelude::*;
 
-/// Early ray termination by default: stop at this opacity.
-pub const DEFAULT_TERMINATION: f32 = 0.995;
+/// Early ray termination by default: stop at this opacity. A terminated pixel's error is
+/// at most 1 − A (what is left to see behind it), so 0.999 keeps it within the image
+/// tolerance's 2e-3 (src/film: 60 dB / 2e-3); 0.995 did not, by `bench skip`'s dense TF
+/// (cube 512² max abs 5.0e-3, 55 dB).
+pub const DEFAULT_TERMINATION: f32 = 0.999;
 
 /// How each ray–tet segment is integrated.
 #[derive(Debug, Clone, Copy, PartialEq)]
