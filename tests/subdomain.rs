@@ -306,3 +306,40 @@ fn one_part_is_the_whole_mesh() {
         }
     }
 }
+
+/// A part's exterior faces (its own topology's, whole-mesh exterior and cut alike) are
+/// the whole mesh's locally exterior faces of the part's tets
+/// (`topology::locally_exterior_faces`, the rule empty-space skipping uses for the faces
+/// between visible and transparent tets): the same set of (global tet, face, vertices).
+#[test]
+fn part_boundaries_are_the_locally_exterior_faces_of_their_tets() {
+    let (mesh, topology) = forebody();
+    let parts = partition(&mesh, &topology, 4, Partitioner::Metis, None).expect("parts");
+    for sub in split(&mesh, &topology, &parts) {
+        let key = |tet: u32, face: u8, v: [u32; 3]| (tet, face, v);
+        let mut own: Vec<_> = sub
+            .topology
+            .exterior_faces
+            .iter()
+            .map(|f| {
+                let tet = sub.global_tet[f.tet as usize];
+                key(
+                    tet,
+                    f.face,
+                    f.vertices.map(|v| sub.global_point[v as usize]),
+                )
+            })
+            .collect();
+        let part = sub.part;
+        let mut rule: Vec<_> =
+            tetcast::topology::locally_exterior_faces(&mesh.tets, &topology.neighbors, |t| {
+                parts.part_of[t as usize] == part
+            })
+            .into_iter()
+            .map(|f| key(f.tet, f.face, f.vertices))
+            .collect();
+        own.sort();
+        rule.sort();
+        assert_eq!(own, rule, "part {part}");
+    }
+}
