@@ -75,6 +75,9 @@ pub struct DistributedStats {
     /// Under MPI, seconds of the parts' scatter from rank 0 (0 with `--partitions
     /// pieces`: each rank reads its own); `null` in one process.
     pub scatter_seconds: Option<f64>,
+    /// The partition came from the cache ("hit"), was computed and stored ("miss"), or
+    /// no cache was used ("off"; src/cache.rs); `null` for a file's pieces.
+    pub partition_cache: Option<String>,
 }
 
 #[derive(Debug, Clone, Serialize)]

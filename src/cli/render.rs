@@ -117,6 +117,13 @@ pub struct RenderArgs {
     /// tets the TF makes wholly transparent (culling them is on by default).
     #[arg(long)]
     pub no_cull: bool,
+    /// Where partitions are cached, keyed by the mesh's content (default: the user's
+    /// cache folder, $XDG_CACHE_HOME/tetcast or ~/.cache/tetcast; 1 GiB at most).
+    #[arg(long, value_name = "DIR")]
+    pub cache: Option<PathBuf>,
+    /// Neither read nor write the cache.
+    #[arg(long, conflicts_with = "cache")]
+    pub no_cache: bool,
     /// GPU: render in P parts, the paper's algorithm in one process (each part ray-cast
     /// into segments, all composited by depth). Default: 1, or the fewest parts that fit
     /// the device's bindings when the whole mesh does not (-v says so). `pieces` (a .pvtu
@@ -138,6 +145,17 @@ pub struct RenderArgs {
     /// 1 sends them all at once after casting.
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub send_chunks: u32,
+}
+
+/// The cache `--cache` / `--no-cache` ask for (`None`: off, or no home folder to hold it).
+pub(crate) fn cache_of(args: &RenderArgs) -> Option<tetcast::cache::Cache> {
+    if args.no_cache {
+        return None;
+    }
+    args.cache
+        .clone()
+        .or_else(tetcast::cache::Cache::default_dir)
+        .map(tetcast::cache::Cache::new)
 }
 
 fn parse_partitioner(s: &str) -> Result<Partitioner, String> {

@@ -77,6 +77,7 @@ mod with_mpi {
     use mpi::topology::SimpleCommunicator;
     use mpi::traits::*;
     use std::time::Instant;
+    use tetcast::cache::{cached_partition, CacheUse};
     use tetcast::composite::add_eye_offsets;
     use tetcast::dist::pieces::{all_ok, first_eye, reduce_globals, reduce_range, slowest};
     use tetcast::dist::render::{
@@ -145,6 +146,7 @@ mod with_mpi {
         eye: PartEye,
         load_seconds: f64,
         partition_seconds: f64,
+        partition_cache: CacheUse,
     }
 
     fn prepare_root(args: &RenderArgs, ranks: usize) -> Result<RootScene> {
@@ -153,7 +155,11 @@ mod with_mpi {
         let summary = SceneSummary::of(&mesh, field);
         let start = Instant::now();
         let topology = Topology::build(&mesh);
-        let partition = partition(&mesh, &topology, ranks, args.partitioner, None)?;
+        let cache = super::super::render::cache_of(args);
+        let (partition, cache_use) =
+            cached_partition(cache.as_ref(), &mesh, ranks, args.partitioner, || {
+                partition(&mesh, &topology, ranks, args.partitioner, None)
+            })?;
         let subdomains = split(&mesh, &topology, &partition);
         let partition_seconds = start.elapsed().as_secs_f64();
         let globals = PartGlobals::of(&mesh);
@@ -180,6 +186,7 @@ mod with_mpi {
             eye: PartEye::new(whole, &partition, local_of),
             load_seconds,
             partition_seconds,
+            partition_cache: cache_use,
         })
     }
 
@@ -194,6 +201,8 @@ mod with_mpi {
         load_seconds: f64,
         partition_seconds: f64,
         scatter_seconds: f64,
+        /// Rank 0's partition cache use (`None`: other ranks, and pieces).
+        partition_cache: Option<CacheUse>,
     }
 
     /// Rank 0 reads and partitions the mesh and scatters the parts.
@@ -216,14 +225,15 @@ mod with_mpi {
         let summary = broadcast_summary(world, root_scene.as_ref().map(|s| &s.summary));
         // Scatter (the paper leaves this step out of its timings; we report it).
         let scatter_start = Instant::now();
-        let (root_eye, parts, load_seconds, partition_seconds) = match root_scene {
+        let (root_eye, parts, load_seconds, partition_seconds, partition_cache) = match root_scene {
             Some(s) => (
                 Some(s.eye),
                 Some((s.parts, s.globals)),
                 s.load_seconds,
                 s.partition_seconds,
+                Some(s.partition_cache),
             ),
-            None => (None, None, 0.0, 0.0),
+            None => (None, None, 0.0, 0.0, None),
         };
         let local = scatter_parts(world, ROOT, parts, &summary.field_name);
         Ok(Start {
@@ -233,6 +243,7 @@ mod with_mpi {
             load_seconds,
             partition_seconds,
             scatter_seconds: scatter_start.elapsed().as_secs_f64(),
+            partition_cache,
         })
     }
 
@@ -305,6 +316,7 @@ mod with_mpi {
             load_seconds,
             partition_seconds: 0.0,
             scatter_seconds: 0.0,
+            partition_cache: None,
         })
     }
 
@@ -655,6 +667,7 @@ mod with_mpi {
                 segments: sum(R_SEGMENTS),
                 interleaved_pixels: sum(R_INTERLEAVED),
                 scatter_seconds: Some(start.scatter_seconds),
+                partition_cache: start.partition_cache.map(|c| c.name().to_string()),
             }),
         };
         finish(

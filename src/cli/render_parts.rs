@@ -5,6 +5,7 @@
 use super::render::{FrameCounts, RenderArgs, Rendered};
 use anyhow::Result;
 use std::time::Instant;
+use tetcast::cache::cached_partition;
 use tetcast::camera::Camera;
 use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::partitioned::{parts_fit, PartitionedRenderer};
@@ -45,29 +46,33 @@ pub(crate) fn render_partitioned(
 ) -> Result<Rendered> {
     let (width, height) = args.size;
     let start = Instant::now();
-    let (partition, by, partitioner) = match setup.parts {
+    let cache = super::render::cache_of(args);
+    let (partition, by, partitioner, cache_use) = match setup.parts {
         Parts::Pieces(partition) => {
             if args.verbose {
                 eprintln!("{}", describe_globals(&PartGlobals::of(mesh)));
             }
             let by = format!("{} parts: the file's pieces", partition.parts);
-            (partition, by, "pieces".to_string())
+            (partition, by, "pieces".to_string(), None)
         }
         Parts::Count(parts) => {
-            let mut partition = partition(mesh, setup.topology, parts, args.partitioner, None)?;
+            let by_method = |p: usize| {
+                cached_partition(cache.as_ref(), mesh, p, args.partitioner, || {
+                    partition(mesh, setup.topology, p, args.partitioner, None)
+                })
+            };
+            let (mut partition, mut cache_use) = by_method(parts)?;
             // METIS balances within 3 %: past a binding, add parts until each fits.
             while !parts_fit(&partition, &ctx.limits) {
-                let more = partition.parts + 1 + partition.parts / 8;
-                partition = tetcast::partition::partition(
-                    mesh,
-                    setup.topology,
-                    more,
-                    args.partitioner,
-                    None,
-                )?;
+                (partition, cache_use) = by_method(partition.parts + 1 + partition.parts / 8)?;
             }
-            let by = format!("{} parts by {}", partition.parts, args.partitioner);
-            (partition, by, args.partitioner.to_string())
+            let by = format!(
+                "{} parts by {} (cache: {})",
+                partition.parts,
+                args.partitioner,
+                cache_use.name()
+            );
+            (partition, by, args.partitioner.to_string(), Some(cache_use))
         }
     };
     let partition_seconds = start.elapsed().as_secs_f64();
@@ -166,6 +171,7 @@ pub(crate) fn render_partitioned(
             segments: stats.segments,
             interleaved_pixels: stats.interleaved_pixels,
             scatter_seconds: None,
+            partition_cache: cache_use.map(|c| c.name().to_string()),
         }),
     })
 }
