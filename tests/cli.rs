@@ -323,6 +323,8 @@ fn render_refuses_bad_arguments_with_clear_errors() {
     assert!(!ok && err.contains("unknown image format"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--size", "0x10"]);
     assert!(!ok && err.contains("size"), "{err}");
+    let (ok, _, err) = tetcast(&["render", m, "--backend", "cpu", "--no-cull"]);
+    assert!(!ok && err.contains("--backend gpu"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "0"]);
     assert!(!ok && err.contains("--send-chunks"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "8"]);
