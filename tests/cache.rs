@@ -81,7 +81,12 @@ fn partitions_are_cached_by_content_and_reused() {
         let parts = stats["parts"].as_array().expect("parts");
         parts
             .iter()
-            .map(|p| (p["tets"].as_u64().unwrap(), p["tet_steps"].as_u64().unwrap()))
+            .map(|p| {
+                (
+                    p["tets"].as_u64().unwrap(),
+                    p["tet_steps"].as_u64().unwrap(),
+                )
+            })
             .collect()
     };
     assert_eq!(counts(&second), counts(&first));
