@@ -65,6 +65,8 @@ fn the_device_active_set_is_its_twin_and_follows_the_tf() {
         assert_eq!(got.neighbors, twin.neighbors, "{name}: masked neighbours");
         assert_eq!(got.faces, twin.exterior_faces, "{name}: active faces");
         assert_eq!(renderer.march_arrays(), twin, "{name}");
+        let active = flags.iter().filter(|a| **a).count();
+        assert_eq!(renderer.active_tet_count(), Some(active), "{name}");
     }
 }
 

@@ -710,6 +710,13 @@ fn render_gpu(
     let cpu_adapter = ctx.info.device_type == wgpu::DeviceType::Cpu;
     let mut renderer = GpuRenderer::new(ctx, mesh, &topology, field, tf)?;
     renderer.set_skipping(!args.no_skip)?;
+    if let (true, Some(active)) = (args.verbose, renderer.active_tet_count()) {
+        let tets = mesh.tets.len();
+        eprintln!(
+            "empty-space skipping: {active} of {tets} tets active ({:.1} %) under this TF",
+            100.0 * active as f64 / tets.max(1) as f64
+        );
+    }
     renderer.prepare(width, height)?;
     let upload_seconds = start.elapsed().as_secs_f64();
     if let (true, Integrator::Fixed { dt_scale }) = (cpu_adapter, options.integrator) {

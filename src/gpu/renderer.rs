@@ -374,6 +374,19 @@ impl GpuRenderer {
         }
     }
 
+    /// With skipping, how many tets the TF leaves active (by the twin's rule on the host
+    /// arrays, O(tets)); `None` with skipping off.
+    pub fn active_tet_count(&self) -> Option<usize> {
+        self.skip.as_ref()?;
+        let zero = ZeroIntervals::of(&self.tf_table);
+        Some(
+            active_tets(&self.arrays, &zero)
+                .into_iter()
+                .filter(|a| *a)
+                .count(),
+        )
+    }
+
     /// Whether empty-space skipping is on.
     pub fn skipping(&self) -> bool {
         self.skip.is_some()
