@@ -1,22 +1,19 @@
 //! Empty-space skipping, step 3 of 3 (src/gpu/skip.rs): every locally exterior face of
-//! the active sub-mesh (skip_count.wgsl's rule, evaluated again: no flag array is kept)
+//! the active sub-mesh (skip_common.wgsl's rule, evaluated again: no flag array is kept)
 //! is written at its block's offset plus its rank in the block, so the faces come out in
 //! slot order (tet, then local face), the twin's order, with their vertices outward
-//! (src/topology.rs FACE_VERTICES). The slots past the count were cleared to zero before:
-//! a face with v0 = v1 is no face, and visible_faces.wgsl skips it.
+//! (src/topology.rs FACE_VERTICES). Slots past the count are never read: the visible-face
+//! pass is sized to the count (skip_dispatch.wgsl).
 
 //!include common.wgsl
 //!include workgroup_scan.wgsl
+//!include skip_common.wgsl
 
 @group(0) @binding(0) var<uniform> params: BlockParams;
-@group(0) @binding(1) var<storage, read> neighbors: array<u32>;
-@group(0) @binding(2) var<storage, read> active_flags: array<u32>;
 /// Exclusive offsets of the blocks (scan_blocks.wgsl).
 @group(0) @binding(3) var<storage, read> block_offsets: array<u32>;
 @group(0) @binding(4) var<storage, read> tets: array<vec4<u32>>;
 @group(0) @binding(5) var<storage, read_write> faces: array<ExteriorFace>;
-
-const NO_NEIGHBOR: u32 = 0xffffffffu;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(
@@ -27,13 +24,8 @@ fn main(
     let slot = block * WORKGROUP_SIZE + local;
     var flag = 0u;
     if slot < params.item_count {
-        let n = neighbors[slot];
-        let here = active_flags[slot / 4u] == 1u;
-        var there = false;
-        if n != NO_NEIGHBOR {
-            there = active_flags[n] == 1u;
-        }
-        flag = select(0u, 1u, here && !there);
+        let sides = slot_sides(slot);
+        flag = select(0u, 1u, sides.x && !sides.y);
     }
     let inclusive = workgroup_inclusive_scan(local, flag);
     if flag == 1u {

@@ -1,23 +1,18 @@
 //! Empty-space skipping, step 2 of 3 (src/gpu/skip.rs): per tet face (slot
 //! tet · 4 + face), the neighbour the march may step into — the mesh's neighbour when
 //! both tets are active, else none, so a ray leaves the active sub-mesh there — and
-//! whether the face is *locally exterior* to the active sub-mesh (its tet active, no
-//! active tet across: src/topology.rs `locally_exterior_faces`, the rule that also makes
-//! a part's cut faces). Counts those faces per block for the compaction (scan_blocks.wgsl,
+//! whether the face is *locally exterior* to the active sub-mesh (skip_common.wgsl, the
+//! rule that also makes a part's cut faces). Counts those faces per block for the compaction (scan_blocks.wgsl,
 //! then skip_compact.wgsl). Twin: src/gpu/twin/skip.rs `active_arrays`.
 
 //!include common.wgsl
 //!include workgroup_scan.wgsl
+//!include skip_common.wgsl
 
 @group(0) @binding(0) var<uniform> params: BlockParams;
-/// The mesh's neighbours, 4 per tet (NO_NEIGHBOR = 0xffffffff).
-@group(0) @binding(1) var<storage, read> neighbors: array<u32>;
-@group(0) @binding(2) var<storage, read> active_flags: array<u32>;
 /// Out: the neighbours the march uses.
 @group(0) @binding(3) var<storage, read_write> masked: array<u32>;
 @group(0) @binding(4) var<storage, read_write> block_sums: array<u32>;
-
-const NO_NEIGHBOR: u32 = 0xffffffffu;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(
@@ -28,14 +23,9 @@ fn main(
     let slot = block * WORKGROUP_SIZE + local;
     var flag = 0u;
     if slot < params.item_count {
-        let n = neighbors[slot];
-        let here = active_flags[slot / 4u] == 1u;
-        var there = false;
-        if n != NO_NEIGHBOR {
-            there = active_flags[n] == 1u;
-        }
-        masked[slot] = select(NO_NEIGHBOR, n, here && there);
-        flag = select(0u, 1u, here && !there);
+        let sides = slot_sides(slot);
+        masked[slot] = select(NO_NEIGHBOR, neighbors[slot], sides.x && sides.y);
+        flag = select(0u, 1u, sides.x && !sides.y);
     }
     // Every thread reaches the barriers inside the scan (uniform control flow).
     workgroup_inclusive_scan(local, flag);

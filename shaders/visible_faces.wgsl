@@ -87,14 +87,10 @@ fn main(
     var flag = 0u;
     if face < params.item_count {
         let f = faces[face];
-        // v0 = v1: a cleared slot past the active faces (skip_compact.wgsl), no face;
-        // tested first, so that the empty tail of the slots costs one load each.
-        if f.v0 != f.v1 {
-            let plane = planes[f.tet_face];
-            let slack = facing_slack(points[f.v0].xyz, points[f.v1].xyz, points[f.v2].xyz);
-            if facing(plane) > -(EDGE_ON_EPS * facing_scale(plane) + slack) {
-                flag = 1u;
-            }
+        let plane = planes[f.tet_face];
+        let slack = facing_slack(points[f.v0].xyz, points[f.v1].xyz, points[f.v2].xyz);
+        if facing(plane) > -(EDGE_ON_EPS * facing_scale(plane) + slack) {
+            flag = 1u;
         }
         flags[face] = flag;
     }

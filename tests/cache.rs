@@ -148,7 +148,10 @@ fn no_cache_reads_and_writes_nothing() {
     );
     let json: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     assert_eq!(json["partition_cache"], "off");
-    assert!(entries(&home).is_empty(), "nothing written under HOME");
+    // The default folder stays absent (other programs, Mesa's shader cache among them,
+    // may write under HOME/.cache).
+    let default = home.join(".cache").join("tetcast");
+    assert!(!default.exists(), "{} was written", default.display());
     let (ok, err) = tetcast(&[
         "render",
         mesh.to_str().unwrap(),

@@ -107,7 +107,9 @@ fn skipping_keeps_the_image_and_saves_steps() {
                     all_stats.tet_steps,
                     stats.tet_steps
                 );
-                assert_images_close(&name, &skipped, &all, 100.0, 1e-5);
+                // Measured: 157–185 dB, max |Δ| ≤ 1.1e-6 (only rounding differs: a
+                // skipped stretch restarts at the entry face's own t and s).
+                assert_images_close(&name, &skipped, &all, 140.0, 5e-6);
                 assert!(stats.tet_steps < all_stats.tet_steps, "{name}: {stats:?}");
                 assert_eq!(stats.step_cap_hits, 0, "{name}");
             }

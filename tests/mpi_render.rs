@@ -10,7 +10,6 @@ mod support;
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use tetcast::film::read_npy;
 
 fn data(name: &str) -> String {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -53,12 +52,10 @@ fn render(ranks: u32, view: &[String], out: &Path, extra: &[&str]) -> String {
 }
 
 fn max_abs(a: &Path, b: &Path) -> f32 {
-    let (a, b) = (read_npy(a).unwrap(), read_npy(b).unwrap());
-    a.rgba
-        .iter()
-        .zip(&b.rgba)
-        .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs()))
-        .fold(0.0, f32::max)
+    // The film module's comparison, the one every image check uses.
+    tetcast::film::compare_files(a, b)
+        .expect("comparable images")
+        .max_abs as f32
 }
 
 fn camera_file(name: &str, json: &str) -> String {

@@ -26,11 +26,7 @@ const OFF: GpuRenderOptions = GpuRenderOptions {
 };
 
 fn max_abs(a: &Image, b: &Image) -> f32 {
-    a.rgba
-        .iter()
-        .zip(&b.rgba)
-        .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs()))
-        .fold(0.0, f32::max)
+    compare(a, b).expect("same size").max_abs as f32
 }
 
 fn axis_x() -> Camera {

@@ -12,7 +12,6 @@
 mod support;
 
 use std::path::{Path, PathBuf};
-use tetcast::film::read_npy;
 use tetcast::gpu::renderer::PartGlobals;
 use tetcast::mesh::generate::{generate_raw, GridParams, MeshKind};
 use tetcast::mesh::pvtu_writer::write_pvtu;
@@ -161,12 +160,10 @@ fn render_ok(ranks: u32, mesh: &Path, out: &Path, args: &[String]) -> String {
 }
 
 fn max_abs(a: &Path, b: &Path) -> f32 {
-    let (a, b) = (read_npy(a).unwrap(), read_npy(b).unwrap());
-    a.rgba
-        .iter()
-        .zip(&b.rgba)
-        .flat_map(|(x, y)| x.iter().zip(y).map(|(u, v)| (u - v).abs()))
-        .fold(0.0, f32::max)
+    // The film module's comparison, the one every image check uses.
+    tetcast::film::compare_files(a, b)
+        .expect("comparable images")
+        .max_abs as f32
 }
 
 fn globals_line(stderr: &str) -> String {

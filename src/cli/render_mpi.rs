@@ -485,7 +485,7 @@ mod with_mpi {
             world.barrier();
             let start = Instant::now();
             let (width, height) = args.size;
-            let (cast, owned, delivery, deliver, produced, overlapped) = if args.send_chunks > 1 {
+            let (stats, owned, delivery, deliver, produced, overlapped) = if args.send_chunks > 1 {
                 let (cast, owned, streamed) = deliver_while_casting(
                     &world,
                     args.ownership,
@@ -531,7 +531,6 @@ mod with_mpi {
                 let (segments, stats) = agreed(&world, rank, cast)?;
                 (stats, owned, delivery, deliver, segments.len() as u64, None)
             };
-            let stats = cast;
             let owned = composite_owned(owned);
             let mut image = gather_image(&world, ROOT, &owned.pixels, args.size);
             if let Some(image) = &mut image {

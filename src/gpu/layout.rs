@@ -211,6 +211,17 @@ pub struct ExteriorFaceGpu {
 }
 
 impl ExteriorFaceGpu {
+    /// The device's record of a topology face.
+    pub fn of(face: &crate::topology::ExteriorFace) -> Self {
+        let [v0, v1, v2] = face.vertices;
+        Self {
+            tet_face: face.tet * 4 + face.face as u32,
+            v0,
+            v1,
+            v2,
+        }
+    }
+
     pub fn tet(&self) -> u32 {
         self.tet_face >> 2
     }

@@ -125,12 +125,7 @@ impl MeshArrays {
         let exterior_faces = topology
             .exterior_faces
             .iter()
-            .map(|f| ExteriorFaceGpu {
-                tet_face: f.tet * 4 + f.face as u32,
-                v0: f.vertices[0],
-                v1: f.vertices[1],
-                v2: f.vertices[2],
-            })
+            .map(ExteriorFaceGpu::of)
             .collect();
         Ok(Self {
             origin,

@@ -211,7 +211,9 @@ pub struct GpuRenderer {
     any_active: bool,
     skip_pipelines: SkipPipelines,
     visible_pipelines: VisibleFacesPipelines,
-    tf_table: TfTable,
+    /// Where the TF's τ is zero (src/gpu/twin/skip.rs): skipping's only input, derived
+    /// once per TF.
+    zero: ZeroIntervals,
     tf: GpuTf,
     base_dt: f32,
     step_cap: u32,
@@ -266,6 +268,7 @@ impl GpuRenderer {
         let gpu_mesh = GpuMesh::from_arrays(&ctx, &arrays)?;
         let tf_table = TfTable::new(tf);
         let gpu_tf = GpuTf::new(&ctx, &tf_table);
+        let zero = ZeroIntervals::of(&tf_table);
         let visible_pipelines = VisibleFacesPipelines::new(&ctx)?;
         let visible = VisibleFaces::new(&ctx, &visible_pipelines, &gpu_mesh)?;
         let entries_pipelines = EntriesPipelines::new(&ctx)?;
@@ -284,7 +287,7 @@ impl GpuRenderer {
             any_active: true,
             skip_pipelines,
             visible_pipelines,
-            tf_table,
+            zero,
             tf: gpu_tf,
             base_dt: globals.base_dt,
             step_cap: globals.step_cap,
@@ -312,7 +315,7 @@ impl GpuRenderer {
         let ctx = &self.ctx;
         if on {
             let skip = ActiveSet::new(ctx, &self.skip_pipelines, &self.arrays, &self.base_mesh)?;
-            skip.update(ctx, &self.base_mesh, &ZeroIntervals::of(&self.tf_table));
+            skip.update(ctx, &self.base_mesh, &self.zero);
             self.mesh = skip.view_of(&self.base_mesh);
             self.skip = Some(skip);
         } else {
@@ -355,7 +358,7 @@ impl GpuRenderer {
         }
         let arrays = &self.arrays;
         let active = match self.skip {
-            Some(_) => active_tets(arrays, &ZeroIntervals::of(&self.tf_table)),
+            Some(_) => active_tets(arrays, &self.zero),
             None => vec![true; arrays.tets.len()],
         };
         let mut lo = glam::DVec3::splat(f64::INFINITY);
@@ -378,9 +381,8 @@ impl GpuRenderer {
     /// arrays, O(tets)); `None` with skipping off.
     pub fn active_tet_count(&self) -> Option<usize> {
         self.skip.as_ref()?;
-        let zero = ZeroIntervals::of(&self.tf_table);
         Some(
-            active_tets(&self.arrays, &zero)
+            active_tets(&self.arrays, &self.zero)
                 .into_iter()
                 .filter(|a| *a)
                 .count(),
@@ -400,15 +402,12 @@ impl GpuRenderer {
     /// Replaces the transfer function: the TF table is uploaded again and, with skipping,
     /// the active sub-mesh is recomputed on the device; nothing else moves.
     pub fn set_transfer_function(&mut self, tf: &TransferFunction) {
-        self.tf_table = TfTable::new(tf);
-        self.tf = GpuTf::new(&self.ctx, &self.tf_table);
+        let table = TfTable::new(tf);
+        self.tf = GpuTf::new(&self.ctx, &table);
+        self.zero = ZeroIntervals::of(&table);
         self.update_any_active();
         if let Some(skip) = &self.skip {
-            skip.update(
-                &self.ctx,
-                &self.base_mesh,
-                &ZeroIntervals::of(&self.tf_table),
-            );
+            skip.update(&self.ctx, &self.base_mesh, &self.zero);
         }
     }
 
@@ -416,7 +415,7 @@ impl GpuRenderer {
     /// sub-mesh: src/gpu/twin/skip.rs), for the CPU twins of a frame.
     pub fn march_arrays(&self) -> MeshArrays {
         if self.skip.is_some() {
-            active_arrays(&self.arrays, &ZeroIntervals::of(&self.tf_table))
+            active_arrays(&self.arrays, &self.zero)
         } else {
             self.arrays.clone()
         }

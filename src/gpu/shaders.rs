@@ -21,6 +21,10 @@ pub const FILES: &[(&str, &str)] = &[
     ),
     ("compact.wgsl", include_str!("../../shaders/compact.wgsl")),
     (
+        "skip_common.wgsl",
+        include_str!("../../shaders/skip_common.wgsl"),
+    ),
+    (
         "skip_active.wgsl",
         include_str!("../../shaders/skip_active.wgsl"),
     ),

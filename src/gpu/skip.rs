@@ -9,10 +9,9 @@
 //! intervals, the only input that changes (a few hundred bytes): three dispatches over
 //! the tets and their faces (skip_active.wgsl, skip_count.wgsl, then scan_blocks.wgsl
 //! and skip_compact.wgsl for a deterministic compaction in slot order), no readback.
-//! The faces buffer holds [`face_capacity`] slots, the most any TF can need; slots past
-//! the count are cleared to zero, which the visible-face pass reads as no face. A last
+//! The faces buffer holds [`face_capacity`] slots, the most any TF can need. A last
 //! one-thread dispatch (skip_dispatch.wgsl) sizes the visible-face pass to the count, so
-//! that it runs over the active faces, not every slot.
+//! that it runs over the active faces only and never reads the slots past them.
 
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::{BlockParams, ExteriorFaceGpu, WORKGROUP_SIZE};
@@ -186,7 +185,6 @@ impl ActiveSet {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("skip"),
             });
-        encoder.clear_buffer(&self.faces, 0, None);
         {
             let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                 label: Some("skip"),

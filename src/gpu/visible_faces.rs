@@ -99,8 +99,7 @@ pub fn cpu_flags(camera: &CameraUniform, mesh: &MeshArrays) -> Vec<u32> {
             let plane = mesh.planes[face.tet_face as usize];
             let p = [face.v0, face.v1, face.v2].map(|v| mesh.points[v as usize]);
             let band = EDGE_ON_EPS * facing_scale(camera, plane) + facing_slack(camera, p);
-            // v0 = v1: a cleared slot past the active faces (src/gpu/skip.rs), no face.
-            u32::from(face.v0 != face.v1 && facing(camera, plane) > -band)
+            u32::from(facing(camera, plane) > -band)
         })
         .collect()
 }

@@ -191,13 +191,8 @@ pub fn active_arrays(arrays: &MeshArrays, zero: &ZeroIntervals) -> MeshArrays {
         })
         .collect();
     let exterior_faces = locally_exterior_faces(&arrays.tets, &arrays.neighbors, inside)
-        .into_iter()
-        .map(|f| ExteriorFaceGpu {
-            tet_face: f.tet * 4 + f.face as u32,
-            v0: f.vertices[0],
-            v1: f.vertices[1],
-            v2: f.vertices[2],
-        })
+        .iter()
+        .map(ExteriorFaceGpu::of)
         .collect();
     MeshArrays {
         neighbors,
