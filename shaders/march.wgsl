@@ -35,6 +35,12 @@
 /// pixel_begin; slots of entries not marched keep the cleared zeros (not live).
 /// A 32-byte dummy when not in segment mode.
 @group(0) @binding(13) var<storage, read_write> out_segments: array<vec4<f32>>;
+/// Texture copies of `points`, `tets` and `neighbors`, element i at texel
+/// (i mod 2^MESH_TEXTURE_SHIFT, i >> MESH_TEXTURE_SHIFT) (src/gpu/mesh_textures.rs): the
+/// tet steps read these when MARCH_TEXTURE_FETCH, 1 × 1 placeholders otherwise.
+@group(0) @binding(14) var points_texture: texture_2d<f32>;
+@group(0) @binding(15) var tets_texture: texture_2d<u32>;
+@group(0) @binding(16) var neighbors_texture: texture_2d<u32>;
 
 /// Whether this pipeline writes segments (src/gpu/march.rs rewrites this line): each
 /// start composites from zero into its own segment, termination is per segment, and
@@ -48,6 +54,41 @@ const MARCH_SEGMENTS: bool = false;
 /// sides of a branch, uniform or not).
 const MARCH_PIPELINE_INTEGRATOR: u32 = 2u;
 const MARCH_ANY_INTEGRATOR: u32 = 2u;
+
+/// Whether the mesh is read by texel fetches (src/gpu/march.rs rewrites this line per
+/// pipeline; the branch not taken is compiled out): llvmpipe turns a storage-buffer
+/// load with per-lane indices into a loop over the lanes (src/gpu/mesh_textures.rs).
+const MARCH_TEXTURE_FETCH: bool = false;
+/// log2 of src/gpu/mesh_textures.rs MESH_TEXTURE_WIDTH.
+const MESH_TEXTURE_SHIFT: u32 = 12u;
+
+fn mesh_texel(i: u32) -> vec2<u32> {
+    return vec2<u32>(i & ((1u << MESH_TEXTURE_SHIFT) - 1u), i >> MESH_TEXTURE_SHIFT);
+}
+
+/// Point i: position relative to the mesh origin, field in w.
+fn mesh_point(i: u32) -> vec4<f32> {
+    if MARCH_TEXTURE_FETCH {
+        return textureLoad(points_texture, mesh_texel(i), 0);
+    }
+    return points[i];
+}
+
+/// Tet i's vertex ids.
+fn mesh_tet(i: u32) -> vec4<u32> {
+    if MARCH_TEXTURE_FETCH {
+        return textureLoad(tets_texture, mesh_texel(i), 0);
+    }
+    return tets[i];
+}
+
+/// Tet i's neighbours across its four faces (MARCH_NO_TET for none).
+fn mesh_neighbors(i: u32) -> vec4<u32> {
+    if MARCH_TEXTURE_FETCH {
+        return textureLoad(neighbors_texture, mesh_texel(i), 0);
+    }
+    return neighbors[i];
+}
 
 const NO_LOCAL_FACE: u32 = 4u;
 /// topology FACE_VERTICES, entry (f, k) in bits 2(3f + k) .. 2(3f + k) + 2.
@@ -377,8 +418,8 @@ fn tet_view(ray: ptr<function, Ray>, tet: u32) -> TetView {
 /// The tet with each edge's sign as its value says; `zeros` marks the edges whose value
 /// is 0 (rare), which resolve_ties decides.
 fn tet_view_signs(ray: ptr<function, Ray>, tet: u32) -> TetView {
-    let ids = tets[tet];
-    return tet_view_signs_at(ray, ids, points[ids.x], points[ids.y], points[ids.z], points[ids.w]);
+    let ids = mesh_tet(tet);
+    return tet_view_signs_at(ray, ids, mesh_point(ids.x), mesh_point(ids.y), mesh_point(ids.z), mesh_point(ids.w));
 }
 
 /// tet_view_signs from the tet's vertex ids and points (position, field in w).
@@ -647,9 +688,9 @@ struct Walk {
     entry: u32,
     t: f32,
     s: f32,
-    /// neighbors[tet], loaded once per step (face_towards needs it for the next tet).
+    /// mesh_neighbors(tet), loaded once per step (face_towards needs it for the next tet).
     nbr: vec4<u32>,
-    /// tets[tet] and its points (position, field in w): a step loads only the one
+    /// mesh_tet(tet) and its points (position, field in w): a step loads only the one
     /// vertex the next tet does not share (its `entry` vertex), the loads being what
     /// the march spends most on.
     ids: vec4<u32>,
@@ -698,11 +739,11 @@ fn march_step(px: ptr<function, Pixel>, ray: ptr<function, Ray>, walk: ptr<funct
     if next == MARCH_NO_TET {
         return false;
     }
-    let nbr = neighbors[next];
+    let nbr = mesh_neighbors(next);
     let entry = face_towards(nbr, tet);
-    let ids = tets[next];
+    let ids = mesh_tet(next);
     // Face `entry` is opposite local vertex `entry`: the only vertex not shared.
-    let fresh = points[ids[min(entry, 3u)]];
+    let fresh = mesh_point(ids[min(entry, 3u)]);
     let v0 = shared_point(walk, ids.x, entry == 0u, fresh);
     let v1 = shared_point(walk, ids.y, entry == 1u, fresh);
     let v2 = shared_point(walk, ids.z, entry == 2u, fresh);
@@ -728,18 +769,18 @@ fn march_stretch(
     start_t: f32,
     start_s: f32,
 ) {
-    let ids = tets[start_tet];
+    let ids = mesh_tet(start_tet);
     var walk = Walk(
         start_tet,
         start_entry,
         start_t,
         start_s,
-        neighbors[start_tet],
+        mesh_neighbors(start_tet),
         ids,
-        points[ids.x],
-        points[ids.y],
-        points[ids.z],
-        points[ids.w],
+        mesh_point(ids.x),
+        mesh_point(ids.y),
+        mesh_point(ids.z),
+        mesh_point(ids.w),
     );
     if MARCH_PIPELINE_INTEGRATOR != MARCH_FIXED {
         (*px).cursor = tf_cursor(start_s);

@@ -49,6 +49,10 @@ pub struct RenderStatsJson {
     /// exceed one storage binding).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub entry_tiles: Option<u64>,
+    /// GPU only: how the march read the mesh, "buffer" or "texture"
+    /// (src/gpu/mesh_textures.rs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mesh_fetch: Option<&'static str>,
     /// Partitioned frames (`--partitions P`, or the parts `render` chose): the distributed
     /// algorithm's keys. Top-level counts are then sums over the parts.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]

@@ -325,6 +325,11 @@ fn render_refuses_bad_arguments_with_clear_errors() {
     assert!(!ok && err.contains("size"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--backend", "cpu", "--no-cull"]);
     assert!(!ok && err.contains("--backend gpu"), "{err}");
+    let (ok, _, err) = tetcast(&["render", m, "--backend", "cpu", "--mesh-fetch", "texture"]);
+    assert!(
+        !ok && err.contains("--mesh-fetch applies to --backend gpu"),
+        "{err}"
+    );
     let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "0"]);
     assert!(!ok && err.contains("--send-chunks"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "8"]);
@@ -375,6 +380,10 @@ fn gpu_is_the_default_backend_with_termination_on() {
     );
     assert!(err.contains(&counts), "{err}\nwanted {counts}");
     assert_eq!(s["entry_tiles"], 1, "{s}");
+    // Texel fetches on lavapipe (src/gpu/mesh_textures.rs), buffer loads elsewhere.
+    let lavapipe = name.contains("llvmpipe");
+    let fetch = if lavapipe { "texture" } else { "buffer" };
+    assert_eq!(s["mesh_fetch"], fetch, "{s}");
     // The GPU holds the threshold in f32.
     assert!(
         (s["termination"].as_f64().unwrap() - 0.999).abs() < 1e-6,

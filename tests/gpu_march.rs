@@ -2,7 +2,9 @@
 //! the f64 reference, over entry lists built by the twin's raster and uploaded (so this
 //! test is independent of the GPU raster): a Kuhn grid seen along an axis (rays along
 //! edges and through vertices), the shared cube and the forebody. Counters must equal
-//! the twin's, and no ray may hit the step cap. Prints march times (not asserted).
+//! the twin's, and no ray may hit the step cap. Every march runs twice, reading the mesh
+//! from its buffers and from their texture copies (src/gpu/mesh_textures.rs): the two
+//! must give the same bits. Prints march times (not asserted).
 
 mod support;
 
@@ -10,7 +12,10 @@ use glam::DVec3;
 use tetcast::camera::Camera;
 use tetcast::film::{assert_images_close, compare, Image};
 use tetcast::gpu::device::GpuContext;
-use tetcast::gpu::march::{GpuEntryLists, GpuTf, MarchCounters, MarchPass, MarchSettings};
+use tetcast::gpu::march::{
+    GpuEntryLists, GpuTf, MarchCounters, MarchMesh, MarchPass, MarchSettings,
+};
+use tetcast::gpu::mesh_textures::{MeshFetch, MeshTextures};
 use tetcast::gpu::twin::{Integrator, TwinOptions, TwinScene, TwinStats};
 use tetcast::gpu::GpuMesh;
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
@@ -55,8 +60,9 @@ struct Marched {
     stats: TwinStats,
 }
 
-/// The GPU march and the twin's on the twin's entry lists (the GPU march runs twice: a
-/// warm-up that compiles the pipeline, then the one read back).
+/// The GPU march and the twin's on the twin's entry lists (each GPU march runs twice: a
+/// warm-up that compiles the pipeline, then the one read back), by buffer loads and by
+/// texel fetches, which must agree bit for bit.
 fn march(
     ctx: &GpuContext,
     scene: &GpuScene,
@@ -66,7 +72,7 @@ fn march(
 ) -> Marched {
     let frame = scene.twin.prepare(camera, size, size);
     let lists = GpuEntryLists::upload(ctx, &frame.entries);
-    let pass = MarchPass::new(ctx, size, size).expect("march pass");
+    let textures = MeshTextures::new(ctx, &scene.mesh);
     let dt = match opts.integrator {
         Integrator::Exact => 0.0,
         Integrator::Fixed { dt_scale } => scene.twin.base_dt * dt_scale,
@@ -77,14 +83,27 @@ fn march(
         termination: opts.termination,
         step_cap: scene.twin.step_cap,
     };
-    pass.set_frame(ctx, &frame.camera, &scene.tf, frame.eye, &settings);
-    // Warm-up (pipeline compile on first dispatch).
-    pass.run(ctx, &scene.mesh, &scene.tf, &lists)
-        .expect("march");
-    pass.run(ctx, &scene.mesh, &scene.tf, &lists)
-        .expect("march");
-    let gpu = pass.read_image(ctx).expect("image");
-    let counters = pass.read_counters(ctx).expect("counters");
+    let run = |fetch: MeshFetch| {
+        let pass = MarchPass::new(ctx, size, size, fetch).expect("march pass");
+        let mesh = MarchMesh {
+            buffers: &scene.mesh,
+            textures: (fetch == MeshFetch::Texture).then_some(&textures),
+        };
+        pass.set_frame(ctx, &frame.camera, &scene.tf, frame.eye, &settings);
+        // Warm-up (pipeline compile on first dispatch).
+        pass.run(ctx, mesh, &scene.tf, &lists).expect("march");
+        pass.run(ctx, mesh, &scene.tf, &lists).expect("march");
+        let image = pass.read_image(ctx).expect("image");
+        (image, pass.read_counters(ctx).expect("counters"))
+    };
+    let (gpu, counters) = run(MeshFetch::Buffer);
+    let (fetched, fetched_counters) = run(MeshFetch::Texture);
+    assert!(
+        bits(&gpu.rgba) == bits(&fetched.rgba) && bits(&gpu.depth) == bits(&fetched.depth),
+        "texel fetches vs buffer loads: {}",
+        compare(&fetched, &gpu).unwrap()
+    );
+    assert_eq!(counters, fetched_counters, "texel fetches vs buffer loads");
     let (twin, stats) = scene.twin.march(&frame, &opts);
     Marched {
         gpu,
@@ -92,6 +111,10 @@ fn march(
         twin,
         stats,
     }
+}
+
+fn bits<T: bytemuck::Pod>(values: &[T]) -> &[u8] {
+    bytemuck::cast_slice(values)
 }
 
 /// GPU vs twin (≥ 100 dB), GPU vs reference (the target), counters vs twin.

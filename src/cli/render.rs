@@ -12,6 +12,7 @@ use tetcast::camera::{parse_orbit, Camera, DEFAULT_ORBIT};
 use tetcast::composite::ownership::Ownership;
 use tetcast::film::{render_metadata, write_exr, write_npy, write_png, Image, PngOptions};
 use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::mesh_textures::MeshFetch;
 use tetcast::gpu::partitioned::{binding_bytes, oversized_part, parts_needed};
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
@@ -33,6 +34,28 @@ pub enum Backend {
     Cpu,
     /// WGSL compute on wgpu (Vulkan): a hardware adapter when there is one, else lavapipe.
     Gpu,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MeshFetchArg {
+    /// Texel fetches on a CPU adapter (lavapipe), where they measured faster; buffer
+    /// loads elsewhere.
+    Auto,
+    /// Storage-buffer loads.
+    Buffer,
+    /// Texel fetches from texture copies of the mesh's buffers.
+    Texture,
+}
+
+impl MeshFetchArg {
+    /// The fetch to force, or `None` for the renderer's own choice.
+    pub fn forced(self) -> Option<MeshFetch> {
+        match self {
+            MeshFetchArg::Auto => None,
+            MeshFetchArg::Buffer => Some(MeshFetch::Buffer),
+            MeshFetchArg::Texture => Some(MeshFetch::Texture),
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -117,6 +140,9 @@ pub struct RenderArgs {
     /// tets the TF makes wholly transparent (culling them is on by default).
     #[arg(long)]
     pub no_cull: bool,
+    /// GPU: how the march's tet steps read the mesh (images are identical either way).
+    #[arg(long, value_enum, default_value_t = MeshFetchArg::Auto)]
+    pub mesh_fetch: MeshFetchArg,
     /// Where partitions are cached, keyed by the mesh's content (default: the user's
     /// cache folder, $XDG_CACHE_HOME/tetcast or ~/.cache/tetcast; 1 GiB at most).
     #[arg(long, value_name = "DIR")]
@@ -209,6 +235,8 @@ pub(crate) struct FrameCounts {
     pub step_cap_hits: u64,
     /// GPU only.
     pub entry_tiles: Option<u64>,
+    /// GPU only: how the march read the mesh.
+    pub mesh_fetch: Option<&'static str>,
 }
 
 /// What the arguments alone decide, checked before anything is loaded.
@@ -238,6 +266,9 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     }
     if args.backend == Backend::Cpu && (args.no_skip || args.no_cull) {
         bail!("--no-skip and --no-cull apply to --backend gpu (the reference marches every tet)");
+    }
+    if args.backend == Backend::Cpu && args.mesh_fetch != MeshFetchArg::Auto {
+        bail!("--mesh-fetch applies to --backend gpu");
     }
     if args.backend == Backend::Cpu && args.integrator != IntegratorArg::Exact {
         bail!("--backend cpu supports only --integrator exact");
@@ -529,6 +560,7 @@ pub(crate) fn finish(
             step_cap_hits: stats.step_cap_hits,
             entry_retries: (args.backend == Backend::Gpu).then_some(0),
             entry_tiles: stats.entry_tiles,
+            mesh_fetch: stats.mesh_fetch,
             distributed,
         };
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
@@ -605,6 +637,7 @@ fn render_cpu(
             tet_steps: stats.tet_steps,
             step_cap_hits: stats.step_cap_hits,
             entry_tiles: None,
+            mesh_fetch: None,
         },
         seconds: StageSeconds {
             view_indep_prep: Some(prep_seconds),
@@ -710,6 +743,9 @@ fn render_gpu(
     let cpu_adapter = ctx.info.device_type == wgpu::DeviceType::Cpu;
     let mut renderer = GpuRenderer::new(ctx, mesh, &topology, field, tf)?;
     renderer.set_skipping(!args.no_skip)?;
+    if let Some(fetch) = args.mesh_fetch.forced() {
+        renderer.set_mesh_fetch(fetch)?;
+    }
     if let (true, Some(active)) = (args.verbose, renderer.active_tet_count()) {
         let tets = mesh.tets.len();
         eprintln!(
@@ -779,6 +815,7 @@ fn render_gpu(
             tet_steps: stats.tet_steps,
             step_cap_hits: stats.step_cap_hits,
             entry_tiles: Some(stats.entry_tiles),
+            mesh_fetch: Some(renderer.mesh_fetch().name()),
         },
         seconds: StageSeconds {
             view_indep_prep: Some(prep_seconds),

@@ -458,6 +458,10 @@ mod with_mpi {
         )?;
         renderer.set_skipping(!args.no_skip)?;
         renderer.set_culling(!args.no_cull);
+        if let Some(fetch) = args.mesh_fetch.forced() {
+            renderer.set_mesh_fetch(fetch)?;
+        }
+        let mesh_fetch = renderer.mesh_fetch().name();
         renderer.prepare(args.size.0, args.size.1)?;
         let prep_seconds = prep_start.elapsed().as_secs_f64();
         // The eye, located once in the whole mesh by rank 0, or by each rank in its piece.
@@ -643,6 +647,7 @@ mod with_mpi {
                 tet_steps: sum(R_STEPS),
                 step_cap_hits: sum(R_CAP),
                 entry_tiles: Some(sum(R_TILES)),
+                mesh_fetch: Some(mesh_fetch),
             },
             seconds: StageSeconds {
                 view_indep_prep: Some(start.partition_seconds + prep_seconds),

@@ -79,6 +79,9 @@ pub(crate) fn render_partitioned(
     let mut renderer = PartitionedRenderer::new(ctx, mesh, setup.topology, field, tf, &partition)?;
     renderer.set_skipping(!args.no_skip)?;
     renderer.set_culling(!args.no_cull);
+    if let Some(fetch) = args.mesh_fetch.forced() {
+        renderer.set_mesh_fetch(fetch)?;
+    }
     renderer.prepare(width, height)?;
     let upload_seconds = start.elapsed().as_secs_f64() - partition_seconds;
     if args.verbose {
@@ -152,6 +155,7 @@ pub(crate) fn render_partitioned(
             tet_steps: stats.tet_steps(),
             step_cap_hits: stats.step_cap_hits(),
             entry_tiles: Some(sum(|p| p.entry_tiles)),
+            mesh_fetch: Some(renderer.mesh_fetch().name()),
         },
         seconds: StageSeconds {
             view_indep_prep: Some(setup.prep_seconds + partition_seconds),

@@ -139,6 +139,8 @@ fn required_limits(
         max_storage_buffer_binding_size: adapter.max_storage_buffer_binding_size,
         max_buffer_size: adapter.max_buffer_size,
         max_compute_workgroups_per_dimension: adapter.max_compute_workgroups_per_dimension,
+        // The march's mesh textures grow with the mesh (src/gpu/mesh_textures.rs).
+        max_texture_dimension_2d: adapter.max_texture_dimension_2d,
         max_compute_invocations_per_workgroup: defaults
             .max_compute_invocations_per_workgroup
             .max(WORKGROUP_SIZE),
@@ -336,12 +338,28 @@ impl GpuContext {
         pipeline: &wgpu::ComputePipeline,
         buffers: &[&wgpu::Buffer],
     ) -> wgpu::BindGroup {
-        let entries: Vec<wgpu::BindGroupEntry> = buffers
+        self.bind_group_with_textures(label, pipeline, buffers, &[])
+    }
+
+    /// [`GpuContext::bind_group`] with `textures` bound after the buffers, at bindings
+    /// `buffers.len()` onwards.
+    pub fn bind_group_with_textures(
+        &self,
+        label: &str,
+        pipeline: &wgpu::ComputePipeline,
+        buffers: &[&wgpu::Buffer],
+        textures: &[&wgpu::TextureView],
+    ) -> wgpu::BindGroup {
+        let buffer_entries = buffers.iter().map(|b| b.as_entire_binding());
+        let texture_entries = textures
             .iter()
+            .map(|&t| wgpu::BindingResource::TextureView(t));
+        let entries: Vec<wgpu::BindGroupEntry> = buffer_entries
+            .chain(texture_entries)
             .enumerate()
-            .map(|(i, b)| wgpu::BindGroupEntry {
+            .map(|(i, resource)| wgpu::BindGroupEntry {
                 binding: i as u32,
-                resource: b.as_entire_binding(),
+                resource,
             })
             .collect();
         self.device.create_bind_group(&wgpu::BindGroupDescriptor {

@@ -11,6 +11,7 @@ use crate::gpu::layout::{
     CameraUniform, EntryWindowGpu, MarchParamsGpu, MARCH_EXACT, MARCH_FIXED, WORKGROUP_SIZE,
 };
 use crate::gpu::mesh_buffers::GpuMesh;
+use crate::gpu::mesh_textures::{MeshFetch, MeshTextures};
 use crate::gpu::shaders;
 use crate::gpu::twin::entries::{EntryLists, EyeStart};
 use crate::gpu::twin::integrate::{termination_depth, TfLut, TfTable};
@@ -27,21 +28,27 @@ const PIPELINE_INTEGRATOR_LINE: &str = "const MARCH_PIPELINE_INTEGRATOR: u32 = 2
 /// The line of [`SHADER`] that turns segment mode on or off.
 const SEGMENTS_LINE: &str = "const MARCH_SEGMENTS: bool = false;";
 
+/// The line of [`SHADER`] that picks texel fetches over buffer loads ([`MeshFetch`]).
+const TEXTURE_FETCH_LINE: &str = "const MARCH_TEXTURE_FETCH: bool = false;";
+
 /// Bytes of one segment slot: (r, g, b, alpha) and (t_in, t_out, optical depth, live).
 pub const SEGMENT_BYTES: u64 = 32;
 
 /// The march pipeline with only `integrator`'s code (MARCH_EXACT or MARCH_FIXED), writing
-/// one segment per start when `segments`: llvmpipe executes both sides of every branch,
-/// so code a pipeline does not need would cost.
+/// one segment per start when `segments`, reading the mesh as `fetch` says: llvmpipe
+/// executes both sides of every branch, so code a pipeline does not need would cost.
 fn pipeline_for(
     ctx: &GpuContext,
     integrator: u32,
     segments: bool,
+    fetch: MeshFetch,
 ) -> Result<wgpu::ComputePipeline, GpuError> {
     let source = shaders::resolve(SHADER)?;
     assert!(
-        source.contains(PIPELINE_INTEGRATOR_LINE) && source.contains(SEGMENTS_LINE),
-        "{SHADER} lacks its pipeline integrator or segments line"
+        source.contains(PIPELINE_INTEGRATOR_LINE)
+            && source.contains(SEGMENTS_LINE)
+            && source.contains(TEXTURE_FETCH_LINE),
+        "{SHADER} lacks its pipeline integrator, segments or fetch line"
     );
     let source = source
         .replace(
@@ -51,6 +58,13 @@ fn pipeline_for(
         .replace(
             SEGMENTS_LINE,
             &format!("const MARCH_SEGMENTS: bool = {segments};"),
+        )
+        .replace(
+            TEXTURE_FETCH_LINE,
+            &format!(
+                "const MARCH_TEXTURE_FETCH: bool = {};",
+                fetch == MeshFetch::Texture
+            ),
         );
     ctx.compute_pipeline_from_source(SHADER, &source)
 }
@@ -144,6 +158,14 @@ impl GpuEntryLists {
     }
 }
 
+/// The mesh as a march reads it: its buffers, and their texture copies for a
+/// texture-fetch pass ([`MeshFetch::Texture`]).
+#[derive(Clone, Copy)]
+pub struct MarchMesh<'a> {
+    pub buffers: &'a GpuMesh,
+    pub textures: Option<&'a MeshTextures>,
+}
+
 /// The march pipeline and one image's output and uniforms.
 pub struct MarchPass {
     /// Indexed by MARCH_EXACT and MARCH_FIXED.
@@ -158,6 +180,10 @@ pub struct MarchPass {
     /// Segment mode's output (a 32-byte dummy otherwise), cleared before each window.
     segments: wgpu::Buffer,
     segment_mode: bool,
+    /// How the pipelines read the mesh; `placeholder` fills the texture bindings of a
+    /// buffer-reading pass.
+    fetch: MeshFetch,
+    placeholder: Option<MeshTextures>,
     segment_eye_base: AtomicU32,
     width: u32,
     height: u32,
@@ -165,15 +191,26 @@ pub struct MarchPass {
 }
 
 impl MarchPass {
-    /// The pipeline and buffers for `width` × `height` images.
-    pub fn new(ctx: &GpuContext, width: u32, height: u32) -> Result<Self, GpuError> {
-        Self::with_mode(ctx, width, height, false)
+    /// The pipeline and buffers for `width` × `height` images, reading the mesh as
+    /// `fetch` says.
+    pub fn new(
+        ctx: &GpuContext,
+        width: u32,
+        height: u32,
+        fetch: MeshFetch,
+    ) -> Result<Self, GpuError> {
+        Self::with_mode(ctx, width, height, false, fetch)
     }
 
     /// A pass that writes one segment per start instead of compositing the pixel
     /// ([`MarchPass::set_segment_slots`] sizes its output).
-    pub fn new_segments(ctx: &GpuContext, width: u32, height: u32) -> Result<Self, GpuError> {
-        Self::with_mode(ctx, width, height, true)
+    pub fn new_segments(
+        ctx: &GpuContext,
+        width: u32,
+        height: u32,
+        fetch: MeshFetch,
+    ) -> Result<Self, GpuError> {
+        Self::with_mode(ctx, width, height, true, fetch)
     }
 
     fn with_mode(
@@ -181,10 +218,11 @@ impl MarchPass {
         width: u32,
         height: u32,
         segment_mode: bool,
+        fetch: MeshFetch,
     ) -> Result<Self, GpuError> {
         let pipelines = [
-            pipeline_for(ctx, MARCH_EXACT, segment_mode)?,
-            pipeline_for(ctx, MARCH_FIXED, segment_mode)?,
+            pipeline_for(ctx, MARCH_EXACT, segment_mode, fetch)?,
+            pipeline_for(ctx, MARCH_FIXED, segment_mode, fetch)?,
         ];
         let pixels = width as u64 * height as u64;
         let grid = ctx.dispatch_grid("march", pixels.div_ceil(WORKGROUP_SIZE as u64))?;
@@ -203,6 +241,8 @@ impl MarchPass {
             counters: ctx.storage_buffer_zeroed("march counters", COUNTERS as u64 * 4),
             segments: ctx.storage_buffer_zeroed("march segments", SEGMENT_BYTES),
             segment_mode,
+            fetch,
+            placeholder: (fetch == MeshFetch::Buffer).then(|| MeshTextures::placeholder(ctx)),
             segment_eye_base: AtomicU32::new(0),
             width,
             height,
@@ -281,12 +321,17 @@ impl MarchPass {
             .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
     }
 
+    /// How this pass reads the mesh.
+    pub fn fetch(&self) -> MeshFetch {
+        self.fetch
+    }
+
     /// Records the counter reset and the march of the lists' window into `encoder`.
     pub fn encode(
         &self,
         ctx: &GpuContext,
         encoder: &mut wgpu::CommandEncoder,
-        mesh: &GpuMesh,
+        mesh: MarchMesh,
         tf: &GpuTf,
         lists: &GpuEntryLists,
     ) {
@@ -299,7 +344,7 @@ impl MarchPass {
         &self,
         ctx: &GpuContext,
         encoder: &mut wgpu::CommandEncoder,
-        mesh: &GpuMesh,
+        mesh: MarchMesh,
         tf: &GpuTf,
         lists: &GpuEntryLists,
         clear_counters: bool,
@@ -310,7 +355,14 @@ impl MarchPass {
             "entry lists size vs march pass size"
         );
         let pipeline = &self.pipelines[self.integrator.load(Ordering::Relaxed) as usize];
-        let bind_group = ctx.bind_group(
+        let textures = match self.fetch {
+            MeshFetch::Texture => mesh
+                .textures
+                .expect("a texture-fetch march needs the mesh textures"),
+            MeshFetch::Buffer => self.placeholder.as_ref().expect("made with the pass"),
+        };
+        let mesh = mesh.buffers;
+        let bind_group = ctx.bind_group_with_textures(
             "march",
             pipeline,
             &[
@@ -329,6 +381,7 @@ impl MarchPass {
                 &lists.window,
                 &self.segments,
             ],
+            &textures.views(),
         );
         if clear_counters {
             encoder.clear_buffer(&self.counters, 0, None);
@@ -349,7 +402,7 @@ impl MarchPass {
     pub fn run(
         &self,
         ctx: &GpuContext,
-        mesh: &GpuMesh,
+        mesh: MarchMesh,
         tf: &GpuTf,
         lists: &GpuEntryLists,
     ) -> Result<(), GpuError> {

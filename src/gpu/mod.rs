@@ -9,6 +9,7 @@ pub mod entries;
 pub mod layout;
 pub mod march;
 pub mod mesh_buffers;
+pub mod mesh_textures;
 pub mod partitioned;
 /// The measured alternative to the compute count pass (hardware raster, fragment-stage
 /// atomics), not used by the renderer: benches/raster_compare.rs times it.

@@ -22,6 +22,7 @@ use crate::gpu::composite::{Composite, SegmentCompositor, MAX_GPU_COMPOSITE_PART
 use crate::gpu::device::GpuContext;
 use crate::gpu::layout::CameraUniform;
 use crate::gpu::mesh_buffers::MeshArrays;
+use crate::gpu::mesh_textures::MeshFetch;
 use crate::gpu::renderer::{
     padded_box, GpuFrameStats, GpuRenderError, GpuRenderOptions, GpuRenderer, PartGlobals,
     RaySegment,
@@ -257,6 +258,22 @@ impl PartitionedRenderer {
             part.set_skipping(on)?;
         }
         Ok(())
+    }
+
+    /// Sets how every part's march reads its mesh ([`GpuRenderer::set_mesh_fetch`]).
+    pub fn set_mesh_fetch(&mut self, fetch: MeshFetch) -> Result<(), GpuRenderError> {
+        for part in &mut self.parts {
+            part.set_mesh_fetch(fetch)?;
+        }
+        Ok(())
+    }
+
+    /// How the parts' marches read their meshes (the first part's: they choose alike
+    /// unless a part's arrays exceed the device's textures).
+    pub fn mesh_fetch(&self) -> MeshFetch {
+        self.parts
+            .first()
+            .map_or(MeshFetch::Buffer, GpuRenderer::mesh_fetch)
     }
 
     /// Turns culling on or off in every part ([`GpuRenderer::set_culling`]).

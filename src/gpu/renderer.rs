@@ -13,9 +13,11 @@ use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::entries::{Entries, EntriesError, EntriesPipelines};
 use crate::gpu::layout::CameraUniform;
 use crate::gpu::march::{
-    GpuEntryLists, GpuTf, MarchCounters, MarchPass, MarchSettings, COUNTERS, SEGMENT_BYTES,
+    GpuEntryLists, GpuTf, MarchCounters, MarchMesh, MarchPass, MarchSettings, COUNTERS,
+    SEGMENT_BYTES,
 };
 use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays, MeshBuffersError};
+use crate::gpu::mesh_textures::{MeshFetch, MeshTextures, MESH_TEXTURE_WIDTH};
 use crate::gpu::skip::{ActiveSet, SkipPipelines};
 use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::integrate::TfTable;
@@ -41,6 +43,12 @@ pub enum GpuRenderError {
     Mesh(#[from] MeshBuffersError),
     #[error(transparent)]
     Entries(#[from] EntriesError),
+    #[error(
+        "the mesh ({tets} tets, {points} points) does not fit the device's textures \
+         ({max} rows of {width} texels): use --mesh-fetch buffer",
+        width = MESH_TEXTURE_WIDTH
+    )]
+    TexturesTooLarge { tets: u32, points: u32, max: u32 },
 }
 
 /// Settings of one GPU frame.
@@ -203,6 +211,10 @@ pub struct GpuRenderer {
     mesh: GpuMesh,
     /// Empty-space skipping's buffers while it is on.
     skip: Option<ActiveSet>,
+    /// How the march reads `mesh`, and with texel fetches, the textures it reads
+    /// (copies of `mesh`'s buffers, refreshed whenever those change).
+    fetch: MeshFetch,
+    textures: Option<MeshTextures>,
     /// Part frames: skip a part outside the view or wholly transparent.
     culling: bool,
     /// The box (world coordinates) of the tets a frame marches, for the view test.
@@ -274,12 +286,15 @@ impl GpuRenderer {
         let entries_pipelines = EntriesPipelines::new(&ctx)?;
         let skip_pipelines = SkipPipelines::new(&ctx)?;
         let submit_overhead = measure_submit_overhead(&ctx)?;
+        let fetch = MeshFetch::auto(&ctx, &gpu_mesh);
         let mut renderer = Self {
             ctx,
             arrays,
             eye_locator: None,
             eye_box,
             base_mesh: gpu_mesh.clone(),
+            fetch,
+            textures: None,
             mesh: gpu_mesh,
             skip: None,
             culling: true,
@@ -300,6 +315,40 @@ impl GpuRenderer {
         };
         renderer.set_skipping(true)?;
         Ok(renderer)
+    }
+
+    /// How the march reads the mesh: [`MeshFetch::auto`]'s choice unless set. Changing
+    /// it rebuilds the frame's buffers (images are identical either way).
+    pub fn set_mesh_fetch(&mut self, fetch: MeshFetch) -> Result<(), GpuRenderError> {
+        if fetch == MeshFetch::Texture && !MeshTextures::fit(&self.ctx, &self.mesh) {
+            return Err(GpuRenderError::TexturesTooLarge {
+                tets: self.mesh.tet_count,
+                points: self.mesh.point_count,
+                max: self.ctx.limits.max_texture_dimension_2d,
+            });
+        }
+        if fetch != self.fetch {
+            self.fetch = fetch;
+            self.frame = None;
+            self.sync_textures();
+        }
+        Ok(())
+    }
+
+    pub fn mesh_fetch(&self) -> MeshFetch {
+        self.fetch
+    }
+
+    /// Brings the march's textures up to date with `mesh` (after any change of the
+    /// arrays the march reads), or drops them when the march reads the buffers.
+    fn sync_textures(&mut self) {
+        match (self.fetch, &self.textures) {
+            (MeshFetch::Buffer, _) => self.textures = None,
+            (MeshFetch::Texture, Some(textures)) => textures.copy_from(&self.ctx, &self.mesh),
+            (MeshFetch::Texture, None) => {
+                self.textures = Some(MeshTextures::new(&self.ctx, &self.mesh));
+            }
+        }
     }
 
     /// Turns empty-space skipping on or off (on by default): with it, rays march only
@@ -326,6 +375,7 @@ impl GpuRenderer {
         self.visible = VisibleFaces::new_sized(ctx, &self.visible_pipelines, &self.mesh, sized)?;
         self.frame = None;
         self.update_any_active();
+        self.sync_textures();
         Ok(())
     }
 
@@ -408,6 +458,7 @@ impl GpuRenderer {
         self.update_any_active();
         if let Some(skip) = &self.skip {
             skip.update(&self.ctx, &self.base_mesh, &self.zero);
+            self.sync_textures();
         }
     }
 
@@ -487,9 +538,9 @@ impl GpuRenderer {
             let pixels = width as u64 * height as u64;
             let room = binding.saturating_sub(pixels * SEGMENT_BYTES) / (SEGMENT_BYTES / 8);
             entries.set_entry_limit(ctx, room.max(8));
-            MarchPass::new_segments(ctx, width, height)?
+            MarchPass::new_segments(ctx, width, height, self.fetch)?
         } else {
-            MarchPass::new(ctx, width, height)?
+            MarchPass::new(ctx, width, height, self.fetch)?
         };
         let staging = ctx.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("frame readback"),
@@ -572,6 +623,10 @@ impl GpuRenderer {
         let settings = self.march_settings(options);
         let ctx = &self.ctx;
         let frame = self.frame.as_mut().expect("prepared above");
+        let march_mesh = MarchMesh {
+            buffers: &self.mesh,
+            textures: self.textures.as_ref(),
+        };
         self.visible.write_camera(ctx, &uniform);
         frame.entries.write_camera(ctx, &uniform);
         frame
@@ -629,7 +684,7 @@ impl GpuRenderer {
             }
             frame
                 .march
-                .encode_window(ctx, &mut enc, &self.mesh, &self.tf, &lists, tile == 0);
+                .encode_window(ctx, &mut enc, march_mesh, &self.tf, &lists, tile == 0);
             if instrument {
                 ctx.submit_and_wait(enc)?;
                 lap_add(&mut seconds.march, &mut stage_start);

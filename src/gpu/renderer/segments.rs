@@ -7,7 +7,7 @@ use crate::camera::Camera;
 use crate::gpu::composite::SegmentCompositor;
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::CameraUniform;
-use crate::gpu::march::SEGMENT_BYTES;
+use crate::gpu::march::{MarchMesh, SEGMENT_BYTES};
 use crate::gpu::twin::entries::EyeStart;
 use std::time::Instant;
 
@@ -122,6 +122,10 @@ impl GpuRenderer {
         let settings = self.march_settings(options);
         let ctx = &self.ctx;
         let frame = self.frame.as_mut().expect("prepared above");
+        let march_mesh = MarchMesh {
+            buffers: &self.mesh,
+            textures: self.textures.as_ref(),
+        };
         let pixels = width as u64 * height as u64;
         self.visible.write_camera(ctx, &uniform);
         frame.entries.write_camera(ctx, &uniform);
@@ -174,7 +178,7 @@ impl GpuRenderer {
             let mut enc = encoder("part march");
             frame
                 .march
-                .encode_window(ctx, &mut enc, &self.mesh, &self.tf, &lists, tile == 0);
+                .encode_window(ctx, &mut enc, march_mesh, &self.tf, &lists, tile == 0);
             if let SegmentSink::Device(compositor) = &mut sink {
                 // At most one live segment per entry and per eye slot.
                 let eye_slots = if eye.is_some() { end - begin } else { 0 };

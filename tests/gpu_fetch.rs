@@ -1,0 +1,109 @@
+//! How the march reads the mesh (src/gpu/mesh_textures.rs): whole frames by texel fetches
+//! equal those by buffer loads bit for bit, with the same counters — with skipping on
+//! (the textures hold the masked neighbours) and after a TF change (they are copied
+//! again), with skipping off, with the eye inside the mesh, and in parts (segment mode).
+//! The automatic choice is texel fetches on lavapipe, where they measured faster.
+
+mod support;
+
+use tetcast::camera::Camera;
+use tetcast::film::{compare, Image};
+use tetcast::gpu::mesh_textures::MeshFetch;
+use tetcast::gpu::partitioned::PartitionedRenderer;
+use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
+use tetcast::gpu::twin::skip::tf_hiding;
+use tetcast::partition::{partition, Partitioner};
+
+use support::{context, forebody_eye_inside, load_shared};
+
+const SIZE: u32 = 64;
+
+fn assert_same_bits(name: &str, texture: &Image, buffer: &Image) {
+    let bits = |image: &Image| {
+        let rgba: &[u8] = bytemuck::cast_slice(&image.rgba);
+        let depth: &[u8] = bytemuck::cast_slice(&image.depth);
+        [rgba.to_vec(), depth.to_vec()]
+    };
+    assert!(
+        bits(texture) == bits(buffer),
+        "{name}: texel fetches vs buffer loads: {}",
+        compare(texture, buffer).unwrap()
+    );
+    assert!(
+        texture.rgba.iter().any(|p| p[3] > 0.01),
+        "{name}: an empty image proves nothing"
+    );
+}
+
+/// One frame by each fetch; the renderer is left reading textures.
+fn both(renderer: &mut GpuRenderer, camera: &Camera, name: &str) {
+    let options = GpuRenderOptions::default();
+    renderer.set_mesh_fetch(MeshFetch::Buffer).expect("buffer");
+    let (buffer, buffer_stats) = renderer
+        .render(camera, SIZE, SIZE, &options)
+        .expect("frame");
+    renderer
+        .set_mesh_fetch(MeshFetch::Texture)
+        .expect("texture");
+    let (texture, stats) = renderer
+        .render(camera, SIZE, SIZE, &options)
+        .expect("frame");
+    assert_same_bits(name, &texture, &buffer);
+    assert_eq!(stats.tet_steps, buffer_stats.tet_steps, "{name}");
+    assert_eq!(stats.entries, buffer_stats.entries, "{name}");
+}
+
+#[test]
+fn texel_fetches_render_the_buffer_loads_bits() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    let lavapipe = renderer.context().info.device_type == wgpu::DeviceType::Cpu;
+    if lavapipe {
+        assert_eq!(
+            renderer.mesh_fetch(),
+            MeshFetch::Texture,
+            "auto on lavapipe"
+        );
+    }
+    both(&mut renderer, &s.camera, "demo view, skipping");
+    both(
+        &mut renderer,
+        &forebody_eye_inside(),
+        "eye inside, skipping",
+    );
+    // A new TF masks other neighbours: the textures must follow.
+    let hide = tf_hiding(&s.mesh.tets, &s.field, &s.tf, 0.9);
+    renderer.set_transfer_function(&hide);
+    both(&mut renderer, &s.camera, "hide 90 %, skipping");
+    renderer.set_skipping(false).expect("off");
+    both(&mut renderer, &s.camera, "hide 90 %, no skipping");
+}
+
+#[test]
+fn texel_fetches_render_the_buffer_loads_bits_in_parts() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let parts = partition(&s.mesh, &s.topology, 4, Partitioner::Metis, None).expect("parts");
+    let mut renderer =
+        PartitionedRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf, &parts)
+            .expect("renderer");
+    let options = GpuRenderOptions::default();
+    for (name, camera) in [
+        ("demo view", s.camera.clone()),
+        ("eye inside", forebody_eye_inside()),
+    ] {
+        renderer.set_mesh_fetch(MeshFetch::Buffer).expect("buffer");
+        let (buffer, buffer_stats) = renderer
+            .render(&camera, SIZE, SIZE, &options)
+            .expect("frame");
+        renderer
+            .set_mesh_fetch(MeshFetch::Texture)
+            .expect("texture");
+        assert_eq!(renderer.mesh_fetch(), MeshFetch::Texture);
+        let (texture, stats) = renderer
+            .render(&camera, SIZE, SIZE, &options)
+            .expect("frame");
+        assert_same_bits(name, &texture, &buffer);
+        assert_eq!(stats.tet_steps(), buffer_stats.tet_steps(), "{name}");
+    }
+}
