@@ -107,3 +107,48 @@ fn texel_fetches_render_the_buffer_loads_bits_in_parts() {
         assert_eq!(stats.tet_steps(), buffer_stats.tet_steps(), "{name}");
     }
 }
+
+/// `tetcast bench skip` times both fetches side by side: the same image and steps, and
+/// a cost per step in the table.
+#[test]
+fn bench_skip_reports_the_step_cost_of_both_fetches() {
+    let dir = std::env::temp_dir().join(format!("tetcast-bench-skip-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let json = dir.join("skip.json");
+    let data = support::data_dir();
+    let scene = format!(
+        "{}:{}:{}",
+        data.join("cube.vtu").display(),
+        data.join("cam_cube.json").display(),
+        data.join("tf_cube.json").display()
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"))
+        .args([
+            "bench", "skip", "--scene", &scene, "--size", "32", "--frames", "1",
+        ])
+        .args(["--parts", "0", "--json", json.to_str().unwrap()])
+        .output()
+        .expect("runs");
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.contains("ns/step"), "{out}");
+    let all: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let steps = all["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 4, "{steps:?}");
+    for pair in steps.chunks(2) {
+        assert_eq!(pair[0]["mesh_fetch"], "buffer");
+        assert_eq!(pair[1]["mesh_fetch"], "texture");
+        assert_eq!(pair[0]["tet_steps"], pair[1]["tet_steps"], "{pair:?}");
+        assert_eq!(pair[1]["max_abs"].as_f64(), Some(0.0), "{pair:?}");
+        assert!(pair[1]["ns_per_step"].as_f64().unwrap() > 0.0, "{pair:?}");
+    }
+    // Skipping steps through fewer tets.
+    assert!(steps[0]["tet_steps"].as_u64() <= steps[2]["tet_steps"].as_u64());
+    assert_eq!(all["mechanisms"].as_array().unwrap().len(), 12);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -12,6 +12,10 @@
 //! termination has something to stop).
 //! Culling (`--no-cull`) works on parts: a second table renders each scene zoomed in
 //! (a fifth of the view angle) in `--parts` METIS parts with culling on and off.
+//! The cost of a tet step (`--mesh-fetch`, src/gpu/mesh_textures.rs): a third table
+//! marches each scene's own TF, skipping on and off, reading the mesh by buffer loads
+//! and by texel fetches, in instrumented frames: march ms, tet steps per second and ns
+//! per step.
 
 use super::bench::{load_scene, Scene};
 use anyhow::{bail, Context, Result};
@@ -21,6 +25,7 @@ use std::path::PathBuf;
 use tetcast::camera::Camera;
 use tetcast::film::compare;
 use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::mesh_textures::MeshFetch;
 use tetcast::gpu::partitioned::PartitionedRenderer;
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::skip::tf_hiding;
@@ -63,11 +68,33 @@ struct CullRow {
     max_abs: f64,
 }
 
-/// Both tables of a run.
+/// One way of reading the mesh for one scene, skipping on or off.
+#[derive(Debug, Clone, Serialize)]
+struct StepRow {
+    mesh: String,
+    size: u32,
+    skip: bool,
+    /// "buffer" or "texture".
+    mesh_fetch: &'static str,
+    ms_per_frame: f64,
+    ms_march: f64,
+    tet_steps: u64,
+    /// Tet steps per second of the march (all cores).
+    m_steps_per_s: f64,
+    /// The march's wall time per tet step (all cores together).
+    ns_per_step: f64,
+    /// March ms by buffer loads over this row's.
+    march_speedup: f64,
+    /// Largest |Δ| against the buffer-load image (0: the same image).
+    max_abs: f64,
+}
+
+/// The tables of a run.
 #[derive(Debug, Clone, Serialize)]
 struct SkipBench {
     mechanisms: Vec<SkipRow>,
     culling: Vec<CullRow>,
+    steps: Vec<StepRow>,
 }
 
 /// One configuration of one scene.
@@ -113,6 +140,7 @@ pub fn run(args: &SkipArgs) -> Result<()> {
     };
     let mut rows = Vec::new();
     let mut culling = Vec::new();
+    let mut steps = Vec::new();
     for scene in &scenes {
         let s = load_scene(scene)?;
         let dense = TransferFunction {
@@ -130,13 +158,18 @@ pub fn run(args: &SkipArgs) -> Result<()> {
         if args.parts > 0 {
             culling.push(bench_culling(&ctx, scene, &s, args)?);
         }
+        for skip in [true, false] {
+            steps.extend(bench_steps(&ctx, scene, &s, skip, args)?);
+        }
     }
     print_table(&rows);
     print_culling(&culling);
+    print_steps(&steps);
     if let Some(path) = &args.json {
         let all = SkipBench {
             mechanisms: rows,
             culling,
+            steps,
         };
         std::fs::write(path, serde_json::to_string_pretty(&all)?)
             .with_context(|| format!("writing {}", path.display()))?;
@@ -249,6 +282,98 @@ fn bench_culling(ctx: &GpuContext, name: &str, s: &Scene, args: &SkipArgs) -> Re
         parts_culled: stats.parts.iter().filter(|p| p.culled).count(),
         max_abs: compare(&culled, &all).expect("same size").max_abs,
     })
+}
+
+/// Buffer loads against texel fetches, one renderer each on the device, taking turns
+/// frame by frame.
+fn bench_steps(
+    ctx: &GpuContext,
+    name: &str,
+    s: &Scene,
+    skip: bool,
+    args: &SkipArgs,
+) -> Result<Vec<StepRow>> {
+    let size = args.size;
+    let mesh_name = name.split(':').next().unwrap_or(name).to_string();
+    let fetches = [MeshFetch::Buffer, MeshFetch::Texture];
+    let mut renderers = Vec::new();
+    for fetch in fetches {
+        let mut r = GpuRenderer::new(ctx.clone(), &s.mesh, &s.topology, &s.field, &s.tf)?;
+        r.set_skipping(skip)?;
+        r.set_mesh_fetch(fetch)?;
+        renderers.push(r);
+    }
+    let options = GpuRenderOptions::default();
+    let (mut frame, mut march) = (vec![Vec::new(); 2], vec![Vec::new(); 2]);
+    let mut last = Vec::new();
+    for round in 0..=args.frames {
+        last.clear();
+        for (k, r) in renderers.iter_mut().enumerate() {
+            let (image, stats) = r.render_instrumented(&s.camera, size, size, &options)?;
+            if round > 0 {
+                frame[k].push(stats.seconds.frame);
+                march[k].push(stats.seconds.march.unwrap_or(f64::NAN));
+            }
+            last.push((image, stats));
+        }
+    }
+    let ms = |v: &[f64]| 1e3 * median(v).unwrap_or(f64::NAN);
+    let buffer_march = ms(&march[0]);
+    let rows = fetches
+        .iter()
+        .enumerate()
+        .map(|(k, fetch)| {
+            let (image, stats) = &last[k];
+            let ms_march = ms(&march[k]);
+            StepRow {
+                mesh: mesh_name.clone(),
+                size,
+                skip,
+                mesh_fetch: fetch.name(),
+                ms_per_frame: ms(&frame[k]),
+                ms_march,
+                tet_steps: stats.tet_steps,
+                m_steps_per_s: stats.tet_steps as f64 / ms_march / 1e3,
+                ns_per_step: 1e6 * ms_march / stats.tet_steps.max(1) as f64,
+                march_speedup: buffer_march / ms_march,
+                max_abs: compare(image, &last[0].0).expect("same size").max_abs,
+            }
+        })
+        .collect();
+    Ok(rows)
+}
+
+fn print_steps(rows: &[StepRow]) {
+    println!(
+        "
+the tet step: buffer loads against texel fetches (--mesh-fetch), shipped TF, \
+         instrumented frames\n{:<22} {:<6} {:<8} {:>9} {:>9} {:>11} {:>9} {:>8} {:>9} {:>8}",
+        "mesh",
+        "skip",
+        "fetch",
+        "ms/frame",
+        "ms march",
+        "tet steps",
+        "M st/s",
+        "ns/step",
+        "speed-up",
+        "max |Δ|"
+    );
+    for r in rows {
+        println!(
+            "{:<22} {:<6} {:<8} {:>9.1} {:>9.1} {:>11} {:>9.1} {:>8.1} {:>8.2}× {:>8.1e}",
+            r.mesh,
+            r.skip,
+            r.mesh_fetch,
+            r.ms_per_frame,
+            r.ms_march,
+            r.tet_steps,
+            r.m_steps_per_s,
+            r.ns_per_step,
+            r.march_speedup,
+            r.max_abs
+        );
+    }
 }
 
 fn print_culling(rows: &[CullRow]) {
