@@ -10,6 +10,7 @@ pub mod camera;
 pub mod composite;
 #[cfg(feature = "mpi")]
 pub mod dist;
+pub mod estimate;
 pub mod film;
 pub mod gpu;
 pub mod info;

@@ -16,6 +16,30 @@ pub struct StageSeconds {
     pub readback: Option<f64>,
     /// One whole frame: view-dependent work through the finished image.
     pub frame: Option<f64>,
+    /// `--estimate-error`: tracing the sample again and the interval, outside `frame`.
+    pub error_estimate: Option<f64>,
+}
+
+/// `--estimate-error` (src/estimate.rs): the image's estimated PSNR against the f64
+/// reference and its 95 % interval, from `pixels` pixels traced again. `high_db` is
+/// `null` when the sample shows no error (and `psnr_db` then too: +∞).
+#[derive(Debug, Clone, Serialize)]
+pub struct ErrorEstimateStats {
+    pub psnr_db: Option<f64>,
+    pub low_db: f64,
+    pub high_db: Option<f64>,
+    pub pixels: usize,
+}
+
+impl ErrorEstimateStats {
+    pub fn of(e: &crate::estimate::ErrorEstimate) -> Self {
+        Self {
+            psnr_db: e.psnr_db.is_finite().then_some(e.psnr_db),
+            low_db: e.low_db,
+            high_db: e.high_db,
+            pixels: e.pixels,
+        }
+    }
 }
 
 /// The GPU adapter a frame ran on (wgpu's names); `null` for the CPU backend.
@@ -53,6 +77,8 @@ pub struct RenderStatsJson {
     /// (src/gpu/mesh_textures.rs).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mesh_fetch: Option<&'static str>,
+    /// `null` unless `--estimate-error`.
+    pub error_estimate: Option<ErrorEstimateStats>,
     /// Partitioned frames (`--partitions P`, or the parts `render` chose): the distributed
     /// algorithm's keys. Top-level counts are then sums over the parts.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]

@@ -10,6 +10,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 use tetcast::camera::{parse_orbit, Camera, DEFAULT_ORBIT};
 use tetcast::composite::ownership::Ownership;
+use tetcast::estimate::{estimate_error, ErrorEstimate, EstimateOptions, INTERVAL_SE};
 use tetcast::film::{render_metadata, write_exr, write_npy, write_png, Image, PngOptions};
 use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
 use tetcast::gpu::mesh_textures::MeshFetch;
@@ -18,7 +19,9 @@ use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
 use tetcast::partition::{Partition, Partitioner};
 use tetcast::reference::{RenderOptions, Scene};
-use tetcast::stats::{median, AdapterStats, DistributedStats, RenderStatsJson, StageSeconds};
+use tetcast::stats::{
+    median, AdapterStats, DistributedStats, ErrorEstimateStats, RenderStatsJson, StageSeconds,
+};
 use tetcast::topology::Topology;
 use tetcast::transfer::{
     default_unit_distance, load_transfer_function, parse_range, preset, LoadedTf, TfContext,
@@ -140,6 +143,14 @@ pub struct RenderArgs {
     /// tets the TF makes wholly transparent (culling them is on by default).
     #[arg(long)]
     pub no_cull: bool,
+    /// GPU: estimate the image's error against the exact f64 reference from 1 % of its
+    /// pixels (drawn where the image has contrast and spread over it, fixed seed) traced
+    /// again: PSNR and an interval of ±3 standard errors (it held the truth in ≥ 97 % of
+    /// draws on the shared views), in -v
+    /// and the stats' "error_estimate" (its time in seconds.error_estimate, outside the
+    /// frame). It estimates the mean error; rare bad pixels can escape a 1 % sample.
+    #[arg(long)]
+    pub estimate_error: bool,
     /// GPU: how the march's tet steps read the mesh (images are identical either way).
     #[arg(long, value_enum, default_value_t = MeshFetchArg::Auto)]
     pub mesh_fetch: MeshFetchArg,
@@ -269,6 +280,9 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     }
     if args.backend == Backend::Cpu && args.mesh_fetch != MeshFetchArg::Auto {
         bail!("--mesh-fetch applies to --backend gpu");
+    }
+    if args.backend == Backend::Cpu && args.estimate_error {
+        bail!("--estimate-error applies to --backend gpu (the reference is what it estimates against)");
     }
     if args.backend == Backend::Cpu && args.integrator != IntegratorArg::Exact {
         bail!("--backend cpu supports only --integrator exact");
@@ -423,7 +437,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     for w in &loaded_tf.warnings {
         eprintln!("warning: {w}");
     }
-    let rendered = match args.backend {
+    let mut rendered = match args.backend {
         Backend::Cpu => render_cpu(
             &mesh,
             &field.values,
@@ -447,6 +461,19 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             pieces,
         )?,
     };
+    if args.estimate_error {
+        let start = Instant::now();
+        let topology = Topology::build(&mesh);
+        let scene = Scene::new(&mesh, &topology, &field.values, &loaded_tf.tf);
+        let estimate = estimate_error(
+            &scene,
+            &camera,
+            &rendered.image,
+            &EstimateOptions::default(),
+        );
+        rendered.seconds.error_estimate = Some(start.elapsed().as_secs_f64());
+        rendered.error_estimate = Some(estimate);
+    }
     finish(
         args,
         &settings,
@@ -477,6 +504,7 @@ pub(crate) fn finish(
         mut seconds,
         adapter,
         distributed,
+        error_estimate,
     } = rendered;
     seconds.load = Some(load_seconds);
     let frame = seconds.frame.unwrap_or(0.0);
@@ -536,6 +564,9 @@ pub(crate) fn finish(
             c.tet_steps,
             c.step_cap_hits
         );
+        if let Some(e) = &error_estimate {
+            eprintln!("{}", describe_estimate(e, seconds.error_estimate));
+        }
     }
 
     if let Some(path) = &args.stats {
@@ -561,12 +592,34 @@ pub(crate) fn finish(
             entry_retries: (args.backend == Backend::Gpu).then_some(0),
             entry_tiles: stats.entry_tiles,
             mesh_fetch: stats.mesh_fetch,
+            error_estimate: error_estimate.as_ref().map(ErrorEstimateStats::of),
             distributed,
         };
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+/// -v's line of an error estimate.
+fn describe_estimate(e: &ErrorEstimate, seconds: Option<f64>) -> String {
+    let db = |x: f64| {
+        if x.is_finite() {
+            format!("{x:.1} dB")
+        } else {
+            "∞".to_string()
+        }
+    };
+    format!(
+        "error estimate: PSNR {} (interval {} to {}, ±{} standard errors) against the f64 \
+         reference, {} pixels traced again in {:.3} s",
+        db(e.psnr_db),
+        db(e.low_db),
+        e.high_db.map_or("∞ (no error seen)".to_string(), db),
+        INTERVAL_SE,
+        e.pixels,
+        seconds.unwrap_or(0.0)
+    )
 }
 
 /// One backend's last frame and its medians.
@@ -578,6 +631,8 @@ pub(crate) struct Rendered {
     pub adapter: Option<AdapterStats>,
     /// Partitioned GPU frames only.
     pub distributed: Option<DistributedStats>,
+    /// `--estimate-error`.
+    pub error_estimate: Option<ErrorEstimate>,
 }
 
 /// The f64 reference: topology and scene once, then `frames` frames (the first a
@@ -647,6 +702,7 @@ fn render_cpu(
         },
         adapter: None,
         distributed: None,
+        error_estimate: None,
     })
 }
 
@@ -829,6 +885,7 @@ fn render_gpu(
         },
         adapter: Some(adapter),
         distributed: None,
+        error_estimate: None,
     })
 }
 

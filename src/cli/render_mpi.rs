@@ -400,6 +400,12 @@ mod with_mpi {
         if args.backend != Backend::Gpu {
             bail!("under mpirun tetcast renders with --backend gpu (the f64 reference runs in one process)");
         }
+        if args.estimate_error {
+            bail!(
+                "--estimate-error runs in one process for now (it traces a sample of the \
+                 image in the whole mesh); render without mpirun to estimate the error"
+            );
+        }
         let pieces = args.partitions == Some(Partitions::Pieces);
         if matches!(args.partitions, Some(Partitions::Count(p)) if p != ranks) {
             bail!("--partitions under mpirun is the number of ranks ({ranks}), or pieces");
@@ -673,6 +679,7 @@ mod with_mpi {
                 scatter_seconds: Some(start.scatter_seconds),
                 partition_cache: start.partition_cache.map(|c| c.name().to_string()),
             }),
+            error_estimate: None,
         };
         finish(
             args,

@@ -177,6 +177,7 @@ pub(crate) fn render_partitioned(
             scatter_seconds: None,
             partition_cache: cache_use.map(|c| c.name().to_string()),
         }),
+        error_estimate: None,
     })
 }
 

@@ -64,7 +64,7 @@ impl fmt::Display for ImageDiff {
 
 /// |a − b| of one channel in f64: equal values (infinities included) differ by 0, NaN
 /// and unequal infinities by +∞, so that they fail every tolerance.
-fn channel_diff(a: f32, b: f32) -> f64 {
+pub fn channel_diff(a: f32, b: f32) -> f64 {
     if a == b {
         0.0
     } else {
@@ -74,6 +74,17 @@ fn channel_diff(a: f32, b: f32) -> f64 {
         } else {
             d
         }
+    }
+}
+
+/// 10 · log10(1 / MSE), peak 1: +∞ for 0, −∞ for a non-finite MSE.
+pub fn psnr_of_mse(mse: f64) -> f64 {
+    if mse == 0.0 {
+        f64::INFINITY
+    } else if mse.is_finite() {
+        10.0 * (1.0 / mse).log10()
+    } else {
+        f64::NEG_INFINITY
     }
 }
 
@@ -112,13 +123,7 @@ pub fn compare(a: &Image, b: &Image) -> Result<ImageDiff, FilmError> {
     } else {
         sum_sq / (4 * pixels) as f64
     };
-    let psnr_db = if mse == 0.0 {
-        f64::INFINITY
-    } else if mse.is_finite() {
-        10.0 * (1.0 / mse).log10()
-    } else {
-        f64::NEG_INFINITY
-    };
+    let psnr_db = psnr_of_mse(mse);
     let width = a.width.max(1) as usize;
     Ok(ImageDiff {
         psnr_db,

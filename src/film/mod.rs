@@ -16,7 +16,10 @@ mod exr;
 mod npy;
 mod png;
 
-pub use compare::{assert_images_close, compare, compare_files, test_output_dir, ImageDiff};
+pub use compare::{
+    assert_images_close, channel_diff, compare, compare_files, psnr_of_mse, test_output_dir,
+    ImageDiff,
+};
 pub use exr::{read_exr, write_exr};
 pub use npy::{read_npy, write_npy};
 pub use png::{read_png, write_png, PngOptions};
