@@ -34,6 +34,9 @@ pub enum BenchCommand {
     /// Each way of skipping work on and off: ms per frame, tet steps, PSNR against the
     /// reference (empty-space skipping, early ray termination).
     Skip(super::bench_skip::SkipArgs),
+    /// Run time against error: each integrator over its knob, against the f64
+    /// reference (table, JSON, log-log SVG), with VTK's points from benches/peers.
+    Accuracy(super::bench_accuracy::AccuracyArgs),
 }
 
 #[derive(Debug, Args)]
@@ -113,6 +116,7 @@ pub fn run(command: &BenchCommand) -> Result<()> {
     match command {
         BenchCommand::Distributed(args) => distributed(args),
         BenchCommand::Skip(args) => super::bench_skip::run(args),
+        BenchCommand::Accuracy(args) => super::bench_accuracy::run(args),
     }
 }
 

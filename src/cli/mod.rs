@@ -1,6 +1,7 @@
 //! The subcommands behind `src/main.rs`, each a thin layer over the library.
 
 pub mod bench;
+mod bench_accuracy;
 mod bench_mpi;
 mod bench_skip;
 pub mod partition;
