@@ -5,7 +5,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 source scripts/setup.sh
-cargo build --profile ci --bin tetcast --features mpi
+# tetcast (with MPI) and the viewer, tetcast-viewer, in one build.
+cargo build --profile ci --features tetcast/mpi -p tetcast -p tetcast-viewer --bins
 tetcast=target/ci/tetcast
 mkdir -p demo-output
 "$tetcast" info data/forebody.vtu
@@ -14,3 +15,4 @@ mkdir -p demo-output
 "$tetcast" render data/cube.vtu --tf data/tf_cube.json --camera data/cam_cube.json \
   --size 512x512 -o demo-output/cube.png
 echo "demo images in demo-output/"
+echo "interactive viewer: $tetcast view data/forebody.vtu (or target/ci/tetcast-viewer)"

@@ -40,6 +40,13 @@ enum Command {
     /// imbalance, overhead) over P parts on the 10-frame orbit.
     #[command(subcommand)]
     Bench(cli::bench::BenchCommand),
+    /// Opens the interactive viewer (the `tetcast-viewer` binary next to this one) on a
+    /// mesh; the arguments go to it (`tetcast view --help` lists them).
+    #[command(disable_help_flag = true)]
+    View {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<std::ffi::OsString>,
+    },
     /// Lists the built-in transfer-function presets.
     Presets,
     /// PSNR, RMSE and max abs error between two images (.exr, .npy, .png).
@@ -82,6 +89,7 @@ fn main() -> Result<()> {
         Command::Partition(args) => cli::partition::run(&args),
         Command::Stress(args) => cli::stress::run(&args),
         Command::Bench(command) => cli::bench::run(&command),
+        Command::View { args } => cli::view::run(&args),
         Command::Presets => {
             cli::presets();
             Ok(())

@@ -8,6 +8,7 @@ pub mod render;
 pub mod render_mpi;
 pub mod render_parts;
 pub mod stress;
+pub mod view;
 
 use anyhow::{Context, Result};
 use glam::DVec3;

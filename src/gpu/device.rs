@@ -33,6 +33,11 @@ pub enum GpuError {
         needed: u64,
         available: u64,
     },
+    #[error("the device on adapter \"{adapter}\" lacks features tetcast needs: {missing:?}")]
+    MissingFeatures {
+        adapter: String,
+        missing: wgpu::Features,
+    },
     #[error("adapter \"{adapter}\" refused the device: {source}")]
     RequestDevice {
         adapter: String,
@@ -100,9 +105,55 @@ fn rank(device_type: wgpu::DeviceType) -> u8 {
     }
 }
 
+/// The adapter tetcast renders on among `adapters`: the one whose name contains
+/// `adapter_name` (case-insensitive), else the one named by `WGPU_ADAPTER_NAME`, else the
+/// best kind (discrete, integrated, virtual, then CPU); the `nth` (modulo their number)
+/// of the best adapters of equal kind.
+pub fn pick_adapter(
+    mut adapters: Vec<wgpu::Adapter>,
+    adapter_name: Option<&str>,
+    nth: usize,
+) -> Result<wgpu::Adapter, GpuError> {
+    if adapters.is_empty() {
+        return Err(GpuError::NoAdapter);
+    }
+    let wanted = adapter_name
+        .map(str::to_string)
+        .or_else(|| std::env::var(ADAPTER_ENV).ok().filter(|s| !s.is_empty()));
+    if let Some(wanted) = &wanted {
+        let needle = wanted.to_lowercase();
+        let available = adapters
+            .iter()
+            .map(|a| {
+                let i = a.get_info();
+                format!("\"{}\" ({:?})", i.name, i.device_type)
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        adapters.retain(|a| a.get_info().name.to_lowercase().contains(&needle));
+        if adapters.is_empty() {
+            return Err(GpuError::NoMatchingAdapter {
+                wanted: wanted.clone(),
+                available,
+            });
+        }
+    }
+    // Stable: among equals, the driver's order decides.
+    adapters.sort_by_key(|a| rank(a.get_info().device_type));
+    let best = rank(adapters[0].get_info().device_type);
+    let equals = adapters
+        .iter()
+        .take_while(|a| rank(a.get_info().device_type) == best)
+        .count();
+    Ok(adapters.swap_remove(nth % equals))
+}
+
+/// The optional device features tetcast's shaders use: none.
+pub const REQUIRED_FEATURES: wgpu::Features = wgpu::Features::empty();
+
 /// The limits tetcast requests: wgpu's defaults, with the storage and compute limits
 /// raised to the adapter's own (checked against what the shaders need).
-fn required_limits(
+pub fn required_limits(
     info: &wgpu::AdapterInfo,
     adapter: &wgpu::Limits,
 ) -> Result<wgpu::Limits, GpuError> {
@@ -167,56 +218,56 @@ impl GpuContext {
             backends: wgpu::Backends::VULKAN,
             ..wgpu::InstanceDescriptor::new_without_display_handle()
         });
-        let mut adapters = instance.enumerate_adapters(wgpu::Backends::VULKAN).await;
-        if adapters.is_empty() {
-            return Err(GpuError::NoAdapter);
-        }
-        let wanted = adapter_name
-            .map(str::to_string)
-            .or_else(|| std::env::var(ADAPTER_ENV).ok().filter(|s| !s.is_empty()));
-        if let Some(wanted) = &wanted {
-            let needle = wanted.to_lowercase();
-            let available = adapters
-                .iter()
-                .map(|a| {
-                    let i = a.get_info();
-                    format!("\"{}\" ({:?})", i.name, i.device_type)
-                })
-                .collect::<Vec<_>>()
-                .join(", ");
-            adapters.retain(|a| a.get_info().name.to_lowercase().contains(&needle));
-            if adapters.is_empty() {
-                return Err(GpuError::NoMatchingAdapter {
-                    wanted: wanted.clone(),
-                    available,
-                });
-            }
-        }
-        // Stable: among equals, the driver's order decides.
-        adapters.sort_by_key(|a| rank(a.get_info().device_type));
-        let best = rank(adapters[0].get_info().device_type);
-        let equals = adapters
-            .iter()
-            .take_while(|a| rank(a.get_info().device_type) == best)
-            .count();
-        let adapter = adapters.swap_remove(nth % equals);
+        let adapters = instance.enumerate_adapters(wgpu::Backends::VULKAN).await;
+        let adapter = pick_adapter(adapters, adapter_name, nth)?;
         let info = adapter.get_info();
-        let limits = required_limits(&info, &adapter.limits())?;
         let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("tetcast"),
-                required_features: wgpu::Features::empty(),
-                required_limits: limits.clone(),
-                experimental_features: wgpu::ExperimentalFeatures::disabled(),
-                memory_hints: wgpu::MemoryHints::Performance,
-                trace: wgpu::Trace::Off,
-            })
+            .request_device(&Self::device_descriptor(&adapter)?)
             .await
             .map_err(|source| GpuError::RequestDevice {
                 adapter: info.name.clone(),
                 source,
             })?;
+        Self::from_existing(instance, adapter, device, queue)
+    }
+
+    /// The device tetcast asks of `adapter`: no optional features, and the limits of
+    /// [`required_limits`]. A program that makes the device itself (the viewer, through
+    /// eframe) requests this one and then calls [`GpuContext::from_existing`].
+    pub fn device_descriptor(
+        adapter: &wgpu::Adapter,
+    ) -> Result<wgpu::DeviceDescriptor<'static>, GpuError> {
+        Ok(wgpu::DeviceDescriptor {
+            label: Some("tetcast"),
+            required_features: REQUIRED_FEATURES,
+            required_limits: required_limits(&adapter.get_info(), &adapter.limits())?,
+            experimental_features: wgpu::ExperimentalFeatures::disabled(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            trace: wgpu::Trace::Off,
+        })
+    }
+
+    /// Wraps a device made elsewhere (e.g. by eframe), after checking that it enforces
+    /// limits at least those tetcast needs ([`required_limits`] of its adapter, except
+    /// the storage sizes, which are checked per mesh against what the device allows)
+    /// and has [`REQUIRED_FEATURES`].
+    pub fn from_existing(
+        instance: wgpu::Instance,
+        adapter: wgpu::Adapter,
+        device: wgpu::Device,
+        queue: wgpu::Queue,
+    ) -> Result<Self, GpuError> {
+        let info = adapter.get_info();
         let limits = device.limits();
+        let missing = REQUIRED_FEATURES - device.features();
+        if !missing.is_empty() {
+            return Err(GpuError::MissingFeatures {
+                adapter: info.name.clone(),
+                missing,
+            });
+        }
+        // The shader limits must be met by the device itself, not only its adapter.
+        required_limits(&info, &limits)?;
         Ok(Self {
             instance,
             adapter,

@@ -5,6 +5,7 @@
 
 pub mod composite;
 pub mod device;
+pub mod display;
 pub mod entries;
 pub mod layout;
 pub mod march;

@@ -220,6 +220,9 @@ pub struct GpuRenderer {
     entries_pipelines: EntriesPipelines,
     visible: VisibleFaces,
     frame: Option<SizedFrame>,
+    /// The frame of the size rendered before `frame`'s, kept so that a viewer switching
+    /// between a reduced and the full resolution does not rebuild buffers and pipelines.
+    spare_frame: Option<SizedFrame>,
     /// Seconds of one empty submit and wait, subtracted from each instrumented stage.
     submit_overhead: f64,
     /// A part of a partitioned mesh: it renders segments ([`GpuRenderer::render_segments`]).
@@ -294,6 +297,7 @@ impl GpuRenderer {
             entries_pipelines,
             visible,
             frame: None,
+            spare_frame: None,
             submit_overhead,
             segment_mode,
             radius: globals.radius,
@@ -325,6 +329,7 @@ impl GpuRenderer {
         let sized = self.skip.as_ref().map(ActiveSet::sizing);
         self.visible = VisibleFaces::new_sized(ctx, &self.visible_pipelines, &self.mesh, sized)?;
         self.frame = None;
+        self.spare_frame = None;
         self.update_any_active();
         Ok(())
     }
@@ -468,6 +473,14 @@ impl GpuRenderer {
         {
             return Ok(());
         }
+        if self
+            .spare_frame
+            .as_ref()
+            .is_some_and(|f| (f.width, f.height) == (width, height))
+        {
+            std::mem::swap(&mut self.frame, &mut self.spare_frame);
+            return Ok(());
+        }
         let ctx = &self.ctx;
         let mut entries = Entries::new(
             ctx,
@@ -497,6 +510,7 @@ impl GpuRenderer {
             usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
+        self.spare_frame = self.frame.take();
         self.frame = Some(SizedFrame {
             width,
             height,
@@ -530,7 +544,32 @@ impl GpuRenderer {
         height: u32,
         options: &GpuRenderOptions,
     ) -> Result<(Image, GpuFrameStats), GpuRenderError> {
-        self.render_with(camera, width, height, options, false)
+        let (image, stats) = self.render_with(camera, width, height, options, false, true)?;
+        Ok((image.expect("read back"), stats))
+    }
+
+    /// [`GpuRenderer::render`] that leaves the image on the device (in
+    /// [`GpuRenderer::frame_rgba`]); only the march's counters are read back. For a
+    /// viewer that draws the image from there (src/gpu/display.rs). `instrument` times
+    /// the stages as [`GpuRenderer::render_instrumented`] does.
+    pub fn render_on_device(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        instrument: bool,
+    ) -> Result<GpuFrameStats, GpuRenderError> {
+        Ok(self
+            .render_with(camera, width, height, options, instrument, false)?
+            .1)
+    }
+
+    /// The last frame's premultiplied RGBA (`vec4<f32>` per pixel, row 0 at the top),
+    /// with its width and height; `None` before the first frame.
+    pub fn frame_rgba(&self) -> Option<(&wgpu::Buffer, u32, u32)> {
+        let frame = self.frame.as_ref()?;
+        Some((frame.march.rgba(), frame.width, frame.height))
     }
 
     /// One frame that waits after each stage and times it (`seconds.frame` is then the
@@ -542,7 +581,8 @@ impl GpuRenderer {
         height: u32,
         options: &GpuRenderOptions,
     ) -> Result<(Image, GpuFrameStats), GpuRenderError> {
-        self.render_with(camera, width, height, options, true)
+        let (image, stats) = self.render_with(camera, width, height, options, true, true)?;
+        Ok((image.expect("read back"), stats))
     }
 
     fn render_with(
@@ -552,7 +592,8 @@ impl GpuRenderer {
         height: u32,
         options: &GpuRenderOptions,
         instrument: bool,
-    ) -> Result<(Image, GpuFrameStats), GpuRenderError> {
+        read_image: bool,
+    ) -> Result<(Option<Image>, GpuFrameStats), GpuRenderError> {
         self.prepare(width, height)?;
         let start = Instant::now();
         let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
@@ -638,14 +679,16 @@ impl GpuRenderer {
         }
         let pixels = width as u64 * height as u64;
         let (rgba_bytes, depth_bytes) = (pixels * 16, pixels * 4);
-        enc.copy_buffer_to_buffer(frame.march.rgba(), 0, &frame.staging, 0, rgba_bytes);
-        enc.copy_buffer_to_buffer(
-            frame.march.depth(),
-            0,
-            &frame.staging,
-            rgba_bytes,
-            depth_bytes,
-        );
+        if read_image {
+            enc.copy_buffer_to_buffer(frame.march.rgba(), 0, &frame.staging, 0, rgba_bytes);
+            enc.copy_buffer_to_buffer(
+                frame.march.depth(),
+                0,
+                &frame.staging,
+                rgba_bytes,
+                depth_bytes,
+            );
+        }
         enc.copy_buffer_to_buffer(
             frame.march.counters(),
             0,
@@ -673,12 +716,15 @@ impl GpuRenderer {
                 .map_err(|e| readback_error(e.to_string()))?;
             let (rgba, rest) = view.split_at(rgba_bytes as usize);
             let (depth, counters) = rest.split_at(depth_bytes as usize);
-            let mut image = Image::new(width, height);
-            image.rgba = bytemuck::pod_collect_to_vec(rgba);
-            image.depth = bytemuck::pod_collect_to_vec::<u8, f32>(depth)
-                .into_iter()
-                .map(|d| if d >= f32::MAX { f32::INFINITY } else { d })
-                .collect();
+            let image = read_image.then(|| {
+                let mut image = Image::new(width, height);
+                image.rgba = bytemuck::pod_collect_to_vec(rgba);
+                image.depth = bytemuck::pod_collect_to_vec::<u8, f32>(depth)
+                    .into_iter()
+                    .map(|d| if d >= f32::MAX { f32::INFINITY } else { d })
+                    .collect();
+                image
+            });
             let c: Vec<u32> = bytemuck::pod_collect_to_vec(&counters[..COUNTERS * 4]);
             let counters = MarchCounters {
                 tet_steps: c[0] as u64,

@@ -6,6 +6,10 @@
 /// Every file in `shaders/`, by name. tests/gpu_shaders.rs checks the folder holds no
 /// other `.wgsl` file.
 pub const FILES: &[(&str, &str)] = &[
+    (
+        "display_rgba8.wgsl",
+        include_str!("../../shaders/display_rgba8.wgsl"),
+    ),
     ("common.wgsl", include_str!("../../shaders/common.wgsl")),
     (
         "workgroup_scan.wgsl",
@@ -115,6 +119,7 @@ pub const ENTRY_POINTS: &[&str] = &[
     "segments_gather.wgsl",
     "segments_fill.wgsl",
     "segments_composite.wgsl",
+    "display_rgba8.wgsl",
 ];
 
 /// The entry point every tetcast compute shader uses.

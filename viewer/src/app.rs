@@ -1,0 +1,530 @@
+//! The viewer's state and its frame loop: which frame to ask the worker for (only when
+//! something changed; reduced resolution while the user interacts, full when idle), the
+//! finished frames shown as egui textures, and the mouse and keys on the image.
+
+use crate::camera_control as cam;
+use crate::scene::{Scene, SceneError};
+use crate::tf_editor::TfEditor;
+use crate::worker::{Frame, FrameRequest, Reply, Request, Worker};
+use egui::{Color32, Key, PointerButton, Rect, Sense};
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tetcast::camera::Camera;
+use tetcast::gpu::renderer::GpuRenderOptions;
+use tetcast::gpu::GpuContext;
+
+/// While interacting, images are rendered at 1 / PREVIEW_DIVISOR of the size each way.
+pub const PREVIEW_DIVISOR: u32 = 4;
+/// The user counts as interacting this long after the last drag, scroll or key.
+const IDLE_AFTER: Duration = Duration::from_millis(250);
+
+/// What the command line (or a test) asks the viewer to open.
+#[derive(Debug, Clone, Default)]
+pub struct OpenOptions {
+    pub mesh: Option<PathBuf>,
+    pub field: Option<String>,
+    pub camera: Option<PathBuf>,
+    pub tf: Option<PathBuf>,
+    pub preset: Option<String>,
+    pub range: Option<(f64, f64)>,
+    pub orbit: Option<(f64, f64)>,
+}
+
+/// The last frame on screen.
+pub struct Shown {
+    pub texture: egui::TextureId,
+    pub frame: Box<Frame>,
+}
+
+pub struct ViewerApp {
+    worker: Option<Worker>,
+    egui_renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
+    device: wgpu::Device,
+    pub(crate) scene: Option<Scene>,
+    /// The file being opened, while the worker loads it.
+    pub(crate) loading: Option<PathBuf>,
+    pub(crate) open: OpenOptions,
+    pub(crate) camera: Option<Camera>,
+    pub(crate) tf: TfEditor,
+    pub(crate) options: GpuRenderOptions,
+    pub(crate) time_stages: bool,
+    pub(crate) shown: Option<Shown>,
+    texture: Option<egui::TextureId>,
+    /// The request in the worker's hands, and the last one sent.
+    in_flight: Option<FrameRequest>,
+    last_sent: Option<FrameRequest>,
+    serial: u64,
+    last_interaction: Option<Instant>,
+    /// When the user stopped interacting (for the time to full quality).
+    idle_since: Option<Instant>,
+    pub(crate) time_to_full: Option<f64>,
+    pub(crate) message: Option<String>,
+    pub(crate) path_text: String,
+    pub(crate) camera_text: String,
+    pub(crate) tf_text: String,
+    ui_times: VecDeque<Instant>,
+    image_rect: Option<Rect>,
+}
+
+impl ViewerApp {
+    /// The viewer on `gpu` (the device egui draws with); `egui_renderer` is that
+    /// device's egui renderer, where frames are registered as textures.
+    pub fn new(
+        gpu: Result<GpuContext, String>,
+        egui_renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
+        device: wgpu::Device,
+        egui_ctx: &egui::Context,
+        open: OpenOptions,
+    ) -> Self {
+        let (worker, message) = match gpu {
+            Ok(ctx) => {
+                let wake = egui_ctx.clone();
+                (
+                    Some(Worker::spawn(ctx, move || wake.request_repaint())),
+                    None,
+                )
+            }
+            Err(e) => (None, Some(e)),
+        };
+        let mut app = Self {
+            worker,
+            egui_renderer,
+            device,
+            scene: None,
+            loading: None,
+            camera: None,
+            tf: TfEditor::default(),
+            options: GpuRenderOptions::default(),
+            time_stages: false,
+            shown: None,
+            texture: None,
+            in_flight: None,
+            last_sent: None,
+            serial: 0,
+            last_interaction: None,
+            idle_since: None,
+            time_to_full: None,
+            message,
+            path_text: String::new(),
+            camera_text: String::new(),
+            tf_text: String::new(),
+            ui_times: VecDeque::new(),
+            image_rect: None,
+            open: open.clone(),
+        };
+        if let Some(mesh) = &open.mesh {
+            app.open_mesh(mesh, open.field.clone());
+        }
+        app
+    }
+
+    /// Asks the worker to open `path`; the camera and TF of `self.open` apply to it.
+    pub fn open_mesh(&mut self, path: &Path, field: Option<String>) {
+        self.path_text = path.display().to_string();
+        if let Some(worker) = &self.worker {
+            self.loading = Some(path.to_path_buf());
+            self.in_flight = None;
+            worker.send(Request::Open {
+                path: path.to_path_buf(),
+                field,
+            });
+        }
+    }
+
+    pub(crate) fn switch_field(&mut self, name: &str) {
+        if let Some(worker) = &self.worker {
+            self.loading = self.scene.as_ref().map(|s| s.path.clone());
+            self.in_flight = None;
+            worker.send(Request::Field(name.to_string()));
+        }
+    }
+
+    /// A full-quality frame of the current settings is on screen and nothing is pending.
+    pub fn settled(&self) -> bool {
+        self.loading.is_none()
+            && self.in_flight.is_none()
+            && self.scene.is_some()
+            && self.shown.as_ref().is_some_and(|s| {
+                !s.frame.request.preview
+                    && self
+                        .desired(s.frame.request.width, s.frame.request.height, false)
+                        .as_ref()
+                        .is_some_and(|d| same_view(d, &s.frame.request))
+            })
+    }
+
+    /// The error or problem shown to the user, if any.
+    pub fn message(&self) -> Option<&str> {
+        self.message.as_deref()
+    }
+
+    /// The texture of the frame on screen.
+    pub fn shown_texture(&self) -> Option<&wgpu::Texture> {
+        self.shown.as_ref().map(|s| &s.frame.texture)
+    }
+
+    /// Where the volume image was drawn last, in points.
+    pub fn image_rect(&self) -> Option<Rect> {
+        self.image_rect
+    }
+
+    /// The TF settings, for scripted edits (tests); call [`ViewerApp::tf_changed`] after.
+    pub fn tf_editor_mut(&mut self) -> &mut TfEditor {
+        &mut self.tf
+    }
+
+    /// Rebuilds the TF after its settings changed; a problem goes to the message line.
+    pub fn tf_changed(&mut self) {
+        if let Some(scene) = &self.scene {
+            if let Err(e) = self.tf.rebuild(scene) {
+                self.message = Some(e.message);
+            }
+        }
+    }
+
+    pub(crate) fn report(&mut self, result: Result<(), SceneError>) {
+        match result {
+            Ok(()) => self.message = None,
+            Err(e) => self.message = Some(e.message),
+        }
+    }
+
+    /// UI frames per second over the last second.
+    pub(crate) fn ui_fps(&self) -> f64 {
+        match (self.ui_times.front(), self.ui_times.back()) {
+            (Some(a), Some(b)) if self.ui_times.len() > 1 => {
+                (self.ui_times.len() - 1) as f64 / (*b - *a).as_secs_f64().max(1e-9)
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// One UI frame: replies, panels, the image, then the next request.
+    pub fn ui(&mut self, ui: &mut egui::Ui) {
+        let now = Instant::now();
+        self.ui_times.push_back(now);
+        while self
+            .ui_times
+            .front()
+            .is_some_and(|t| now - *t > Duration::from_secs(1))
+        {
+            self.ui_times.pop_front();
+        }
+        self.take_replies();
+        self.take_dropped_files(ui.ctx());
+        egui::Panel::left("controls")
+            .default_size(300.0)
+            .resizable(true)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| crate::panels::controls(self, ui));
+            });
+        egui::CentralPanel::no_frame()
+            .frame(egui::Frame::new().fill(Color32::BLACK))
+            .show(ui, |ui| self.image_view(ui));
+        self.schedule(ui.ctx());
+    }
+
+    fn take_replies(&mut self) {
+        let Some(worker) = &self.worker else { return };
+        for reply in worker.replies() {
+            match reply {
+                Reply::Opened(scene) => self.opened(*scene),
+                Reply::Failed(e) => {
+                    self.loading = None;
+                    self.in_flight = None;
+                    self.message = Some(e.message);
+                }
+                Reply::Frame(frame) => self.show_frame(frame),
+            }
+        }
+    }
+
+    fn opened(&mut self, scene: Scene) {
+        let (lo, hi) = scene.bounds();
+        let same_mesh = self.scene.as_ref().is_some_and(|s| s.path == scene.path);
+        self.loading = None;
+        self.message = None;
+        let open = std::mem::take(&mut self.open);
+        // The camera: the one asked for, else the current one (same mesh), else framed.
+        let camera = match &open.camera {
+            Some(path) => match Camera::from_json_file(path) {
+                Ok((c, _)) => Some(c),
+                Err(e) => {
+                    self.message = Some(e.to_string());
+                    None
+                }
+            },
+            None => None,
+        };
+        self.camera = camera
+            .or_else(|| same_mesh.then(|| self.camera.clone()).flatten())
+            .or_else(|| {
+                open.orbit
+                    .map(|(az, el)| cam::framed(lo, hi, az, el, false))
+            })
+            .or_else(|| Some(cam::reset(lo, hi, false)));
+        if let Some(path) = &open.tf {
+            self.tf_text = path.display().to_string();
+            self.tf.source = crate::tf_editor::TfSource::File(path.clone());
+        } else if let Some(name) = &open.preset {
+            self.tf.source = crate::tf_editor::TfSource::Preset(name.clone());
+        }
+        if open.range.is_some() {
+            self.tf.range = open.range;
+        } else if !same_mesh {
+            self.tf.range = None;
+        }
+        let result = self.tf.rebuild(&scene);
+        self.scene = Some(scene);
+        if let Err(e) = result {
+            self.message = Some(e.message);
+            // The file's TF failed: fall back to the default preset so something shows.
+            self.tf = TfEditor::default();
+            self.tf_changed();
+        }
+    }
+
+    fn show_frame(&mut self, frame: Box<Frame>) {
+        if self.in_flight.as_ref().map(|r| r.serial) == Some(frame.request.serial) {
+            self.in_flight = None;
+        }
+        let view = frame
+            .texture
+            .create_view(&wgpu::TextureViewDescriptor::default());
+        let mut renderer = self.egui_renderer.write();
+        let id = match self.texture {
+            Some(id) => {
+                renderer.update_egui_texture_from_wgpu_texture(
+                    &self.device,
+                    &view,
+                    wgpu::FilterMode::Nearest,
+                    id,
+                );
+                id
+            }
+            None => {
+                let id = renderer.register_native_texture(
+                    &self.device,
+                    &view,
+                    wgpu::FilterMode::Nearest,
+                );
+                self.texture = Some(id);
+                id
+            }
+        };
+        drop(renderer);
+        if !frame.request.preview {
+            if let Some(since) = self.idle_since.take() {
+                self.time_to_full = Some(since.elapsed().as_secs_f64());
+            }
+        }
+        self.shown = Some(Shown { texture: id, frame });
+    }
+
+    fn take_dropped_files(&mut self, ctx: &egui::Context) {
+        let dropped: Vec<PathBuf> = ctx.input(|i| {
+            i.raw
+                .dropped_files
+                .iter()
+                .map(|f| f.path().to_path_buf())
+                .collect()
+        });
+        if let Some(path) = dropped.into_iter().next() {
+            self.open_mesh(&path, None);
+        }
+    }
+
+    /// The volume image, filling the central panel, and the mouse on it.
+    fn image_view(&mut self, ui: &mut egui::Ui) {
+        let rect = ui.available_rect_before_wrap();
+        self.image_rect = Some(rect);
+        let response = ui.allocate_rect(rect, Sense::click_and_drag());
+        if let Some(shown) = &self.shown {
+            let uv = Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
+            // Drawn at the size it was rendered for (1:1 in pixels at full quality).
+            let ppp = ui.ctx().pixels_per_point();
+            let r = &shown.frame.request;
+            let (w, h) = if r.preview {
+                (rect.width(), rect.height())
+            } else {
+                (r.width as f32 / ppp, r.height as f32 / ppp)
+            };
+            let image_rect = Rect::from_min_size(rect.min, egui::vec2(w, h));
+            ui.painter()
+                .image(shown.texture, image_rect, uv, Color32::WHITE);
+        } else {
+            let text = match (&self.loading, &self.scene) {
+                (Some(p), _) => format!("opening {} …", p.display()),
+                (None, None) => "open a mesh: a path on the left, or drop a file here".into(),
+                (None, Some(_)) => "rendering …".into(),
+            };
+            ui.painter().text(
+                rect.center(),
+                egui::Align2::CENTER_CENTER,
+                text,
+                egui::FontId::proportional(16.0),
+                Color32::GRAY,
+            );
+        }
+        self.handle_input(ui, &response, rect);
+    }
+
+    fn handle_input(&mut self, ui: &egui::Ui, response: &egui::Response, rect: Rect) {
+        let Some(camera) = self.camera.as_mut() else {
+            return;
+        };
+        let mut moved = false;
+        let delta = response.drag_delta();
+        let (dx, dy) = (delta.x as f64, delta.y as f64);
+        let shift = ui.input(|i| i.modifiers.shift);
+        if response.dragged() && (dx != 0.0 || dy != 0.0) {
+            let panning = response.dragged_by(PointerButton::Secondary)
+                || response.dragged_by(PointerButton::Middle)
+                || (shift && response.dragged_by(PointerButton::Primary));
+            if panning {
+                cam::pan(camera, dx, dy, rect.height() as f64);
+            } else {
+                cam::orbit(camera, dx, dy);
+            }
+            moved = true;
+        }
+        if response.dragged() {
+            moved = true;
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y) as f64;
+            if scroll != 0.0 {
+                cam::zoom(camera, cam::zoom_of_scroll(scroll));
+                moved = true;
+            }
+        }
+        if !ui.ctx().egui_wants_keyboard_input() {
+            let step = 5.0 / 0.4;
+            ui.input(|i| {
+                let held = |k| i.key_down(k);
+                let (sx, sy) = (
+                    (held(Key::ArrowRight) as i32 - held(Key::ArrowLeft) as i32) as f64,
+                    (held(Key::ArrowDown) as i32 - held(Key::ArrowUp) as i32) as f64,
+                );
+                if sx != 0.0 || sy != 0.0 {
+                    if i.modifiers.shift {
+                        cam::pan(camera, sx * 10.0, sy * 10.0, rect.height() as f64);
+                    } else {
+                        cam::orbit(camera, sx * step * 0.2, sy * step * 0.2);
+                    }
+                    moved = true;
+                }
+                let zoom =
+                    held(Key::Plus) as i32 + held(Key::Equals) as i32 - held(Key::Minus) as i32;
+                if zoom != 0 {
+                    cam::zoom(camera, 1.03f64.powi(zoom));
+                    moved = true;
+                }
+                let fly = held(Key::W) as i32 - held(Key::S) as i32;
+                if fly != 0 {
+                    cam::fly(camera, fly as f64 * 0.3);
+                    moved = true;
+                }
+            });
+            if ui.input(|i| i.key_pressed(Key::R)) {
+                if let Some(scene) = &self.scene {
+                    let (lo, hi) = scene.bounds();
+                    *camera = cam::reset(lo, hi, camera.parallel);
+                }
+            }
+        }
+        if moved {
+            self.interacted();
+        }
+    }
+
+    /// Marks the user as interacting now (previews until idle).
+    pub(crate) fn interacted(&mut self) {
+        self.last_interaction = Some(Instant::now());
+        self.idle_since = None;
+    }
+
+    fn interacting(&self) -> bool {
+        self.last_interaction
+            .is_some_and(|t| t.elapsed() < IDLE_AFTER)
+    }
+
+    /// The frame the current settings call for at `width` × `height` pixels.
+    fn desired(&self, width: u32, height: u32, preview: bool) -> Option<FrameRequest> {
+        let (camera, tf) = (self.camera.clone()?, self.tf.tf()?.clone());
+        let (width, height) = if preview {
+            (
+                width.div_ceil(PREVIEW_DIVISOR).max(1),
+                height.div_ceil(PREVIEW_DIVISOR).max(1),
+            )
+        } else {
+            (width.max(1), height.max(1))
+        };
+        Some(FrameRequest {
+            camera,
+            tf,
+            width,
+            height,
+            options: self.options,
+            preview,
+            instrument: self.time_stages,
+            serial: 0,
+        })
+    }
+
+    /// Sends the next request when the worker is free and the view changed.
+    fn schedule(&mut self, ctx: &egui::Context) {
+        let (Some(rect), Some(worker)) = (self.image_rect, &self.worker) else {
+            return;
+        };
+        if self.loading.is_some() || self.scene.is_none() {
+            return;
+        }
+        let ppp = ctx.pixels_per_point();
+        let (w, h) = (
+            (rect.width() * ppp).round() as u32,
+            (rect.height() * ppp).round() as u32,
+        );
+        let interacting = self.interacting();
+        if interacting {
+            // Come back when the user may have stopped.
+            ctx.request_repaint_after(IDLE_AFTER);
+        } else if self.last_interaction.is_some() && self.idle_since.is_none() {
+            self.idle_since = self.last_interaction.map(|t| t + IDLE_AFTER);
+            self.last_interaction = None;
+        }
+        let Some(mut request) = self.desired(w, h, interacting) else {
+            return;
+        };
+        if self.in_flight.is_some() {
+            return;
+        }
+        let unchanged = self
+            .last_sent
+            .as_ref()
+            .is_some_and(|r| same_view(r, &request));
+        if unchanged {
+            return;
+        }
+        self.serial += 1;
+        request.serial = self.serial;
+        self.in_flight = Some(request.clone());
+        self.last_sent = Some(request.clone());
+        worker.send(Request::Frame(request));
+    }
+}
+
+/// Two requests that would give the same image.
+fn same_view(a: &FrameRequest, b: &FrameRequest) -> bool {
+    FrameRequest {
+        serial: 0,
+        instrument: false,
+        ..a.clone()
+    } == FrameRequest {
+        serial: 0,
+        instrument: false,
+        ..b.clone()
+    }
+}

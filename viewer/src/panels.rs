@@ -1,0 +1,278 @@
+//! The side panel: file, camera, transfer function, mesh info and the last frame's stats.
+
+use crate::app::ViewerApp;
+use crate::camera_control as cam;
+use crate::scene::SceneError;
+use crate::tf_editor::TfSource;
+use egui::Ui;
+use std::path::PathBuf;
+use tetcast::camera::Camera;
+use tetcast::transfer::preset_names;
+
+pub fn controls(app: &mut ViewerApp, ui: &mut Ui) {
+    if let Some(message) = &app.message {
+        ui.colored_label(egui::Color32::from_rgb(255, 110, 110), message);
+        ui.separator();
+    }
+    file_section(app, ui);
+    egui::CollapsingHeader::new("Camera")
+        .default_open(true)
+        .show(ui, |ui| camera_section(app, ui));
+    egui::CollapsingHeader::new("Transfer function")
+        .default_open(true)
+        .show(ui, |ui| tf_section(app, ui));
+    egui::CollapsingHeader::new("Mesh")
+        .default_open(true)
+        .show(ui, |ui| mesh_section(app, ui));
+    egui::CollapsingHeader::new("Last frame")
+        .default_open(true)
+        .show(ui, |ui| stats_section(app, ui));
+}
+
+/// A path field with a button; the path when the button is pressed (or Enter).
+fn path_row(ui: &mut Ui, text: &mut String, button: &str) -> Option<PathBuf> {
+    ui.horizontal(|ui| {
+        let field = ui.add(egui::TextEdit::singleline(text).desired_width(190.0));
+        let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
+        (ui.button(button).clicked() || enter)
+            .then(|| PathBuf::from(text.trim()))
+            .filter(|p| !p.as_os_str().is_empty())
+    })
+    .inner
+}
+
+fn file_section(app: &mut ViewerApp, ui: &mut Ui) {
+    ui.label("Mesh file (or drop one on the window):");
+    if let Some(path) = path_row(ui, &mut app.path_text, "Open") {
+        app.open_mesh(&path, None);
+    }
+    ui.separator();
+}
+
+fn camera_section(app: &mut ViewerApp, ui: &mut Ui) {
+    let Some(bounds) = app.scene.as_ref().map(|s| s.bounds()) else {
+        ui.label("no mesh");
+        return;
+    };
+    let Some(camera) = app.camera.as_mut() else {
+        return;
+    };
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        changed |= ui
+            .radio_value(&mut camera.parallel, false, "perspective")
+            .changed();
+        changed |= ui
+            .radio_value(&mut camera.parallel, true, "orthographic")
+            .changed();
+    });
+    ui.horizontal(|ui| {
+        if ui
+            .button("Reset")
+            .on_hover_text("frame the mesh (R)")
+            .clicked()
+        {
+            *camera = cam::reset(bounds.0, bounds.1, camera.parallel);
+            changed = true;
+        }
+        for (label, az, el) in cam::AXIS_PRESETS {
+            if ui
+                .small_button(label)
+                .on_hover_text(format!("look from {label}"))
+                .clicked()
+            {
+                *camera = cam::framed(bounds.0, bounds.1, az, el, camera.parallel);
+                changed = true;
+            }
+        }
+    });
+    ui.label(
+        "drag: orbit · right / middle / shift-drag: pan · wheel: zoom · arrows: orbit \
+         (shift: pan) · +/−: zoom · W/S: fly · R: reset",
+    );
+    ui.label("Camera JSON (what tetcast render --camera reads):");
+    let mut result = Ok(());
+    ui.horizontal(|ui| {
+        ui.add(egui::TextEdit::singleline(&mut app.camera_text).desired_width(150.0));
+        let path = PathBuf::from(app.camera_text.trim());
+        if ui.button("Load").clicked() {
+            match Camera::from_json_file(&path) {
+                Ok((c, _)) => {
+                    *camera = c;
+                    changed = true;
+                }
+                Err(e) => {
+                    result = Err(SceneError {
+                        message: e.to_string(),
+                    })
+                }
+            }
+        }
+        if ui.button("Save").clicked() {
+            let text = serde_json::to_string_pretty(&camera.to_json()).unwrap_or_default();
+            result = std::fs::write(&path, text + "\n").map_err(|e| SceneError::new(&path, e));
+        }
+    });
+    if result.is_err() {
+        app.report(result);
+    }
+    if changed {
+        app.interacted();
+    }
+}
+
+fn tf_section(app: &mut ViewerApp, ui: &mut Ui) {
+    let Some(scene) = app.scene.clone() else {
+        ui.label("no mesh");
+        return;
+    };
+    let mut changed = false;
+    let current = scene.field().name.clone();
+    let mut field = current.clone();
+    egui::ComboBox::from_label("field")
+        .selected_text(&field)
+        .show_ui(ui, |ui| {
+            for name in scene.field_names() {
+                ui.selectable_value(&mut field, name.to_string(), name);
+            }
+        });
+    if field != current {
+        app.switch_field(&field);
+        return;
+    }
+    let shown = match &app.tf.source {
+        TfSource::Preset(name) => name.clone(),
+        TfSource::File(path) => format!("file {}", path.display()),
+    };
+    egui::ComboBox::from_label("colour map")
+        .selected_text(shown)
+        .show_ui(ui, |ui| {
+            for (name, description) in preset_names() {
+                let selected = app.tf.source == TfSource::Preset(name.to_string());
+                if ui
+                    .selectable_label(selected, *name)
+                    .on_hover_text(*description)
+                    .clicked()
+                {
+                    app.tf.source = TfSource::Preset(name.to_string());
+                    changed = true;
+                }
+            }
+        });
+    let (mut lo, mut hi) = app.tf.shown_range(&scene);
+    let speed = ((hi - lo).abs() * 1e-3).max(1e-12);
+    ui.horizontal(|ui| {
+        ui.label("range");
+        let a = ui.add(egui::DragValue::new(&mut lo).speed(speed));
+        let b = ui.add(egui::DragValue::new(&mut hi).speed(speed));
+        if (a.changed() || b.changed()) && lo < hi {
+            app.tf.range = Some((lo, hi));
+            changed = true;
+        }
+        if ui
+            .small_button("field")
+            .on_hover_text("the field's own range")
+            .clicked()
+        {
+            app.tf.range = Some(scene.field_range);
+            changed = true;
+        }
+    });
+    let scale = ui.add(
+        egui::Slider::new(&mut app.tf.opacity_scale, 0.01..=100.0)
+            .logarithmic(true)
+            .text("opacity ×"),
+    );
+    changed |= scale.changed();
+    ui.label("TF JSON (simple or ParaView; saved as the simple form):");
+    ui.horizontal(|ui| {
+        ui.add(egui::TextEdit::singleline(&mut app.tf_text).desired_width(150.0));
+        let path = PathBuf::from(app.tf_text.trim());
+        if ui.button("Load").clicked() {
+            let result = app.tf.load(&path, &scene);
+            changed |= result.is_ok();
+            app.report(result);
+        }
+        if ui.button("Save").clicked() {
+            let result = app.tf.save(&path);
+            app.report(result);
+        }
+    });
+    if changed {
+        app.tf_changed();
+    }
+}
+
+fn mesh_section(app: &ViewerApp, ui: &mut Ui) {
+    let Some(scene) = &app.scene else {
+        ui.label("no mesh");
+        return;
+    };
+    let (lo, hi) = scene.bounds();
+    let m = &scene.mesh;
+    egui::Grid::new("mesh info").num_columns(2).show(ui, |ui| {
+        let mut row = |k: &str, v: String| {
+            ui.label(k);
+            ui.label(v);
+            ui.end_row();
+        };
+        row("file", scene.file_name());
+        row("points", m.points.len().to_string());
+        row("tets", m.tets.len().to_string());
+        row(
+            "exterior faces",
+            scene.topology.exterior_faces.len().to_string(),
+        );
+        row("bounds min", format!("{:.4} {:.4} {:.4}", lo.x, lo.y, lo.z));
+        row("bounds max", format!("{:.4} {:.4} {:.4}", hi.x, hi.y, hi.z));
+        let (a, b) = scene.field_range;
+        row(
+            "field",
+            format!("{} [{a:.4e}, {b:.4e}]", scene.field().name),
+        );
+        row("d0", format!("{:.4e}", scene.unit_distance));
+        row("load", format!("{:.2} s", scene.load_seconds));
+    });
+}
+
+fn stats_section(app: &mut ViewerApp, ui: &mut Ui) {
+    ui.checkbox(
+        &mut app.time_stages,
+        "time each stage (waits between stages)",
+    );
+    ui.label(format!("UI {:.0} fps", app.ui_fps()));
+    if let Some(t) = app.time_to_full {
+        ui.label(format!("full quality {:.2} s after the mouse stopped", t));
+    }
+    let Some(shown) = &app.shown else { return };
+    let f = &shown.frame;
+    let s = &f.stats;
+    egui::Grid::new("frame stats")
+        .num_columns(2)
+        .show(ui, |ui| {
+            let mut row = |k: &str, v: String| {
+                ui.label(k);
+                ui.label(v);
+                ui.end_row();
+            };
+            let kind = if f.request.preview { "preview" } else { "full" };
+            row(
+                "size",
+                format!("{} × {} ({kind})", f.request.width, f.request.height),
+            );
+            row("frame", format!("{:.1} ms", f.seconds * 1e3));
+            row("renderer", format!("{:.1} ms", s.seconds.frame * 1e3));
+            let stage =
+                |t: Option<f64>| t.map_or("–".to_string(), |t| format!("{:.1} ms", t * 1e3));
+            row("visible faces", stage(s.seconds.visible_faces));
+            row("raster", stage(s.seconds.raster));
+            row("march", stage(s.seconds.march));
+            row("rays", s.rays.to_string());
+            row("entries", s.entries.to_string());
+            row("tet steps", s.tet_steps.to_string());
+            row("eye inside", s.eye_inside.to_string());
+            if s.step_cap_hits > 0 {
+                row("step-cap hits", s.step_cap_hits.to_string());
+            }
+        });
+}

@@ -1,0 +1,99 @@
+//! The transfer-function panel's state (first slice): a built-in preset or a TF file,
+//! the scalar range it is stretched to, and an opacity scale; the TF it gives comes from
+//! the library's loaders, and saving writes the simple JSON `tetcast render --tf` reads
+//! (field units, range and d0 baked in).
+
+use crate::scene::{Scene, SceneError};
+use std::path::{Path, PathBuf};
+use tetcast::transfer::{load_transfer_function, preset, TransferFunction, DEFAULT_PRESET};
+
+/// Where the TF's shape comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TfSource {
+    Preset(String),
+    File(PathBuf),
+}
+
+/// The TF panel's settings and the TF they give.
+#[derive(Debug, Clone)]
+pub struct TfEditor {
+    pub source: TfSource,
+    /// `--range`: the span the TF is stretched to; `None`: a preset's field range, a
+    /// file's own points.
+    pub range: Option<(f64, f64)>,
+    /// Multiplies τ everywhere (1: as loaded).
+    pub opacity_scale: f64,
+    /// The TF of the settings above, on the current scene.
+    tf: Option<TransferFunction>,
+}
+
+impl Default for TfEditor {
+    fn default() -> Self {
+        Self {
+            source: TfSource::Preset(DEFAULT_PRESET.to_string()),
+            range: None,
+            opacity_scale: 1.0,
+            tf: None,
+        }
+    }
+}
+
+impl TfEditor {
+    /// The TF to render; `None` until [`TfEditor::rebuild`] has succeeded.
+    pub fn tf(&self) -> Option<&TransferFunction> {
+        self.tf.as_ref()
+    }
+
+    /// Builds the TF of the current settings on `scene`. On an error the previous TF
+    /// stays (and, for a file, the source goes back to it) so the view keeps working.
+    pub fn rebuild(&mut self, scene: &Scene) -> Result<(), SceneError> {
+        let ctx = scene.tf_context(self.range);
+        let loaded = match &self.source {
+            TfSource::Preset(name) => {
+                preset(name, &ctx).map_err(|e| SceneError::new(&scene.path, e))?
+            }
+            TfSource::File(path) => load_transfer_function(path, &ctx).map_err(|e| SceneError {
+                message: e.to_string(),
+            })?,
+        };
+        let mut tf = loaded.tf;
+        for point in &mut tf.tau {
+            point.1 *= self.opacity_scale;
+        }
+        self.tf = Some(tf);
+        Ok(())
+    }
+
+    /// Switches to the TF file `path`; on an error the settings are left as they were.
+    pub fn load(&mut self, path: &Path, scene: &Scene) -> Result<(), SceneError> {
+        let before = self.clone();
+        self.source = TfSource::File(path.to_path_buf());
+        self.range = None;
+        self.rebuild(scene).inspect_err(|_| *self = before)
+    }
+
+    /// Writes the current TF as the simple JSON, in field units.
+    pub fn save(&self, path: &Path) -> Result<(), SceneError> {
+        let tf = self
+            .tf
+            .as_ref()
+            .ok_or_else(|| SceneError::new(path, "no transfer function yet"))?;
+        let text =
+            serde_json::to_string_pretty(&tf.to_json()).map_err(|e| SceneError::new(path, e))?;
+        std::fs::write(path, text + "\n").map_err(|e| SceneError::new(path, e))
+    }
+
+    /// The range shown in the panel: the set one, else the TF's own span.
+    pub fn shown_range(&self, scene: &Scene) -> (f64, f64) {
+        if let Some(r) = self.range {
+            return r;
+        }
+        match (&self.source, &self.tf) {
+            (TfSource::File(_), Some(tf)) => {
+                let points = tf.breakpoints();
+                (points[0], points[points.len() - 1])
+            }
+            _ => scene.field_range,
+        }
+    }
+}

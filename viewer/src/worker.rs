@@ -1,0 +1,211 @@
+//! The render worker: a thread that owns the renderer, takes the newest request, renders
+//! it on the shared device and hands back a texture. Everything that waits on the GPU
+//! (the entry total's readback, submit-and-wait) runs here, never on the UI thread.
+
+use crate::scene::{Scene, SceneError};
+use std::path::PathBuf;
+use std::sync::mpsc::{self, Receiver, Sender};
+use std::time::Instant;
+use tetcast::camera::Camera;
+use tetcast::gpu::display::DisplayPass;
+use tetcast::gpu::renderer::{GpuFrameStats, GpuRenderOptions, GpuRenderer};
+use tetcast::gpu::GpuContext;
+use tetcast::transfer::TransferFunction;
+
+/// What the UI asks of the worker.
+pub enum Request {
+    /// Load a mesh (field `field`, or the default) and build its renderer.
+    Open {
+        path: PathBuf,
+        field: Option<String>,
+    },
+    /// Switch to another field of the open mesh (the renderer is built again).
+    Field(String),
+    /// One frame. Only the newest waiting frame request is rendered.
+    Frame(FrameRequest),
+}
+
+/// One frame to render.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameRequest {
+    pub camera: Camera,
+    pub tf: TransferFunction,
+    pub width: u32,
+    pub height: u32,
+    pub options: GpuRenderOptions,
+    /// Reduced resolution while the user drags: shown as a preview.
+    pub preview: bool,
+    /// Wait after each stage to time it (slower).
+    pub instrument: bool,
+    /// Counts up with each request, so the UI knows which one a frame answers.
+    pub serial: u64,
+}
+
+/// What the worker tells the UI.
+pub enum Reply {
+    Opened(Box<Scene>),
+    Failed(SceneError),
+    Frame(Box<Frame>),
+}
+
+/// A finished frame: its texture on the shared device, already written.
+pub struct Frame {
+    pub texture: wgpu::Texture,
+    pub request: FrameRequest,
+    pub stats: GpuFrameStats,
+    /// Request handed over to frame done, including the display pass.
+    pub seconds: f64,
+}
+
+/// The UI's end of the worker.
+pub struct Worker {
+    sender: Sender<Request>,
+    receiver: Receiver<Reply>,
+}
+
+impl Worker {
+    /// Starts the thread; `wake` is called after each reply (the UI's repaint request).
+    pub fn spawn(ctx: GpuContext, wake: impl Fn() + Send + 'static) -> Self {
+        let (sender, requests) = mpsc::channel();
+        let (replies, receiver) = mpsc::channel();
+        std::thread::Builder::new()
+            .name("tetcast render".into())
+            .spawn(move || run(ctx, requests, replies, wake))
+            .expect("spawning the render thread");
+        Self { sender, receiver }
+    }
+
+    pub fn send(&self, request: Request) {
+        // The thread ends only when this sender is dropped.
+        let _ = self.sender.send(request);
+    }
+
+    /// The replies waiting, without blocking.
+    pub fn replies(&self) -> Vec<Reply> {
+        self.receiver.try_iter().collect()
+    }
+}
+
+struct State {
+    ctx: GpuContext,
+    display: Option<DisplayPass>,
+    scene: Option<(Scene, GpuRenderer)>,
+    /// The TF the renderer holds, so an unchanged TF is not uploaded again.
+    tf: Option<TransferFunction>,
+}
+
+fn run(ctx: GpuContext, requests: Receiver<Request>, replies: Sender<Reply>, wake: impl Fn()) {
+    let mut state = State {
+        ctx,
+        display: None,
+        scene: None,
+        tf: None,
+    };
+    while let Ok(first) = requests.recv() {
+        // Coalesce: keep every open / field request in order, but only the last frame.
+        let mut pending = vec![first];
+        pending.extend(requests.try_iter());
+        let last_frame = pending.iter().rposition(|r| matches!(r, Request::Frame(_)));
+        for (k, request) in pending.into_iter().enumerate() {
+            let reply = match request {
+                Request::Open { path, field } => Some(state.open(path, field)),
+                Request::Field(name) => state.switch_field(&name),
+                Request::Frame(frame) if Some(k) == last_frame => state.frame(frame),
+                Request::Frame(_) => None,
+            };
+            if let Some(reply) = reply {
+                if replies.send(reply).is_err() {
+                    return;
+                }
+                wake();
+            }
+        }
+    }
+}
+
+impl State {
+    fn open(&mut self, path: PathBuf, field: Option<String>) -> Reply {
+        self.scene = None;
+        self.tf = None;
+        match Scene::open(&path, field.as_deref()) {
+            Ok(scene) => self.build(scene),
+            Err(e) => Reply::Failed(e),
+        }
+    }
+
+    fn switch_field(&mut self, name: &str) -> Option<Reply> {
+        let (scene, _) = self.scene.take()?;
+        self.tf = None;
+        Some(match scene.with_field(name) {
+            Ok(scene) => self.build(scene),
+            Err(e) => Reply::Failed(e),
+        })
+    }
+
+    fn build(&mut self, scene: Scene) -> Reply {
+        let renderer = GpuRenderer::new(
+            self.ctx.clone(),
+            &scene.mesh,
+            &scene.topology,
+            &scene.field().values,
+            &scene.default_tf,
+        );
+        match renderer {
+            Ok(renderer) => {
+                self.tf = Some(scene.default_tf.clone());
+                self.scene = Some((scene.clone(), renderer));
+                Reply::Opened(Box::new(scene))
+            }
+            Err(e) => Reply::Failed(SceneError::new(&scene.path, e.to_string())),
+        }
+    }
+
+    fn frame(&mut self, request: FrameRequest) -> Option<Reply> {
+        let start = Instant::now();
+        let (scene, renderer) = self.scene.as_mut()?;
+        if self.tf.as_ref() != Some(&request.tf) {
+            renderer.set_transfer_function(&request.tf);
+            self.tf = Some(request.tf.clone());
+        }
+        let failed = |e: String| Some(Reply::Failed(SceneError::new(&scene.path, e)));
+        let stats = match renderer.render_on_device(
+            &request.camera,
+            request.width,
+            request.height,
+            &request.options,
+            request.instrument,
+        ) {
+            Ok(stats) => stats,
+            Err(e) => return failed(format!("rendering: {e}")),
+        };
+        let display = match &mut self.display {
+            Some(d) => d,
+            None => match DisplayPass::new(&self.ctx) {
+                Ok(d) => self.display.insert(d),
+                Err(e) => return failed(format!("display pass: {e}")),
+            },
+        };
+        let (rgba, width, height) = renderer.frame_rgba()?;
+        let mut encoder = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("display"),
+            });
+        let texture = match display.encode(&self.ctx, &mut encoder, rgba, width, height) {
+            Ok(t) => t,
+            Err(e) => return failed(format!("display pass: {e}")),
+        };
+        // Waited for here so the frame time is the real one and the UI never draws a
+        // texture the device is still writing.
+        if let Err(e) = self.ctx.submit_and_wait(encoder) {
+            return failed(format!("display pass: {e}"));
+        }
+        Some(Reply::Frame(Box::new(Frame {
+            texture,
+            request,
+            stats,
+            seconds: start.elapsed().as_secs_f64(),
+        })))
+    }
+}

@@ -1,0 +1,262 @@
+//! The viewer drawn headless on lavapipe: the whole UI is run through egui and painted
+//! by egui-wgpu into an offscreen texture on the renderer's device, as eframe would
+//! paint the window. With the cube loaded, the volume image must appear where the mesh
+//! is, hold exactly the bytes of the display texture (no extra sRGB step), and change
+//! when a scripted TF edit changes the TF. A missing adapter fails; nothing skips.
+
+use egui::mutex::RwLock;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tetcast::gpu::device::ensure_runtime_dir;
+use tetcast::gpu::display::read_texture;
+use tetcast::gpu::GpuContext;
+use tetcast_viewer::tf_editor::TfSource;
+use tetcast_viewer::{OpenOptions, ViewerApp};
+
+const WIDTH: u32 = 820;
+const HEIGHT: u32 = 420;
+/// The painted target's format: non-sRGB, as eframe prefers for the window.
+const TARGET: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../data")
+        .join(name)
+}
+
+/// The egui side of a window: a context, its input, and egui-wgpu painting offscreen.
+struct Headless {
+    gpu: GpuContext,
+    egui: egui::Context,
+    renderer: Arc<RwLock<egui_wgpu::Renderer>>,
+    start: Instant,
+}
+
+impl Headless {
+    fn new() -> Self {
+        ensure_runtime_dir();
+        let gpu = GpuContext::new(None).unwrap_or_else(|e| panic!("no GPU context: {e}"));
+        println!("adapter: {}", gpu.describe());
+        let renderer =
+            egui_wgpu::Renderer::new(&gpu.device, TARGET, egui_wgpu::RendererOptions::default());
+        Self {
+            gpu,
+            egui: egui::Context::default(),
+            renderer: Arc::new(RwLock::new(renderer)),
+            start: Instant::now(),
+        }
+    }
+
+    /// One UI frame of `app`, painted; the target's RGBA bytes, rows from the top.
+    fn frame(&self, app: &mut ViewerApp) -> Vec<u8> {
+        let input = egui::RawInput {
+            screen_rect: Some(egui::Rect::from_min_size(
+                egui::Pos2::ZERO,
+                egui::vec2(WIDTH as f32, HEIGHT as f32),
+            )),
+            time: Some(self.start.elapsed().as_secs_f64()),
+            ..Default::default()
+        };
+        let output = self.egui.run_ui(input, |ui| app.ui(ui));
+        self.paint(output)
+    }
+
+    fn paint(&self, output: egui::FullOutput) -> Vec<u8> {
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
+        let mut renderer = self.renderer.write();
+        for (id, delta) in &output.textures_delta.set {
+            renderer.update_texture(device, queue, *id, delta);
+        }
+        let jobs = self.egui.tessellate(output.shapes, output.pixels_per_point);
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [WIDTH, HEIGHT],
+            pixels_per_point: output.pixels_per_point,
+        };
+        let target = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("window"),
+            size: wgpu::Extent3d {
+                width: WIDTH,
+                height: HEIGHT,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: TARGET,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            view_formats: &[],
+        });
+        let view = target.create_view(&Default::default());
+        let mut encoder = device.create_command_encoder(&Default::default());
+        let extra = renderer.update_buffers(device, queue, &mut encoder, &jobs, &screen);
+        {
+            let mut pass = encoder
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("egui"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &view,
+                        resolve_target: None,
+                        depth_slice: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    ..Default::default()
+                })
+                .forget_lifetime();
+            renderer.render(&mut pass, &jobs, &screen);
+        }
+        queue.submit(extra.into_iter().chain([encoder.finish()]));
+        for id in &output.textures_delta.free {
+            renderer.free_texture(id);
+        }
+        drop(renderer);
+        read_texture(&self.gpu, &target).expect("reading the window back")
+    }
+
+    /// Runs UI frames until the viewer shows a full-quality frame of its settings.
+    fn settle(&self, app: &mut ViewerApp, what: &str) -> Vec<u8> {
+        let deadline = Instant::now() + Duration::from_secs(120);
+        loop {
+            let pixels = self.frame(app);
+            if app.settled() {
+                // One more frame draws what the last replies brought.
+                return self.frame(app);
+            }
+            assert!(
+                Instant::now() < deadline,
+                "{what}: no full-quality frame within 120 s (viewer says: {:?})",
+                app.message()
+            );
+            drop(pixels);
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+/// The pixels of `rect` (points = pixels here) as (x, y, rgba).
+fn pixels_in(image: &[u8], rect: egui::Rect) -> Vec<[u8; 4]> {
+    let (x0, y0) = (rect.min.x.ceil() as u32, rect.min.y.ceil() as u32);
+    let (x1, y1) = (
+        (rect.max.x.floor() as u32).min(WIDTH),
+        (rect.max.y.floor() as u32).min(HEIGHT),
+    );
+    let mut out = Vec::new();
+    for y in y0..y1 {
+        for x in x0..x1 {
+            let k = ((y * WIDTH + x) * 4) as usize;
+            out.push([image[k], image[k + 1], image[k + 2], image[k + 3]]);
+        }
+    }
+    out
+}
+
+#[test]
+fn the_volume_appears_and_a_tf_edit_changes_it() {
+    let h = Headless::new();
+    let open = OpenOptions {
+        mesh: Some(data("cube.vtu")),
+        camera: Some(data("cam_cube.json")),
+        tf: Some(data("tf_cube.json")),
+        ..Default::default()
+    };
+    let mut app = ViewerApp::new(
+        Ok(h.gpu.clone()),
+        h.renderer.clone(),
+        h.gpu.device.clone(),
+        &h.egui,
+        open,
+    );
+    let before = h.settle(&mut app, "the cube");
+    assert_eq!(app.message(), None);
+    let rect = app.image_rect().expect("the image was laid out");
+    let inside = pixels_in(&before, rect);
+    let lit = inside.iter().filter(|p| p[..3] != [0, 0, 0]).count();
+    println!(
+        "image {}x{} points, {lit} of {} pixels lit",
+        rect.width(),
+        rect.height(),
+        inside.len()
+    );
+    // The cube fills a good part of its view; the background is black.
+    assert!(
+        lit * 10 > inside.len(),
+        "volume image missing: {lit} lit pixels"
+    );
+    let centre = pixels_in(
+        &before,
+        egui::Rect::from_center_size(rect.center(), egui::vec2(2.0, 2.0)),
+    );
+    assert!(
+        centre.iter().all(|p| p[..3] != [0, 0, 0]),
+        "centre pixel is background: {centre:?}"
+    );
+
+    // The screen shows the display texture's bytes (the CLI's PNG bytes) unchanged.
+    let texture = app.shown_texture().expect("a frame on screen").clone();
+    let bytes = read_texture(&h.gpu, &texture).expect("display texture");
+    let (tw, th) = (texture.width(), texture.height());
+    assert_eq!(
+        (tw as f32, th as f32),
+        (rect.width().round(), rect.height().round()),
+        "full quality is rendered 1:1"
+    );
+    let mut differing = 0;
+    for y in 0..th {
+        for x in 0..tw {
+            let s = (((rect.min.y as u32 + y) * WIDTH + rect.min.x as u32 + x) * 4) as usize;
+            let t = ((y * tw + x) * 4) as usize;
+            differing += usize::from(before[s..s + 4] != bytes[t..t + 4]);
+        }
+    }
+    assert_eq!(
+        differing, 0,
+        "screen pixels differing from the display texture"
+    );
+
+    // A scripted TF edit: another colour map, three times the opacity.
+    let editor = app.tf_editor_mut();
+    editor.source = TfSource::Preset("grayscale".into());
+    editor.opacity_scale = 3.0;
+    app.tf_changed();
+    let after = h.settle(&mut app, "the edited TF");
+    let changed = pixels_in(&before, rect)
+        .iter()
+        .zip(pixels_in(&after, rect))
+        .filter(|(a, b)| **a != *b)
+        .count();
+    println!("{changed} pixels changed by the TF edit");
+    assert!(
+        changed * 10 > lit,
+        "the TF edit changed only {changed} pixels"
+    );
+}
+
+#[test]
+fn a_bad_mesh_is_reported_with_its_name() {
+    let h = Headless::new();
+    let bad = std::env::temp_dir().join("tetcast-viewer-not-a-mesh.vtu");
+    std::fs::write(&bad, "not a mesh").expect("temp file");
+    let open = OpenOptions {
+        mesh: Some(bad.clone()),
+        ..Default::default()
+    };
+    let mut app = ViewerApp::new(
+        Ok(h.gpu.clone()),
+        h.renderer.clone(),
+        h.gpu.device.clone(),
+        &h.egui,
+        open,
+    );
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while app.message().is_none() {
+        h.frame(&mut app);
+        assert!(Instant::now() < deadline, "no message about the bad mesh");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let message = app.message().expect("checked above").to_string();
+    println!("{message}");
+    assert!(message.contains(&bad.display().to_string()), "{message}");
+}
