@@ -92,7 +92,9 @@ fn a_rendered_frame_shows_the_cli_png_bytes() {
     ctx.submit_and_wait(encoder).expect("submit");
     let shown = read_texture(&ctx, &texture).expect("read back");
 
-    let path = tetcast::film::test_output_dir().join("display-frame.png");
+    let dir = tetcast::film::test_output_dir();
+    std::fs::create_dir_all(&dir).expect("test output folder");
+    let path = dir.join("display-frame.png");
     write_png(&path, &image, &PngOptions::default(), &[]).expect("png");
     let decoder = png::Decoder::new(std::io::BufReader::new(
         std::fs::File::open(&path).expect("open png"),

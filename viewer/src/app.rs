@@ -66,6 +66,8 @@ pub struct ViewerApp {
     pub(crate) tf_text: String,
     ui_times: VecDeque<Instant>,
     image_rect: Option<Rect>,
+    /// `--log-frames`: one stderr line per UI frame and per volume frame, for timing.
+    log_since: Option<Instant>,
 }
 
 impl ViewerApp {
@@ -112,6 +114,7 @@ impl ViewerApp {
             tf_text: String::new(),
             ui_times: VecDeque::new(),
             image_rect: None,
+            log_since: None,
             open: open.clone(),
         };
         if let Some(mesh) = &open.mesh {
@@ -153,6 +156,17 @@ impl ViewerApp {
                         .as_ref()
                         .is_some_and(|d| same_view(d, &s.frame.request))
             })
+    }
+
+    /// Logs each UI frame and each volume frame to stderr (seconds since now).
+    pub fn log_frames(&mut self) {
+        self.log_since = Some(Instant::now());
+    }
+
+    fn log(&self, line: impl FnOnce() -> String) {
+        if let Some(t0) = self.log_since {
+            eprintln!("{:.4} {}", t0.elapsed().as_secs_f64(), line());
+        }
     }
 
     /// The error or problem shown to the user, if any.
@@ -212,6 +226,7 @@ impl ViewerApp {
         {
             self.ui_times.pop_front();
         }
+        self.log(|| format!("ui interacting={}", self.interacting()));
         self.take_replies();
         self.take_dropped_files(ui.ctx());
         egui::Panel::left("controls")
@@ -315,6 +330,13 @@ impl ViewerApp {
             }
         };
         drop(renderer);
+        self.log(|| {
+            let r = &frame.request;
+            format!(
+                "frame preview={} {}x{} {:.4}s",
+                r.preview, r.width, r.height, frame.seconds
+            )
+        });
         if !frame.request.preview {
             if let Some(since) = self.idle_since.take() {
                 self.time_to_full = Some(since.elapsed().as_secs_f64());

@@ -52,6 +52,9 @@ struct Args {
     /// Seconds --screenshot waits for the full-quality frame.
     #[arg(long, default_value_t = 60.0)]
     screenshot_timeout: f64,
+    /// Print a line per UI frame and per volume frame to stderr (for timing).
+    #[arg(long, hide = true)]
+    log_frames: bool,
 }
 
 fn main() -> Result<()> {
@@ -90,6 +93,7 @@ fn main() -> Result<()> {
             }
         }
     }
+    let log_frames = args.log_frames;
     let screenshot = args
         .screenshot
         .map(|path| Screenshot::new(path, Duration::from_secs_f64(args.screenshot_timeout)));
@@ -109,13 +113,16 @@ fn main() -> Result<()> {
             let Some(state) = cc.wgpu_render_state.as_ref() else {
                 return Err("eframe started without its wgpu renderer".into());
             };
-            let app = ViewerApp::new(
+            let mut app = ViewerApp::new(
                 gpu_setup::context_of(state),
                 state.renderer.clone(),
                 state.device.clone(),
                 &cc.egui_ctx,
                 open,
             );
+            if log_frames {
+                app.log_frames();
+            }
             Ok(Box::new(Window { app, screenshot }))
         }),
     )

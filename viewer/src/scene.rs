@@ -17,10 +17,16 @@ pub struct SceneError {
 }
 
 impl SceneError {
+    /// `problem` about `path`; the library's errors that already start with the file's
+    /// name keep it once.
     pub fn new(path: &Path, problem: impl std::fmt::Display) -> Self {
-        Self {
-            message: format!("{}: {problem}", path.display()),
-        }
+        let (name, problem) = (path.display().to_string(), problem.to_string());
+        let message = if problem.starts_with(&name) {
+            problem
+        } else {
+            format!("{name}: {problem}")
+        };
+        Self { message }
     }
 }
 

@@ -62,11 +62,14 @@ impl Headless {
         self.paint(output)
     }
 
-    fn paint(&self, output: egui::FullOutput) -> Vec<u8> {
+    fn paint(&self, mut output: egui::FullOutput) -> Vec<u8> {
         let (device, queue) = (&self.gpu.device, &self.gpu.queue);
         let mut renderer = self.renderer.write();
-        for (id, delta) in &output.textures_delta.set {
-            renderer.update_texture(device, queue, *id, delta);
+        let mut textures = std::mem::take(&mut output.textures_delta);
+        for (id, deltas) in textures.set.drain() {
+            for delta in &deltas {
+                renderer.update_texture(device, queue, id, delta);
+            }
         }
         let jobs = self.egui.tessellate(output.shapes, output.pixels_per_point);
         let screen = egui_wgpu::ScreenDescriptor {
@@ -109,8 +112,8 @@ impl Headless {
             renderer.render(&mut pass, &jobs, &screen);
         }
         queue.submit(extra.into_iter().chain([encoder.finish()]));
-        for id in &output.textures_delta.free {
-            renderer.free_texture(id);
+        for id in textures.free.drain() {
+            renderer.free_texture(&id);
         }
         drop(renderer);
         read_texture(&self.gpu, &target).expect("reading the window back")
