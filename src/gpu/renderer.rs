@@ -229,6 +229,9 @@ pub struct GpuRenderer {
     segment_mode: bool,
     /// Rays start on the sphere of this radius about the origin ([`PartGlobals::radius`]).
     radius: f64,
+    /// Wait for each window of a tiled frame before submitting the next
+    /// ([`GpuRenderer::set_wait_between_windows`]).
+    wait_between_windows: bool,
 }
 
 impl GpuRenderer {
@@ -301,6 +304,7 @@ impl GpuRenderer {
             submit_overhead,
             segment_mode,
             radius: globals.radius,
+            wait_between_windows: false,
         };
         renderer.set_skipping(true)?;
         Ok(renderer)
@@ -332,6 +336,15 @@ impl GpuRenderer {
         self.spare_frame = None;
         self.update_any_active();
         Ok(())
+    }
+
+    /// Makes a frame whose lists come in several windows ([`GpuRenderer::set_entry_limit`])
+    /// wait for each window before submitting the next (off by default). A device's one
+    /// queue runs submissions in order, and on lavapipe another thread's submit waits
+    /// for all work queued before it: with this, a viewer's UI submitting to the same
+    /// device waits for one window, not the whole frame.
+    pub fn set_wait_between_windows(&mut self, on: bool) {
+        self.wait_between_windows = on;
     }
 
     /// Turns culling of part frames on or off (on by default): a part whose box lies
@@ -658,7 +671,11 @@ impl GpuRenderer {
         let mut enc = encoder("frame");
         for tile in 0..tiles {
             if tile > 0 {
-                ctx.queue.submit([enc.finish()]);
+                if self.wait_between_windows {
+                    ctx.submit_and_wait(enc)?;
+                } else {
+                    ctx.queue.submit([enc.finish()]);
+                }
                 frame.entries.set_window(ctx, tile);
                 enc = encoder("frame tile");
             }

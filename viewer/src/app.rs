@@ -15,8 +15,9 @@ use tetcast::camera::Camera;
 use tetcast::gpu::renderer::GpuRenderOptions;
 use tetcast::gpu::GpuContext;
 
-/// While interacting, images are rendered at 1 / PREVIEW_DIVISOR of the size each way.
-pub const PREVIEW_DIVISOR: u32 = 4;
+/// While interacting, images are rendered at 1 / PREVIEW_DIVISOR of the size each way
+/// (8: about 0.15 s a frame for the forebody in a 1280×800 window on lavapipe).
+pub const PREVIEW_DIVISOR: u32 = 8;
 /// The user counts as interacting this long after the last drag, scroll or key.
 const IDLE_AFTER: Duration = Duration::from_millis(250);
 

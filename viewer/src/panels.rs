@@ -269,6 +269,7 @@ fn stats_section(app: &mut ViewerApp, ui: &mut Ui) {
             row("march", stage(s.seconds.march));
             row("rays", s.rays.to_string());
             row("entries", s.entries.to_string());
+            row("windows", s.entry_tiles.to_string());
             row("tet steps", s.tet_steps.to_string());
             row("eye inside", s.eye_inside.to_string());
             if s.step_cap_hits > 0 {

@@ -3,11 +3,14 @@
 //! (the entry total's readback, submit-and-wait) runs here, never on the UI thread.
 
 use crate::scene::{Scene, SceneError};
+use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::time::Instant;
 use tetcast::camera::Camera;
 use tetcast::gpu::display::DisplayPass;
+use tetcast::gpu::layout::PixelEntryGpu;
+use tetcast::gpu::renderer::GpuRenderError;
 use tetcast::gpu::renderer::{GpuFrameStats, GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::GpuContext;
 use tetcast::transfer::TransferFunction;
@@ -86,12 +89,22 @@ impl Worker {
     }
 }
 
+/// A frame's entry lists are marched in about this many windows, each waited for before
+/// the next: lavapipe runs one queue, and the UI's submit waits for everything queued
+/// before it, so the UI waits one window instead of a whole frame. Each window fills
+/// its lists again, so more windows cost frame time: measured on the forebody at
+/// 1280×800 (2 cores), 4 gave the best UI rate with full quality within 2× the CLI's
+/// frame time, 8 doubled the full frame's time.
+pub const WINDOWS_PER_FRAME: u64 = 4;
+
 struct State {
     ctx: GpuContext,
     display: Option<DisplayPass>,
     scene: Option<(Scene, GpuRenderer)>,
     /// The TF the renderer holds, so an unchanged TF is not uploaded again.
     tf: Option<TransferFunction>,
+    /// Per image size, the entry limit set for [`WINDOWS_PER_FRAME`] windows.
+    entry_limits: HashMap<(u32, u32), u64>,
 }
 
 fn run(ctx: GpuContext, requests: Receiver<Request>, replies: Sender<Reply>, wake: impl Fn()) {
@@ -100,6 +113,7 @@ fn run(ctx: GpuContext, requests: Receiver<Request>, replies: Sender<Reply>, wak
         display: None,
         scene: None,
         tf: None,
+        entry_limits: HashMap::new(),
     };
     while let Ok(first) = requests.recv() {
         // Coalesce: keep every open / field request in order, but only the last frame.
@@ -143,6 +157,7 @@ impl State {
     }
 
     fn build(&mut self, scene: Scene) -> Reply {
+        self.entry_limits.clear();
         let renderer = GpuRenderer::new(
             self.ctx.clone(),
             &scene.mesh,
@@ -151,7 +166,8 @@ impl State {
             &scene.default_tf,
         );
         match renderer {
-            Ok(renderer) => {
+            Ok(mut renderer) => {
+                renderer.set_wait_between_windows(true);
                 self.tf = Some(scene.default_tf.clone());
                 self.scene = Some((scene.clone(), renderer));
                 Reply::Opened(Box::new(scene))
@@ -185,6 +201,10 @@ impl State {
                 Err(e) => return failed(format!("display pass: {e}")),
             },
         };
+        let size = (request.width, request.height);
+        if let Err(e) = plan_windows(renderer, &mut self.entry_limits, size, stats.entries) {
+            return failed(format!("rendering: {e}"));
+        }
         let (rgba, width, height) = renderer.frame_rgba()?;
         let mut encoder = self
             .ctx
@@ -208,4 +228,25 @@ impl State {
             seconds: start.elapsed().as_secs_f64(),
         })))
     }
+}
+
+/// Sets the entry limit of `size` frames so that the next one of `entries` entries
+/// comes in about [`WINDOWS_PER_FRAME`] windows; left alone while within a factor 2.
+fn plan_windows(
+    renderer: &mut GpuRenderer,
+    limits: &mut HashMap<(u32, u32), u64>,
+    size: (u32, u32),
+    entries: u64,
+) -> Result<(), GpuRenderError> {
+    let entry_bytes = std::mem::size_of::<PixelEntryGpu>() as u64;
+    // Tiny frames stay whole: a window costs a wait and a readback of row offsets.
+    let wanted = (entries.div_ceil(WINDOWS_PER_FRAME) * entry_bytes).max(1 << 16);
+    let current = limits.get(&size).copied();
+    if current.is_some_and(|c| c <= 2 * wanted && wanted <= 2 * c) {
+        return Ok(());
+    }
+    // The frame just rendered is `size`'s, so this changes no other size's buffers.
+    renderer.set_entry_limit(size.0, size.1, wanted)?;
+    limits.insert(size, wanted);
+    Ok(())
 }
