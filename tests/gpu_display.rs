@@ -25,15 +25,9 @@ fn crafted_values() -> Vec<f32> {
         0.999_999_9,
     ];
     for k in 0..255 {
-        let tie = (k as f32 + 0.5) / 255.0;
-        let mut x = tie;
-        for _ in 0..3 {
-            x = x.next_down();
-        }
-        for _ in 0..7 {
-            values.push(x);
-            x = x.next_up();
-        }
+        // Positive floats: one unit in the last place is one step of the bits.
+        let tie = ((k as f32 + 0.5) / 255.0).to_bits();
+        values.extend((tie - 3..=tie + 3).map(f32::from_bits));
     }
     values
 }

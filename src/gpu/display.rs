@@ -60,10 +60,10 @@ impl DisplayPass {
         width: u32,
         height: u32,
     ) -> Result<wgpu::Texture, GpuError> {
-        if !self
+        if self
             .target
             .as_ref()
-            .is_some_and(|t| (t.width, t.height) == (width, height))
+            .is_none_or(|t| (t.width, t.height) != (width, height))
         {
             self.target = Some(Self::target(ctx, width, height)?);
         }
