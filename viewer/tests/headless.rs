@@ -48,6 +48,18 @@ impl Headless {
         }
     }
 
+    /// The viewer on this device, as eframe would make it, opening `open`.
+    fn viewer(&self, open: OpenOptions) -> ViewerApp {
+        let device = self.gpu.device.clone();
+        ViewerApp::new(
+            Ok(self.gpu.clone()),
+            self.renderer.clone(),
+            device,
+            &self.egui,
+            open,
+        )
+    }
+
     /// One UI frame of `app`, painted; the target's RGBA bytes, rows from the top.
     fn frame(&self, app: &mut ViewerApp) -> Vec<u8> {
         let input = egui::RawInput {
@@ -165,13 +177,7 @@ fn the_volume_appears_and_a_tf_edit_changes_it() {
         tf: Some(data("tf_cube.json")),
         ..Default::default()
     };
-    let mut app = ViewerApp::new(
-        Ok(h.gpu.clone()),
-        h.renderer.clone(),
-        h.gpu.device.clone(),
-        &h.egui,
-        open,
-    );
+    let mut app = h.viewer(open);
     let before = h.settle(&mut app, "the cube");
     assert_eq!(app.message(), None);
     let rect = app.image_rect().expect("the image was laid out");
@@ -246,13 +252,7 @@ fn a_bad_mesh_is_reported_with_its_name() {
         mesh: Some(bad.clone()),
         ..Default::default()
     };
-    let mut app = ViewerApp::new(
-        Ok(h.gpu.clone()),
-        h.renderer.clone(),
-        h.gpu.device.clone(),
-        &h.egui,
-        open,
-    );
+    let mut app = h.viewer(open);
     let deadline = Instant::now() + Duration::from_secs(30);
     while app.message().is_none() {
         h.frame(&mut app);
