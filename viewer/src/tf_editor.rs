@@ -97,3 +97,56 @@ impl TfEditor {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tetcast::transfer::{load_transfer_function, TfContext};
+
+    fn cube() -> Scene {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/cube.vtu");
+        Scene::open(&path, None).expect("the shipped cube")
+    }
+
+    #[test]
+    fn a_saved_tf_is_what_the_cli_loads() {
+        let scene = cube();
+        let mut editor = TfEditor {
+            source: TfSource::Preset("viridis".into()),
+            range: Some((0.2, 0.7)),
+            opacity_scale: 2.5,
+            tf: None,
+        };
+        editor.rebuild(&scene).expect("preset");
+        let path = std::env::temp_dir().join("tetcast-viewer-tf-roundtrip.json");
+        editor.save(&path).expect("save");
+        // As `tetcast render --tf` reads it: no --range, any field range and d0.
+        let ctx = TfContext {
+            field_range: (-5.0, 5.0),
+            range: None,
+            unit_distance: 123.0,
+        };
+        let loaded = load_transfer_function(&path, &ctx).expect("load");
+        assert_eq!(Some(&loaded.tf), editor.tf());
+        let tau_max = editor.tf().map(|tf| tf.max_tau()).unwrap_or(0.0);
+        assert!(tau_max > 0.0);
+    }
+
+    #[test]
+    fn a_bad_tf_file_is_named_and_the_old_tf_stays() {
+        let scene = cube();
+        let mut editor = TfEditor::default();
+        editor.rebuild(&scene).expect("default preset");
+        let before = editor.tf().cloned();
+        let path = std::env::temp_dir().join("tetcast-viewer-bad-tf.json");
+        std::fs::write(&path, "{\"color\": [[0, 1, 1]]}").expect("temp file");
+        let err = editor.load(&path, &scene).expect_err("a bad TF");
+        assert!(
+            err.message.contains(&path.display().to_string()),
+            "{}",
+            err.message
+        );
+        assert_eq!(editor.tf().cloned(), before);
+        assert_eq!(editor.source, TfSource::Preset(DEFAULT_PRESET.into()));
+    }
+}

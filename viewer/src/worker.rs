@@ -138,9 +138,8 @@ fn run(ctx: GpuContext, requests: Receiver<Request>, replies: Sender<Reply>, wak
 }
 
 impl State {
+    /// Opens `path`; on an error the open scene, if any, stays.
     fn open(&mut self, path: PathBuf, field: Option<String>) -> Reply {
-        self.scene = None;
-        self.tf = None;
         match Scene::open(&path, field.as_deref()) {
             Ok(scene) => self.build(scene),
             Err(e) => Reply::Failed(e),
@@ -148,16 +147,15 @@ impl State {
     }
 
     fn switch_field(&mut self, name: &str) -> Option<Reply> {
-        let (scene, _) = self.scene.take()?;
-        self.tf = None;
-        Some(match scene.with_field(name) {
+        let (scene, _) = self.scene.as_ref()?;
+        Some(match scene.clone().with_field(name) {
             Ok(scene) => self.build(scene),
             Err(e) => Reply::Failed(e),
         })
     }
 
+    /// The renderer of `scene`, replacing the open one only once it is built.
     fn build(&mut self, scene: Scene) -> Reply {
-        self.entry_limits.clear();
         let renderer = GpuRenderer::new(
             self.ctx.clone(),
             &scene.mesh,
@@ -168,6 +166,7 @@ impl State {
         match renderer {
             Ok(mut renderer) => {
                 renderer.set_wait_between_windows(true);
+                self.entry_limits.clear();
                 self.tf = Some(scene.default_tf.clone());
                 self.scene = Some((scene.clone(), renderer));
                 Reply::Opened(Box::new(scene))
