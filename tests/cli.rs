@@ -490,3 +490,24 @@ fn a_closed_pipe_ends_the_listing_without_a_panic() {
     // SIGPIPE is signal 13 on Linux.
     assert_eq!(out.status.signal(), Some(13), "{:?}: {err}", out.status);
 }
+
+#[test]
+fn view_without_the_viewer_binary_names_the_command_that_builds_it() {
+    // A copy of tetcast alone in a folder: no tetcast-viewer beside it.
+    let dir = std::env::temp_dir().join(format!("tetcast-view-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp folder");
+    let exe = dir.join("tetcast");
+    std::fs::copy(env!("CARGO_BIN_EXE_tetcast"), &exe).expect("copy tetcast");
+    let out = Command::new(&exe)
+        .args(["view", "data/forebody.vtu"])
+        .output()
+        .expect("run tetcast view");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        stderr.contains("tetcast-viewer not found")
+            && stderr.contains("cargo build --release -p tetcast-viewer"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

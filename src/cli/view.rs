@@ -30,15 +30,19 @@ pub fn run(args: &[OsString]) -> Result<()> {
     Ok(())
 }
 
-/// The cargo command that puts the viewer in `dir` (target/<profile>).
+/// The cargo command that puts the viewer in `dir`: target/<profile> names its profile;
+/// anywhere else, a release build (then copy it next to `tetcast`).
 fn build_command(dir: &Path) -> String {
-    let profile = dir
-        .file_name()
-        .and_then(|n| n.to_str())
-        .unwrap_or("release");
-    match profile {
-        "debug" => format!("cargo build -p {VIEWER}"),
-        "release" => format!("cargo build --release -p {VIEWER}"),
-        other => format!("cargo build --profile {other} -p {VIEWER}"),
+    let profile = dir.file_name().and_then(|n| n.to_str());
+    let in_target = dir
+        .parent()
+        .and_then(|p| p.file_name())
+        .is_some_and(|n| n == "target");
+    match (profile, in_target) {
+        (Some("debug"), true) => format!("cargo build -p {VIEWER}"),
+        (Some(other), true) if other != "release" => {
+            format!("cargo build --profile {other} -p {VIEWER}")
+        }
+        _ => format!("cargo build --release -p {VIEWER}"),
     }
 }
