@@ -67,6 +67,8 @@ pub struct ViewerApp {
     pub(crate) tf_text: String,
     ui_times: VecDeque<Instant>,
     image_rect: Option<Rect>,
+    /// The field's histogram under the opacity curve, for (field, range).
+    pub(crate) histogram: Option<((String, (f64, f64)), crate::opacity_editor::Histogram)>,
     /// `--log-frames`: one stderr line per UI frame and per volume frame, for timing.
     log_since: Option<Instant>,
 }
@@ -116,6 +118,7 @@ impl ViewerApp {
             ui_times: VecDeque::new(),
             image_rect: None,
             log_since: None,
+            histogram: None,
             open: open.clone(),
         };
         if let Some(mesh) = &open.mesh {

@@ -4,6 +4,7 @@
 pub mod app;
 pub mod camera_control;
 pub mod gpu_setup;
+pub mod opacity_editor;
 pub mod panels;
 pub mod scene;
 pub mod screenshot;

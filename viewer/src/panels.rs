@@ -2,6 +2,7 @@
 
 use crate::app::ViewerApp;
 use crate::camera_control as cam;
+use crate::opacity_editor::{self, Histogram};
 use crate::scene::SceneError;
 use crate::tf_editor::TfSource;
 use egui::Ui;
@@ -184,6 +185,7 @@ fn tf_section(app: &mut ViewerApp, ui: &mut Ui) {
             .text("opacity ×"),
     );
     changed |= scale.changed();
+    changed |= opacity_section(app, ui, &scene);
     ui.label("TF JSON (simple or ParaView; saved as the simple form):");
     ui.horizontal(|ui| {
         ui.add(egui::TextEdit::singleline(&mut app.tf_text).desired_width(150.0));
@@ -200,6 +202,8 @@ fn tf_section(app: &mut ViewerApp, ui: &mut Ui) {
     });
     if changed {
         app.tf_changed();
+        // Edits preview at reduced size like camera moves, then refine when idle.
+        app.interacted();
     }
 }
 
@@ -276,4 +280,35 @@ fn stats_section(app: &mut ViewerApp, ui: &mut Ui) {
                 row("step-cap hits", s.step_cap_hits.to_string());
             }
         });
+}
+
+/// The opacity curve over the field's histogram; whether it changed.
+fn opacity_section(app: &mut ViewerApp, ui: &mut Ui, scene: &crate::scene::Scene) -> bool {
+    let mut custom = app.tf.opacity_curve.is_some();
+    let toggled = ui.checkbox(&mut custom, "edit the opacity curve").changed();
+    if !custom {
+        if toggled {
+            app.tf.opacity_curve = None;
+        }
+        return toggled;
+    }
+    let range = app.tf.shown_range(scene);
+    if app.tf.opacity_curve.is_none() {
+        let curve = app.tf.tf().map_or_else(
+            || vec![[0.0, 0.0], [1.0, 1.0]],
+            |tf| opacity_editor::curve_of(tf, range, scene.unit_distance),
+        );
+        app.tf.opacity_curve = Some(curve);
+    }
+    let key = (scene.field().name.clone(), range);
+    if app.histogram.as_ref().is_none_or(|(k, _)| *k != key) {
+        let h = Histogram::of(&scene.field().values, range, 128);
+        app.histogram = Some((key, h));
+    }
+    let tf = app.tf.tf().cloned();
+    let (Some(curve), Some((_, histogram))) = (app.tf.opacity_curve.as_mut(), &app.histogram)
+    else {
+        return false;
+    };
+    opacity_editor::show(ui, curve, histogram, tf.as_ref()) || toggled
 }

@@ -23,6 +23,9 @@ pub struct TfEditor {
     pub range: Option<(f64, f64)>,
     /// Multiplies τ everywhere (1: as loaded).
     pub opacity_scale: f64,
+    /// The edited opacity curve (x across the range, opacity a, both 0–1), replacing the
+    /// source's τ with a / d0 when set (src/opacity_editor.rs).
+    pub opacity_curve: Option<Vec<[f64; 2]>>,
     /// The TF of the settings above, on the current scene.
     tf: Option<TransferFunction>,
 }
@@ -33,6 +36,7 @@ impl Default for TfEditor {
             source: TfSource::Preset(DEFAULT_PRESET.to_string()),
             range: None,
             opacity_scale: 1.0,
+            opacity_curve: None,
             tf: None,
         }
     }
@@ -57,6 +61,14 @@ impl TfEditor {
             })?,
         };
         let mut tf = loaded.tf;
+        if let Some(curve) = &self.opacity_curve {
+            let (lo, hi) = self.range_of(scene, &tf);
+            let d0 = scene.unit_distance;
+            tf.tau = curve
+                .iter()
+                .map(|&[x, a]| (lo + x * (hi - lo), a / d0))
+                .collect();
+        }
         for point in &mut tf.tau {
             point.1 *= self.opacity_scale;
         }
@@ -83,17 +95,28 @@ impl TfEditor {
         std::fs::write(path, text + "\n").map_err(|e| SceneError::new(path, e))
     }
 
-    /// The range shown in the panel: the set one, else the TF's own span.
+    /// The range shown in the panel (and the opacity curve's span): the set one, else
+    /// a preset's field range, a file's own span.
     pub fn shown_range(&self, scene: &Scene) -> (f64, f64) {
+        match &self.tf {
+            Some(tf) => self.range_of(scene, tf),
+            None => self.range.unwrap_or(scene.field_range),
+        }
+    }
+
+    fn range_of(&self, scene: &Scene, loaded: &TransferFunction) -> (f64, f64) {
         if let Some(r) = self.range {
             return r;
         }
-        match (&self.source, &self.tf) {
-            (TfSource::File(_), Some(tf)) => {
-                let points = tf.breakpoints();
+        match &self.source {
+            TfSource::File(_) => {
+                let points = loaded.breakpoints();
                 (points[0], points[points.len() - 1])
             }
-            _ => scene.field_range,
+            TfSource::Preset(_) => scene
+                .tf_context(None)
+                .target_range()
+                .unwrap_or(scene.field_range),
         }
     }
 }
@@ -115,6 +138,7 @@ mod tests {
             source: TfSource::Preset("viridis".into()),
             range: Some((0.2, 0.7)),
             opacity_scale: 2.5,
+            opacity_curve: Some(vec![[0.0, 0.0], [0.4, 0.9], [1.0, 0.1]]),
             tf: None,
         };
         editor.rebuild(&scene).expect("preset");

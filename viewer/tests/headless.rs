@@ -241,6 +241,30 @@ fn the_volume_appears_and_a_tf_edit_changes_it() {
         changed * 10 > lit,
         "the TF edit changed only {changed} pixels"
     );
+    save_png(&after, "viewer-after-tf-edit.png");
+
+    // The opacity curve drives τ: a curve of zero opacity leaves only the background.
+    app.tf_editor_mut().opacity_curve = Some(vec![[0.0, 0.0], [0.5, 0.0], [1.0, 0.0]]);
+    app.tf_changed();
+    let clear = h.settle(&mut app, "the transparent curve");
+    save_png(&clear, "viewer-transparent-curve.png");
+    let still_lit = pixels_in(&clear, rect)
+        .iter()
+        .filter(|p| p[..3] != [0, 0, 0])
+        .count();
+    assert_eq!(still_lit, 0, "pixels lit under a zero opacity curve");
+}
+
+/// Writes the window's pixels to the test output folder (for looking at).
+fn save_png(image: &[u8], name: &str) {
+    let dir = tetcast::film::test_output_dir();
+    std::fs::create_dir_all(&dir).expect("test output folder");
+    let file = std::fs::File::create(dir.join(name)).expect("png file");
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), WIDTH, HEIGHT);
+    encoder.set_color(png::ColorType::Rgba);
+    encoder.set_depth(png::BitDepth::Eight);
+    let mut writer = encoder.write_header().expect("png header");
+    writer.write_image_data(image).expect("png data");
 }
 
 #[test]
