@@ -65,6 +65,9 @@ pub struct ViewerApp {
     pub(crate) path_text: String,
     pub(crate) camera_text: String,
     pub(crate) tf_text: String,
+    pub(crate) image_text: String,
+    /// A save request is with the worker.
+    pub(crate) saving: bool,
     ui_times: VecDeque<Instant>,
     image_rect: Option<Rect>,
     /// The field's histogram under the opacity curve, for (field, range).
@@ -115,6 +118,8 @@ impl ViewerApp {
             path_text: String::new(),
             camera_text: String::new(),
             tf_text: String::new(),
+            image_text: "tetcast-view.png".into(),
+            saving: false,
             ui_times: VecDeque::new(),
             image_rect: None,
             log_since: None,
@@ -171,6 +176,30 @@ impl ViewerApp {
         if let Some(t0) = self.log_since {
             eprintln!("{:.4} {}", t0.elapsed().as_secs_f64(), line());
         }
+    }
+
+    /// Renders the current view again at `width` × `height` (full quality, read back)
+    /// and writes it to `path` (.png or .exr); the reply comes as a message.
+    pub fn save_image(&mut self, path: &Path, width: u32, height: u32) {
+        let (Some(worker), Some(request)) = (&self.worker, self.desired(width, height, false))
+        else {
+            return;
+        };
+        self.saving = true;
+        worker.send(Request::Save {
+            path: path.to_path_buf(),
+            request,
+        });
+    }
+
+    /// Whether a save is still under way.
+    pub fn saving(&self) -> bool {
+        self.saving
+    }
+
+    /// The frame on screen, as it was requested (camera, TF, size, options).
+    pub fn shown_request(&self) -> Option<&FrameRequest> {
+        self.shown.as_ref().map(|s| &s.frame.request)
     }
 
     /// The error or problem shown to the user, if any.
@@ -251,11 +280,16 @@ impl ViewerApp {
             match reply {
                 Reply::Opened(scene) => self.opened(*scene),
                 Reply::Failed(e) => {
+                    self.saving = false;
                     self.loading = None;
                     self.in_flight = None;
                     self.message = Some(e.message);
                 }
                 Reply::Frame(frame) => self.show_frame(frame),
+                Reply::Saved(path) => {
+                    self.saving = false;
+                    self.message = Some(format!("saved {}", path.display()));
+                }
             }
         }
     }

@@ -22,6 +22,9 @@ pub fn controls(app: &mut ViewerApp, ui: &mut Ui) {
     egui::CollapsingHeader::new("Transfer function")
         .default_open(true)
         .show(ui, |ui| tf_section(app, ui));
+    egui::CollapsingHeader::new("Save")
+        .default_open(true)
+        .show(ui, |ui| save_section(app, ui));
     egui::CollapsingHeader::new("Mesh")
         .default_open(true)
         .show(ui, |ui| mesh_section(app, ui));
@@ -237,6 +240,31 @@ fn mesh_section(app: &ViewerApp, ui: &mut Ui) {
         row("d0", format!("{:.4e}", scene.unit_distance));
         row("load", format!("{:.2} s", scene.load_seconds));
     });
+}
+
+fn save_section(app: &mut ViewerApp, ui: &mut Ui) {
+    let Some(shown) = app.shown_request().map(|r| (r.width, r.height, r.preview)) else {
+        ui.label("nothing shown yet");
+        return;
+    };
+    ui.label("Image (.png over black or .exr), the view rendered again at full quality:");
+    let size = if shown.2 {
+        (
+            shown.0 * crate::app::PREVIEW_DIVISOR,
+            shown.1 * crate::app::PREVIEW_DIVISOR,
+        )
+    } else {
+        (shown.0, shown.1)
+    };
+    ui.horizontal(|ui| {
+        ui.add(egui::TextEdit::singleline(&mut app.image_text).desired_width(150.0));
+        let button = ui.add_enabled(!app.saving(), egui::Button::new("Save image"));
+        if button.clicked() {
+            let path = PathBuf::from(app.image_text.trim());
+            app.save_image(&path, size.0, size.1);
+        }
+    });
+    ui.label(format!("{} × {} pixels, as on screen", size.0, size.1));
 }
 
 fn stats_section(app: &mut ViewerApp, ui: &mut Ui) {

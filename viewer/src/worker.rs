@@ -26,6 +26,12 @@ pub enum Request {
     Field(String),
     /// One frame. Only the newest waiting frame request is rendered.
     Frame(FrameRequest),
+    /// Render `request` again with its image read back and write it to `path` (.png
+    /// over black, or .exr), with the CLI's metadata.
+    Save {
+        path: PathBuf,
+        request: FrameRequest,
+    },
 }
 
 /// One frame to render.
@@ -49,6 +55,7 @@ pub enum Reply {
     Opened(Box<Scene>),
     Failed(SceneError),
     Frame(Box<Frame>),
+    Saved(PathBuf),
 }
 
 /// A finished frame: its texture on the shared device, already written.
@@ -126,6 +133,7 @@ fn run(ctx: GpuContext, requests: Receiver<Request>, replies: Sender<Reply>, wak
                 Request::Field(name) => state.switch_field(&name),
                 Request::Frame(frame) if Some(k) == last_frame => state.frame(frame),
                 Request::Frame(_) => None,
+                Request::Save { path, request } => state.save(path, request),
             };
             if let Some(reply) = reply {
                 if replies.send(reply).is_err() {
@@ -175,13 +183,28 @@ impl State {
         }
     }
 
+    fn save(&mut self, path: PathBuf, request: FrameRequest) -> Option<Reply> {
+        let (_, renderer) = with_tf(&mut self.scene, &mut self.tf, &request.tf)?;
+        let result = renderer
+            .render(
+                &request.camera,
+                request.width,
+                request.height,
+                &request.options,
+            )
+            .map_err(|e| e.to_string())
+            .and_then(|(image, _)| {
+                crate::save::write_image(&path, &image, &request).map_err(|e| e.to_string())
+            });
+        Some(match result {
+            Ok(()) => Reply::Saved(path),
+            Err(e) => Reply::Failed(SceneError::new(&path, e)),
+        })
+    }
+
     fn frame(&mut self, request: FrameRequest) -> Option<Reply> {
         let start = Instant::now();
-        let (scene, renderer) = self.scene.as_mut()?;
-        if self.tf.as_ref() != Some(&request.tf) {
-            renderer.set_transfer_function(&request.tf);
-            self.tf = Some(request.tf.clone());
-        }
+        let (scene, renderer) = with_tf(&mut self.scene, &mut self.tf, &request.tf)?;
         let failed = |e: String| Some(Reply::Failed(SceneError::new(&scene.path, e)));
         let stats = match renderer.render_on_device(
             &request.camera,
@@ -227,6 +250,21 @@ impl State {
             seconds: start.elapsed().as_secs_f64(),
         })))
     }
+}
+
+/// The open scene's renderer with `tf` set (uploaded only when it differs from `held`,
+/// the TF it holds).
+fn with_tf<'a>(
+    scene: &'a mut Option<(Scene, GpuRenderer)>,
+    held: &mut Option<TransferFunction>,
+    tf: &TransferFunction,
+) -> Option<(&'a Scene, &'a mut GpuRenderer)> {
+    let (scene, renderer) = scene.as_mut()?;
+    if held.as_ref() != Some(tf) {
+        renderer.set_transfer_function(tf);
+        *held = Some(tf.clone());
+    }
+    Some((scene, renderer))
 }
 
 /// Sets the entry limit of `size` frames so that the next one of `entries` entries

@@ -287,3 +287,73 @@ fn a_bad_mesh_is_reported_with_its_name() {
     println!("{message}");
     assert!(message.contains(&bad.display().to_string()), "{message}");
 }
+
+#[test]
+fn a_saved_image_camera_and_tf_are_what_the_cli_renders() {
+    let h = Headless::new();
+    let open = OpenOptions {
+        mesh: Some(data("cube.vtu")),
+        orbit: Some((40.0, 25.0)),
+        preset: Some("inferno".into()),
+        ..Default::default()
+    };
+    let mut app = h.viewer(open);
+    h.settle(&mut app, "the cube");
+    let request = app.shown_request().expect("a frame").clone();
+    let dir = std::env::temp_dir().join(format!("tetcast-viewer-save-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp folder");
+    let (camera_path, tf_path, exr) = (
+        dir.join("cam.json"),
+        dir.join("tf.json"),
+        dir.join("view.exr"),
+    );
+    let camera_json = serde_json::to_string_pretty(&request.camera.to_json()).expect("json");
+    std::fs::write(&camera_path, camera_json).expect("camera");
+    app.tf_editor_mut().save(&tf_path).expect("tf");
+    app.save_image(&exr, 96, 64);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while app.saving() {
+        h.frame(&mut app);
+        assert!(Instant::now() < deadline, "the save did not finish");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        app.message().is_some_and(|m| m.starts_with("saved")),
+        "{:?}",
+        app.message()
+    );
+
+    // What `tetcast render cube.vtu --camera cam.json --tf tf.json --size 96x64` does.
+    let mesh = tetcast::mesh::load_mesh(&data("cube.vtu")).expect("cube");
+    let topology = tetcast::topology::Topology::build(&mesh);
+    let field = mesh.default_field().expect("a field");
+    let ctx = tetcast::transfer::TfContext {
+        field_range: mesh.field_range(field),
+        range: None,
+        unit_distance: 1.0,
+    };
+    let tf = tetcast::transfer::load_transfer_function(&tf_path, &ctx)
+        .expect("tf")
+        .tf;
+    let (camera, _) = tetcast::camera::Camera::from_json_file(&camera_path).expect("camera");
+    let mut renderer = tetcast::gpu::renderer::GpuRenderer::new(
+        h.gpu.clone(),
+        &mesh,
+        &topology,
+        &field.values,
+        &tf,
+    )
+    .expect("renderer");
+    let (cli, _) = renderer
+        .render(&camera, 96, 64, &Default::default())
+        .expect("frame");
+    let (saved, _) = tetcast::film::read_exr(&exr).expect("saved exr");
+    let diff = tetcast::film::compare(&saved, &cli).expect("same size");
+    println!("saved vs CLI: max abs {:e}", diff.max_abs);
+    assert!(diff.max_abs <= 1e-6, "max abs {}", diff.max_abs);
+    assert!(
+        cli.rgba.iter().any(|p| p[3] > 0.0),
+        "an empty frame proves nothing"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
