@@ -238,6 +238,14 @@ fn mesh_section(app: &ViewerApp, ui: &mut Ui) {
             format!("{} [{a:.4e}, {b:.4e}]", scene.field().name),
         );
         row("d0", format!("{:.4e}", scene.unit_distance));
+        let r = &m.report;
+        row("inverted (fixed)", r.inverted_reoriented.to_string());
+        row("zero volume", r.zero_volume_tets.to_string());
+        row(
+            "non-manifold faces",
+            scene.topology.non_manifold_faces.len().to_string(),
+        );
+        row("duplicate points", r.duplicate_points.to_string());
         row("load", format!("{:.2} s", scene.load_seconds));
     });
 }
