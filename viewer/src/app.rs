@@ -30,6 +30,8 @@ pub struct OpenOptions {
     pub tf: Option<PathBuf>,
     pub preset: Option<String>,
     pub range: Option<(f64, f64)>,
+    /// d0, ParaView's unit distance (`--unit-distance`); default about one cell.
+    pub unit_distance: Option<f64>,
     pub orbit: Option<(f64, f64)>,
 }
 
@@ -294,12 +296,17 @@ impl ViewerApp {
         }
     }
 
-    fn opened(&mut self, scene: Scene) {
+    fn opened(&mut self, mut scene: Scene) {
         let (lo, hi) = scene.bounds();
         let same_mesh = self.scene.as_ref().is_some_and(|s| s.path == scene.path);
         self.loading = None;
         self.message = None;
         let open = std::mem::take(&mut self.open);
+        match open.unit_distance {
+            Some(d0) if d0.is_finite() && d0 > 0.0 => scene.unit_distance = d0,
+            Some(d0) => self.message = Some(format!("--unit-distance {d0}: must be > 0")),
+            None => {}
+        }
         // The camera: the one asked for, else the current one (same mesh), else framed.
         let camera = match &open.camera {
             Some(path) => match Camera::from_json_file(path) {

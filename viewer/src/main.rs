@@ -36,6 +36,10 @@ struct Args {
     /// Scalar range LO,HI the TF is stretched to.
     #[arg(long)]
     range: Option<String>,
+    /// d0, the distance over which opacity a gives extinction τ = a / d0 (ParaView's
+    /// unit distance); default about one cell.
+    #[arg(long)]
+    unit_distance: Option<f64>,
     /// Initial view AZ,EL in degrees (as `tetcast render --orbit`).
     #[arg(long)]
     orbit: Option<String>,
@@ -74,6 +78,7 @@ fn main() -> Result<()> {
         tf: args.tf,
         preset: args.preset,
         range: args.range.as_deref().map(parse_range).transpose()?,
+        unit_distance: args.unit_distance,
         orbit: args
             .orbit
             .as_deref()

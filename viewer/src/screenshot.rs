@@ -59,7 +59,7 @@ impl Screenshot {
         }
         if Instant::now() > self.deadline {
             eprintln!(
-                "error: no full-quality frame within {:.0} s (--screenshot-timeout)",
+                "error: no full-quality frame within {} s (--screenshot-timeout)",
                 self.timeout.as_secs_f64()
             );
             std::process::exit(1);
