@@ -35,6 +35,9 @@ pub struct OpenOptions {
     pub orbit: Option<(f64, f64)>,
 }
 
+/// What a cached histogram was made of: the field's name and the range.
+pub(crate) type HistogramKey = (String, (f64, f64));
+
 /// The last frame on screen.
 pub struct Shown {
     pub texture: egui::TextureId,
@@ -73,7 +76,7 @@ pub struct ViewerApp {
     ui_times: VecDeque<Instant>,
     image_rect: Option<Rect>,
     /// The field's histogram under the opacity curve, for (field, range).
-    pub(crate) histogram: Option<((String, (f64, f64)), crate::opacity_editor::Histogram)>,
+    pub(crate) histogram: Option<(HistogramKey, crate::opacity_editor::Histogram)>,
     /// `--log-frames`: one stderr line per UI frame and per volume frame, for timing.
     log_since: Option<Instant>,
 }
