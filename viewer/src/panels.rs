@@ -10,27 +10,27 @@ use std::path::PathBuf;
 use tetcast::camera::Camera;
 use tetcast::transfer::preset_names;
 
+/// One collapsible part of the panel.
+type Section = fn(&mut ViewerApp, &mut Ui);
+
 pub fn controls(app: &mut ViewerApp, ui: &mut Ui) {
     if let Some(message) = &app.message {
         ui.colored_label(egui::Color32::from_rgb(255, 110, 110), message);
         ui.separator();
     }
     file_section(app, ui);
-    egui::CollapsingHeader::new("Camera")
-        .default_open(true)
-        .show(ui, |ui| camera_section(app, ui));
-    egui::CollapsingHeader::new("Transfer function")
-        .default_open(true)
-        .show(ui, |ui| tf_section(app, ui));
-    egui::CollapsingHeader::new("Save")
-        .default_open(true)
-        .show(ui, |ui| save_section(app, ui));
-    egui::CollapsingHeader::new("Mesh")
-        .default_open(true)
-        .show(ui, |ui| mesh_section(app, ui));
-    egui::CollapsingHeader::new("Last frame")
-        .default_open(true)
-        .show(ui, |ui| stats_section(app, ui));
+    let sections: [(&str, Section); 5] = [
+        ("Camera", camera_section),
+        ("Transfer function", tf_section),
+        ("Save", save_section),
+        ("Mesh", |app, ui| mesh_section(app, ui)),
+        ("Last frame", stats_section),
+    ];
+    for (title, section) in sections {
+        egui::CollapsingHeader::new(title)
+            .default_open(true)
+            .show(ui, |ui| section(app, ui));
+    }
 }
 
 /// A path field with a button; the path when the button is pressed (or Enter).
