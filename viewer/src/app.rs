@@ -202,6 +202,11 @@ impl ViewerApp {
         self.saving
     }
 
+    /// The counts and times of the frame on screen.
+    pub fn shown_stats(&self) -> Option<&tetcast::gpu::renderer::GpuFrameStats> {
+        self.shown.as_ref().map(|s| &s.frame.stats)
+    }
+
     /// The frame on screen, as it was requested (camera, TF, size, options).
     pub fn shown_request(&self) -> Option<&FrameRequest> {
         self.shown.as_ref().map(|s| &s.frame.request)

@@ -62,7 +62,13 @@ impl Headless {
 
     /// One UI frame of `app`, painted; the target's RGBA bytes, rows from the top.
     fn frame(&self, app: &mut ViewerApp) -> Vec<u8> {
+        self.frame_with(app, Vec::new())
+    }
+
+    /// [`Headless::frame`] with these input events.
+    fn frame_with(&self, app: &mut ViewerApp, events: Vec<egui::Event>) -> Vec<u8> {
         let input = egui::RawInput {
+            events,
             screen_rect: Some(egui::Rect::from_min_size(
                 egui::Pos2::ZERO,
                 egui::vec2(WIDTH as f32, HEIGHT as f32),
@@ -356,4 +362,60 @@ fn a_saved_image_camera_and_tf_are_what_the_cli_renders() {
         "an empty frame proves nothing"
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A key event for the viewer's keyboard controls.
+fn key(key: egui::Key, pressed: bool) -> egui::Event {
+    egui::Event::Key {
+        key,
+        physical_key: None,
+        pressed,
+        repeat: false,
+        modifiers: egui::Modifiers::NONE,
+    }
+}
+
+#[test]
+fn flying_with_w_enters_the_mesh() {
+    let h = Headless::new();
+    let open = OpenOptions {
+        mesh: Some(data("cube.vtu")),
+        camera: Some(data("cam_cube.json")),
+        tf: Some(data("tf_cube.json")),
+        ..Default::default()
+    };
+    let mut app = h.viewer(open);
+    h.settle(&mut app, "the cube from outside");
+    assert_eq!(app.shown_stats().map(|s| s.eye_inside), Some(false));
+    // Hold W: each UI frame flies 1.5 % of the focal distance (5.6) along the view;
+    // 60 frames take the eye from (4, 3, 2.5) to about 0.6 from the cube's centre.
+    h.frame_with(&mut app, vec![key(egui::Key::W, true)]);
+    for _ in 0..59 {
+        h.frame(&mut app);
+    }
+    h.frame_with(&mut app, vec![key(egui::Key::W, false)]);
+    let inside = h.settle(&mut app, "the cube from inside");
+    let stats = app.shown_stats().expect("a frame");
+    let eye = &app.shown_request().expect("a frame").camera.position;
+    println!(
+        "eye at {eye}, eye inside: {}, rays {}",
+        stats.eye_inside, stats.rays
+    );
+    assert!(
+        eye.abs().max_element() < 1.0,
+        "the eye did not reach the cube: {eye}"
+    );
+    assert!(
+        stats.eye_inside,
+        "the renderer did not take the eye-inside path"
+    );
+    let rect = app.image_rect().expect("laid out");
+    let lit = pixels_in(&inside, rect)
+        .iter()
+        .filter(|p| p[..3] != [0, 0, 0])
+        .count();
+    assert!(
+        lit * 2 > pixels_in(&inside, rect).len(),
+        "inside, most pixels see volume: {lit}"
+    );
 }
