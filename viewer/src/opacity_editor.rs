@@ -135,7 +135,15 @@ pub fn show(
             p[0] = match i {
                 0 => 0.0,
                 i if i == last => 1.0,
-                i => p[0].clamp(curve[i - 1][0] + MIN_GAP, curve[i + 1][0] - MIN_GAP),
+                i => {
+                    let (lo, hi) = (curve[i - 1][0] + MIN_GAP, curve[i + 1][0] - MIN_GAP);
+                    // Neighbours closer than two gaps: the point keeps its x.
+                    if lo <= hi {
+                        p[0].clamp(lo, hi)
+                    } else {
+                        curve[i][0]
+                    }
+                }
             };
             curve[i] = p;
             changed = true;

@@ -63,6 +63,12 @@ impl TfEditor {
         let mut tf = loaded.tf;
         if let Some(curve) = &self.opacity_curve {
             let (lo, hi) = self.range_of(scene, &tf);
+            if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
+                return Err(SceneError::new(
+                    &scene.path,
+                    format!("the opacity curve needs a range, not [{lo}, {hi}]: set one"),
+                ));
+            }
             let d0 = scene.unit_distance;
             tf.tau = curve
                 .iter()
