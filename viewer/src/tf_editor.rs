@@ -1,0 +1,182 @@
+//! The transfer-function panel's state (first slice): a built-in preset or a TF file,
+//! the scalar range it is stretched to, and an opacity scale; the TF it gives comes from
+//! the library's loaders, and saving writes the simple JSON `tetcast render --tf` reads
+//! (field units, range and d0 baked in).
+
+use crate::scene::{Scene, SceneError};
+use std::path::{Path, PathBuf};
+use tetcast::transfer::{load_transfer_function, preset, TransferFunction, DEFAULT_PRESET};
+
+/// Where the TF's shape comes from.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TfSource {
+    Preset(String),
+    File(PathBuf),
+}
+
+/// The TF panel's settings and the TF they give.
+#[derive(Debug, Clone)]
+pub struct TfEditor {
+    pub source: TfSource,
+    /// `--range`: the span the TF is stretched to; `None`: a preset's field range, a
+    /// file's own points.
+    pub range: Option<(f64, f64)>,
+    /// Multiplies τ everywhere (1: as loaded).
+    pub opacity_scale: f64,
+    /// The edited opacity curve (x across the range, opacity a, both 0–1), replacing the
+    /// source's τ with a / d0 when set (src/opacity_editor.rs).
+    pub opacity_curve: Option<Vec<[f64; 2]>>,
+    /// The TF of the settings above, on the current scene.
+    tf: Option<TransferFunction>,
+}
+
+impl Default for TfEditor {
+    fn default() -> Self {
+        Self {
+            source: TfSource::Preset(DEFAULT_PRESET.to_string()),
+            range: None,
+            opacity_scale: 1.0,
+            opacity_curve: None,
+            tf: None,
+        }
+    }
+}
+
+impl TfEditor {
+    /// The TF to render; `None` until [`TfEditor::rebuild`] has succeeded.
+    pub fn tf(&self) -> Option<&TransferFunction> {
+        self.tf.as_ref()
+    }
+
+    /// Builds the TF of the current settings on `scene`. On an error the previous TF
+    /// stays (and, for a file, the source goes back to it) so the view keeps working.
+    pub fn rebuild(&mut self, scene: &Scene) -> Result<(), SceneError> {
+        let ctx = scene.tf_context(self.range);
+        let loaded = match &self.source {
+            TfSource::Preset(name) => {
+                preset(name, &ctx).map_err(|e| SceneError::new(&scene.path, e))?
+            }
+            TfSource::File(path) => load_transfer_function(path, &ctx).map_err(|e| SceneError {
+                message: e.to_string(),
+            })?,
+        };
+        let mut tf = loaded.tf;
+        if let Some(curve) = &self.opacity_curve {
+            let (lo, hi) = self.range_of(scene, &tf);
+            if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
+                return Err(SceneError::new(
+                    &scene.path,
+                    format!("the opacity curve needs a range, not [{lo}, {hi}]: set one"),
+                ));
+            }
+            let d0 = scene.unit_distance;
+            tf.tau = curve
+                .iter()
+                .map(|&[x, a]| (lo + x * (hi - lo), a / d0))
+                .collect();
+        }
+        for point in &mut tf.tau {
+            point.1 *= self.opacity_scale;
+        }
+        self.tf = Some(tf);
+        Ok(())
+    }
+
+    /// Switches to the TF file `path`; on an error the settings are left as they were.
+    pub fn load(&mut self, path: &Path, scene: &Scene) -> Result<(), SceneError> {
+        let before = self.clone();
+        self.source = TfSource::File(path.to_path_buf());
+        self.range = None;
+        self.rebuild(scene).inspect_err(|_| *self = before)
+    }
+
+    /// Writes the current TF as the simple JSON, in field units.
+    pub fn save(&self, path: &Path) -> Result<(), SceneError> {
+        let tf = self
+            .tf
+            .as_ref()
+            .ok_or_else(|| SceneError::new(path, "no transfer function yet"))?;
+        let text =
+            serde_json::to_string_pretty(&tf.to_json()).map_err(|e| SceneError::new(path, e))?;
+        std::fs::write(path, text + "\n").map_err(|e| SceneError::new(path, e))
+    }
+
+    /// The range shown in the panel (and the opacity curve's span): the set one, else
+    /// a preset's field range, a file's own span.
+    pub fn shown_range(&self, scene: &Scene) -> (f64, f64) {
+        match &self.tf {
+            Some(tf) => self.range_of(scene, tf),
+            None => self.range.unwrap_or(scene.field_range),
+        }
+    }
+
+    fn range_of(&self, scene: &Scene, loaded: &TransferFunction) -> (f64, f64) {
+        if let Some(r) = self.range {
+            return r;
+        }
+        match &self.source {
+            TfSource::File(_) => {
+                let points = loaded.breakpoints();
+                (points[0], points[points.len() - 1])
+            }
+            TfSource::Preset(_) => scene
+                .tf_context(None)
+                .target_range()
+                .unwrap_or(scene.field_range),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tetcast::transfer::{load_transfer_function, TfContext};
+
+    fn cube() -> Scene {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/cube.vtu");
+        Scene::open(&path, None).expect("the shipped cube")
+    }
+
+    #[test]
+    fn a_saved_tf_is_what_the_cli_loads() {
+        let scene = cube();
+        let mut editor = TfEditor {
+            source: TfSource::Preset("viridis".into()),
+            range: Some((0.2, 0.7)),
+            opacity_scale: 2.5,
+            opacity_curve: Some(vec![[0.0, 0.0], [0.4, 0.9], [1.0, 0.1]]),
+            tf: None,
+        };
+        editor.rebuild(&scene).expect("preset");
+        let path = std::env::temp_dir().join("tetcast-viewer-tf-roundtrip.json");
+        editor.save(&path).expect("save");
+        // As `tetcast render --tf` reads it: no --range, any field range and d0.
+        let ctx = TfContext {
+            field_range: (-5.0, 5.0),
+            range: None,
+            unit_distance: 123.0,
+        };
+        let loaded = load_transfer_function(&path, &ctx).expect("load");
+        assert_eq!(Some(&loaded.tf), editor.tf());
+        let tau_max = editor.tf().map(|tf| tf.max_tau()).unwrap_or(0.0);
+        assert!(tau_max > 0.0);
+    }
+
+    #[test]
+    fn a_bad_tf_file_is_named_and_the_old_tf_stays() {
+        let scene = cube();
+        let mut editor = TfEditor::default();
+        editor.rebuild(&scene).expect("default preset");
+        let before = editor.tf().cloned();
+        let path = std::env::temp_dir().join("tetcast-viewer-bad-tf.json");
+        std::fs::write(&path, "{\"color\": [[0, 1, 1]]}").expect("temp file");
+        let err = editor.load(&path, &scene).expect_err("a bad TF");
+        assert!(
+            err.message.contains(&path.display().to_string()),
+            "{}",
+            err.message
+        );
+        assert_eq!(editor.tf().cloned(), before);
+        assert_eq!(editor.source, TfSource::Preset(DEFAULT_PRESET.into()));
+    }
+}

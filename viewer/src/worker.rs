@@ -1,0 +1,289 @@
+//! The render worker: a thread that owns the renderer, takes the newest request, renders
+//! it on the shared device and hands back a texture. Everything that waits on the GPU
+//! (the entry total's readback, submit-and-wait) runs here, never on the UI thread.
+
+use crate::scene::{Scene, SceneError};
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::sync::mpsc::{self, Receiver, Sender};
+use std::time::Instant;
+use tetcast::camera::Camera;
+use tetcast::gpu::display::DisplayPass;
+use tetcast::gpu::layout::PixelEntryGpu;
+use tetcast::gpu::renderer::GpuRenderError;
+use tetcast::gpu::renderer::{GpuFrameStats, GpuRenderOptions, GpuRenderer};
+use tetcast::gpu::GpuContext;
+use tetcast::transfer::TransferFunction;
+
+/// What the UI asks of the worker.
+pub enum Request {
+    /// Load a mesh (field `field`, or the default) and build its renderer.
+    Open {
+        path: PathBuf,
+        field: Option<String>,
+    },
+    /// Switch to another field of the open mesh (the renderer is built again).
+    Field(String),
+    /// One frame. Only the newest waiting frame request is rendered.
+    Frame(FrameRequest),
+    /// Render `request` again with its image read back and write it to `path` (.png
+    /// over black, or .exr), with the CLI's metadata.
+    Save {
+        path: PathBuf,
+        request: FrameRequest,
+    },
+}
+
+/// One frame to render.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameRequest {
+    pub camera: Camera,
+    pub tf: TransferFunction,
+    pub width: u32,
+    pub height: u32,
+    pub options: GpuRenderOptions,
+    /// Reduced resolution while the user drags: shown as a preview.
+    pub preview: bool,
+    /// Wait after each stage to time it (slower).
+    pub instrument: bool,
+    /// Counts up with each request, so the UI knows which one a frame answers.
+    pub serial: u64,
+}
+
+/// What the worker tells the UI.
+pub enum Reply {
+    Opened(Box<Scene>),
+    Failed(SceneError),
+    Frame(Box<Frame>),
+    Saved(PathBuf),
+}
+
+/// A finished frame: its texture on the shared device, already written.
+pub struct Frame {
+    pub texture: wgpu::Texture,
+    pub request: FrameRequest,
+    pub stats: GpuFrameStats,
+    /// Request handed over to frame done, including the display pass.
+    pub seconds: f64,
+}
+
+/// The UI's end of the worker.
+pub struct Worker {
+    sender: Sender<Request>,
+    receiver: Receiver<Reply>,
+}
+
+impl Worker {
+    /// Starts the thread; `wake` is called after each reply (the UI's repaint request).
+    pub fn spawn(ctx: GpuContext, wake: impl Fn() + Send + 'static) -> Self {
+        let (sender, requests) = mpsc::channel();
+        let (replies, receiver) = mpsc::channel();
+        std::thread::Builder::new()
+            .name("tetcast render".into())
+            .spawn(move || run(ctx, requests, replies, wake))
+            .expect("spawning the render thread");
+        Self { sender, receiver }
+    }
+
+    pub fn send(&self, request: Request) {
+        // The thread ends only when this sender is dropped.
+        let _ = self.sender.send(request);
+    }
+
+    /// The replies waiting, without blocking.
+    pub fn replies(&self) -> Vec<Reply> {
+        self.receiver.try_iter().collect()
+    }
+}
+
+/// A frame's entry lists are marched in about this many windows, each waited for before
+/// the next: lavapipe runs one queue, and the UI's submit waits for everything queued
+/// before it, so the UI waits one window instead of a whole frame. Each window fills
+/// its lists again, so more windows cost frame time: measured on the forebody at
+/// 1280×800 (2 cores), 4 gave the best UI rate with full quality within 2× the CLI's
+/// frame time, 8 doubled the full frame's time.
+pub const WINDOWS_PER_FRAME: u64 = 4;
+
+struct State {
+    ctx: GpuContext,
+    display: Option<DisplayPass>,
+    scene: Option<(Scene, GpuRenderer)>,
+    /// The TF the renderer holds, so an unchanged TF is not uploaded again.
+    tf: Option<TransferFunction>,
+    /// Per image size, the entry limit set for [`WINDOWS_PER_FRAME`] windows.
+    entry_limits: HashMap<(u32, u32), u64>,
+}
+
+fn run(ctx: GpuContext, requests: Receiver<Request>, replies: Sender<Reply>, wake: impl Fn()) {
+    let mut state = State {
+        ctx,
+        display: None,
+        scene: None,
+        tf: None,
+        entry_limits: HashMap::new(),
+    };
+    while let Ok(first) = requests.recv() {
+        // Coalesce: keep every open / field request in order, but only the last frame.
+        let mut pending = vec![first];
+        pending.extend(requests.try_iter());
+        let last_frame = pending.iter().rposition(|r| matches!(r, Request::Frame(_)));
+        for (k, request) in pending.into_iter().enumerate() {
+            let reply = match request {
+                Request::Open { path, field } => Some(state.open(path, field)),
+                Request::Field(name) => state.switch_field(&name),
+                Request::Frame(frame) if Some(k) == last_frame => state.frame(frame),
+                Request::Frame(_) => None,
+                Request::Save { path, request } => state.save(path, request),
+            };
+            if let Some(reply) = reply {
+                if replies.send(reply).is_err() {
+                    return;
+                }
+                wake();
+            }
+        }
+    }
+}
+
+impl State {
+    /// Opens `path`; on an error the open scene, if any, stays.
+    fn open(&mut self, path: PathBuf, field: Option<String>) -> Reply {
+        match Scene::open(&path, field.as_deref()) {
+            Ok(scene) => self.build(scene),
+            Err(e) => Reply::Failed(e),
+        }
+    }
+
+    fn switch_field(&mut self, name: &str) -> Option<Reply> {
+        let (scene, _) = self.scene.as_ref()?;
+        Some(match scene.clone().with_field(name) {
+            Ok(scene) => self.build(scene),
+            Err(e) => Reply::Failed(e),
+        })
+    }
+
+    /// The renderer of `scene`, replacing the open one only once it is built.
+    fn build(&mut self, scene: Scene) -> Reply {
+        let renderer = GpuRenderer::new(
+            self.ctx.clone(),
+            &scene.mesh,
+            &scene.topology,
+            &scene.field().values,
+            &scene.default_tf,
+        );
+        match renderer {
+            Ok(mut renderer) => {
+                renderer.set_wait_between_windows(true);
+                self.entry_limits.clear();
+                self.tf = Some(scene.default_tf.clone());
+                self.scene = Some((scene.clone(), renderer));
+                Reply::Opened(Box::new(scene))
+            }
+            Err(e) => Reply::Failed(SceneError::new(&scene.path, e.to_string())),
+        }
+    }
+
+    fn save(&mut self, path: PathBuf, request: FrameRequest) -> Option<Reply> {
+        let (_, renderer) = with_tf(&mut self.scene, &mut self.tf, &request.tf)?;
+        let result = renderer
+            .render(
+                &request.camera,
+                request.width,
+                request.height,
+                &request.options,
+            )
+            .map_err(|e| e.to_string())
+            .and_then(|(image, _)| {
+                crate::save::write_image(&path, &image, &request).map_err(|e| e.to_string())
+            });
+        Some(match result {
+            Ok(()) => Reply::Saved(path),
+            Err(e) => Reply::Failed(SceneError::new(&path, e)),
+        })
+    }
+
+    fn frame(&mut self, request: FrameRequest) -> Option<Reply> {
+        let start = Instant::now();
+        let (scene, renderer) = with_tf(&mut self.scene, &mut self.tf, &request.tf)?;
+        let failed = |e: String| Some(Reply::Failed(SceneError::new(&scene.path, e)));
+        let stats = match renderer.render_on_device(
+            &request.camera,
+            request.width,
+            request.height,
+            &request.options,
+            request.instrument,
+        ) {
+            Ok(stats) => stats,
+            Err(e) => return failed(format!("rendering: {e}")),
+        };
+        let display = match &mut self.display {
+            Some(d) => d,
+            None => match DisplayPass::new(&self.ctx) {
+                Ok(d) => self.display.insert(d),
+                Err(e) => return failed(format!("display pass: {e}")),
+            },
+        };
+        let size = (request.width, request.height);
+        if let Err(e) = plan_windows(renderer, &mut self.entry_limits, size, stats.entries) {
+            return failed(format!("rendering: {e}"));
+        }
+        let (rgba, width, height) = renderer.frame_rgba()?;
+        let mut encoder = self
+            .ctx
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("display"),
+            });
+        let texture = match display.encode(&self.ctx, &mut encoder, rgba, width, height) {
+            Ok(t) => t,
+            Err(e) => return failed(format!("display pass: {e}")),
+        };
+        // Waited for here so the frame time is the real one and the UI never draws a
+        // texture the device is still writing.
+        if let Err(e) = self.ctx.submit_and_wait(encoder) {
+            return failed(format!("display pass: {e}"));
+        }
+        Some(Reply::Frame(Box::new(Frame {
+            texture,
+            request,
+            stats,
+            seconds: start.elapsed().as_secs_f64(),
+        })))
+    }
+}
+
+/// The open scene's renderer with `tf` set (uploaded only when it differs from `held`,
+/// the TF it holds).
+fn with_tf<'a>(
+    scene: &'a mut Option<(Scene, GpuRenderer)>,
+    held: &mut Option<TransferFunction>,
+    tf: &TransferFunction,
+) -> Option<(&'a Scene, &'a mut GpuRenderer)> {
+    let (scene, renderer) = scene.as_mut()?;
+    if held.as_ref() != Some(tf) {
+        renderer.set_transfer_function(tf);
+        *held = Some(tf.clone());
+    }
+    Some((scene, renderer))
+}
+
+/// Sets the entry limit of `size` frames so that the next one of `entries` entries
+/// comes in about [`WINDOWS_PER_FRAME`] windows; left alone while within a factor 2.
+fn plan_windows(
+    renderer: &mut GpuRenderer,
+    limits: &mut HashMap<(u32, u32), u64>,
+    size: (u32, u32),
+    entries: u64,
+) -> Result<(), GpuRenderError> {
+    let entry_bytes = std::mem::size_of::<PixelEntryGpu>() as u64;
+    // Tiny frames stay whole: a window costs a wait and a readback of row offsets.
+    let wanted = (entries.div_ceil(WINDOWS_PER_FRAME) * entry_bytes).max(1 << 16);
+    let current = limits.get(&size).copied();
+    if current.is_some_and(|c| c <= 2 * wanted && wanted <= 2 * c) {
+        return Ok(());
+    }
+    // The frame just rendered is `size`'s, so this changes no other size's buffers.
+    renderer.set_entry_limit(size.0, size.1, wanted)?;
+    limits.insert(size, wanted);
+    Ok(())
+}
