@@ -17,31 +17,23 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
             "compare": {"rmse": 1e-3, "max_abs": 1e-2, "psnr_db": 60.0}}]}"#,
     )
     .unwrap();
-    let data = support::data_dir();
-    let scene = format!(
-        "{}:{}:{}",
-        data.join("cube.vtu").display(),
-        data.join("cam_cube.json").display(),
-        data.join("tf_cube.json").display()
-    );
+    let scene = support::cube_scene();
     let (json, plot) = (dir.join("rows.json"), dir.join("frontier.svg"));
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"))
-        .args([
-            "bench", "accuracy", "--scene", &scene, "--sizes", "24", "--frames", "1",
-        ])
-        .args(["--dt-scales", "1,4", "--peers"])
-        .arg(dir.join("peers"))
-        .arg("--json")
-        .arg(&json)
-        .arg("--plot")
-        .arg(&plot)
-        .output()
-        .expect("runs");
-    let out = String::from_utf8_lossy(&o.stdout);
+    let out = support::stdout_of_success(
+        std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"))
+            .args([
+                "bench", "accuracy", "--scene", &scene, "--sizes", "24", "--frames", "1",
+            ])
+            .args(["--dt-scales", "1,4", "--peers"])
+            .arg(dir.join("peers"))
+            .arg("--json")
+            .arg(&json)
+            .arg("--plot")
+            .arg(&plot),
+    );
     assert!(
-        o.status.success(),
-        "{out}{}",
-        String::from_utf8_lossy(&o.stderr)
+        out.contains("ms/frame") && out.contains("tetcast exact"),
+        "{out}"
     );
     let rows: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = rows.as_array().unwrap();

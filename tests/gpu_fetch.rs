@@ -115,25 +115,13 @@ fn bench_skip_reports_the_step_cost_of_both_fetches() {
     let dir = std::env::temp_dir().join(format!("tetcast-bench-skip-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let json = dir.join("skip.json");
-    let data = support::data_dir();
-    let scene = format!(
-        "{}:{}:{}",
-        data.join("cube.vtu").display(),
-        data.join("cam_cube.json").display(),
-        data.join("tf_cube.json").display()
-    );
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"))
-        .args([
-            "bench", "skip", "--scene", &scene, "--size", "32", "--frames", "1",
-        ])
-        .args(["--parts", "0", "--json", json.to_str().unwrap()])
-        .output()
-        .expect("runs");
-    let out = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{out}{}",
-        String::from_utf8_lossy(&o.stderr)
+    let scene = support::cube_scene();
+    let out = support::stdout_of_success(
+        std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"))
+            .args([
+                "bench", "skip", "--scene", &scene, "--size", "32", "--frames", "1",
+            ])
+            .args(["--parts", "0", "--json", json.to_str().unwrap()]),
     );
     assert!(out.contains("ns/step"), "{out}");
     let all: serde_json::Value =

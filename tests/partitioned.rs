@@ -259,34 +259,22 @@ fn bench_distributed_writes_rows_with_partition_invariant_steps() {
     let dir = std::env::temp_dir().join(format!("tetcast-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let json = dir.join("rows.json");
-    let data = support::data_dir();
-    let scene = format!(
-        "{}:{}:{}",
-        data.join("cube.vtu").display(),
-        data.join("cam_cube.json").display(),
-        data.join("tf_cube.json").display()
-    );
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"))
-        .args([
-            "bench",
-            "distributed",
-            "--scene",
-            &scene,
-            "--parts",
-            "1,3",
-            "--frames",
-            "2",
-            "--mpi-ranks",
-            "3",
-        ])
-        .args(["--sizes", "32", "--json", json.to_str().unwrap()])
-        .output()
-        .expect("runs");
-    let out = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{out}{}",
-        String::from_utf8_lossy(&o.stderr)
+    let scene = support::cube_scene();
+    let out = support::stdout_of_success(
+        std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"))
+            .args([
+                "bench",
+                "distributed",
+                "--scene",
+                &scene,
+                "--parts",
+                "1,3",
+                "--frames",
+                "2",
+                "--mpi-ranks",
+                "3",
+            ])
+            .args(["--sizes", "32", "--json", json.to_str().unwrap()]),
     );
     assert!(
         out.contains("load imb (steps)") && out.contains("ray casting (max)"),

@@ -206,11 +206,25 @@ pub(super) fn load_scene(scene: &str) -> Result<Scene> {
     })
 }
 
-pub(super) fn default_scenes() -> Vec<String> {
-    vec![
-        "data/cube.vtu:data/cam_cube.json:data/tf_cube.json".into(),
-        "data/forebody.vtu:data/cam_fb.json:data/tf_fb.json".into(),
-    ]
+/// `scenes`, or the shipped cube and forebody when none is given.
+pub(super) fn scenes_or_default(scenes: &[String]) -> Vec<String> {
+    if scenes.is_empty() {
+        vec![
+            "data/cube.vtu:data/cam_cube.json:data/tf_cube.json".into(),
+            "data/forebody.vtu:data/cam_fb.json:data/tf_fb.json".into(),
+        ]
+    } else {
+        scenes.to_vec()
+    }
+}
+
+/// The device a bench runs on (named on stdout, so that every table says where it came
+/// from).
+pub(super) fn bench_context() -> Result<GpuContext> {
+    ensure_runtime_dir();
+    let ctx = GpuContext::new(None).context("no usable Vulkan adapter")?;
+    println!("adapter: {}", ctx.describe());
+    Ok(ctx)
 }
 
 fn distributed(args: &DistributedArgs) -> Result<()> {
@@ -218,14 +232,8 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
         bail!("--parts, --sizes and --frames need at least one value each");
     }
     let (mpi_ranks, mpiexec) = mpi_plan(args)?;
-    ensure_runtime_dir();
-    let ctx = GpuContext::new(None).context("no usable Vulkan adapter")?;
-    println!("adapter: {}", ctx.describe());
-    let scenes = if args.scenes.is_empty() {
-        default_scenes()
-    } else {
-        args.scenes.clone()
-    };
+    let ctx = bench_context()?;
+    let scenes = scenes_or_default(&args.scenes);
     let mut rows = Vec::new();
     for scene in &scenes {
         let Scene {

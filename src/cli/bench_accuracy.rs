@@ -15,7 +15,7 @@ use plotters::prelude::*;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use tetcast::film::compare;
-use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::Integrator;
 use tetcast::reference::RenderOptions;
@@ -83,14 +83,8 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
             );
         }
     }
-    ensure_runtime_dir();
-    let ctx = GpuContext::new(None).context("no usable Vulkan adapter")?;
-    println!("adapter: {}", ctx.describe());
-    let scenes = if args.scenes.is_empty() {
-        super::bench::default_scenes()
-    } else {
-        args.scenes.clone()
-    };
+    let ctx = super::bench::bench_context()?;
+    let scenes = super::bench::scenes_or_default(&args.scenes);
     let mut rows = Vec::new();
     for scene in &scenes {
         let s = load_scene(scene)?;

@@ -24,7 +24,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 use tetcast::camera::Camera;
 use tetcast::film::compare;
-use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
+use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::mesh_textures::MeshFetch;
 use tetcast::gpu::partitioned::PartitionedRenderer;
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
@@ -130,14 +130,8 @@ pub fn run(args: &SkipArgs) -> Result<()> {
     if args.frames == 0 || args.size == 0 {
         bail!("--frames and --size must be at least 1");
     }
-    ensure_runtime_dir();
-    let ctx = GpuContext::new(None).context("no usable Vulkan adapter")?;
-    println!("adapter: {}", ctx.describe());
-    let scenes = if args.scenes.is_empty() {
-        super::bench::default_scenes()
-    } else {
-        args.scenes.clone()
-    };
+    let ctx = super::bench::bench_context()?;
+    let scenes = super::bench::scenes_or_default(&args.scenes);
     let mut rows = Vec::new();
     let mut culling = Vec::new();
     let mut steps = Vec::new();

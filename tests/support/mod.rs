@@ -160,3 +160,26 @@ pub fn tetcast_on_ranks(ranks: u32) -> std::process::Command {
         std::process::Command::new(bin)
     }
 }
+
+/// The shipped cube as a bench's `--scene MESH:CAMERA:TF`.
+pub fn cube_scene() -> String {
+    let data = data_dir();
+    format!(
+        "{}:{}:{}",
+        data.join("cube.vtu").display(),
+        data.join("cam_cube.json").display(),
+        data.join("tf_cube.json").display()
+    )
+}
+
+/// Runs `command`; panics with its output unless it succeeds; returns its stdout.
+pub fn stdout_of_success(command: &mut std::process::Command) -> String {
+    let o = command.output().expect("runs");
+    let out = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(
+        o.status.success(),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
