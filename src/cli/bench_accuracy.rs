@@ -32,8 +32,9 @@ pub struct AccuracyArgs {
     /// Timed frames per configuration (after one warm-up each); the median is reported.
     #[arg(long, default_value = "3")]
     pub frames: usize,
-    /// The `fixed` integrator's knob: multiples of the paper's Δt.
-    #[arg(long, value_delimiter = ',', default_value = "0.5,1,2,4")]
+    /// The `fixed` integrator's knob: multiples of the paper's Δt (below about 0.25 it
+    /// stops aliasing the forebody's TF and converges).
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.25,0.5,1,2,4")]
     pub dt_scales: Vec<f32>,
     /// VTK's points: the output folder of benches/peers/run.sh (default target/peers when
     /// it holds the scene's summary).
