@@ -80,6 +80,33 @@ fn texel_fetches_render_the_buffer_loads_bits() {
     both(&mut renderer, &s.camera, "hide 90 %, no skipping");
 }
 
+/// A renderer keeps the frame of the size before (the viewer's preview and full size):
+/// changing the fetch must not bring back a frame built for the other.
+#[test]
+fn changing_the_fetch_drops_the_spare_frame_too() {
+    let s = load_shared("cube.vtu", "cam_cube.json", "tf_cube.json");
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    let options = GpuRenderOptions::default();
+    for (first, second) in [
+        (MeshFetch::Texture, MeshFetch::Buffer),
+        (MeshFetch::Buffer, MeshFetch::Texture),
+    ] {
+        renderer.set_mesh_fetch(first).expect("first");
+        renderer.render(&s.camera, 24, 24, &options).expect("small");
+        let (before, _) = renderer.render(&s.camera, 32, 32, &options).expect("large");
+        renderer.set_mesh_fetch(second).expect("second");
+        // The 24² frame, kept as the spare, was built for `first`.
+        renderer
+            .render(&s.camera, 24, 24, &options)
+            .expect("small again");
+        let (after, _) = renderer
+            .render(&s.camera, 32, 32, &options)
+            .expect("large again");
+        assert_same_bits(&format!("{first:?} then {second:?}"), &after, &before);
+    }
+}
+
 #[test]
 fn texel_fetches_render_the_buffer_loads_bits_in_parts() {
     let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");

@@ -337,7 +337,7 @@ impl GpuRenderer {
         }
         if fetch != self.fetch {
             self.fetch = fetch;
-            self.frame = None;
+            self.drop_frames();
             self.sync_textures();
         }
         Ok(())
@@ -345,6 +345,13 @@ impl GpuRenderer {
 
     pub fn mesh_fetch(&self) -> MeshFetch {
         self.fetch
+    }
+
+    /// Drops the sized frames (the current and the spare): their passes were built for
+    /// the mesh view and fetch that just changed.
+    fn drop_frames(&mut self) {
+        self.frame = None;
+        self.spare_frame = None;
     }
 
     /// Brings the march's textures up to date with `mesh` (after any change of the
@@ -381,8 +388,7 @@ impl GpuRenderer {
         }
         let sized = self.skip.as_ref().map(ActiveSet::sizing);
         self.visible = VisibleFaces::new_sized(ctx, &self.visible_pipelines, &self.mesh, sized)?;
-        self.frame = None;
-        self.spare_frame = None;
+        self.drop_frames();
         self.update_any_active();
         self.sync_textures();
         Ok(())
