@@ -5,6 +5,7 @@
 //! renderer (`reference`) → images (`film`) → partitioning for distribution (`partition`)
 //! → distribution over MPI ranks (`dist`).
 
+pub mod balance;
 pub mod cache;
 pub mod camera;
 pub mod composite;

@@ -108,6 +108,43 @@ pub struct DistributedStats {
     /// The partition came from the cache ("hit"), was computed and stored ("miss"), or
     /// no cache was used ("off"; src/cache.rs); `null` for a file's pieces.
     pub partition_cache: Option<String>,
+    /// How parts were dealt to ranks: "none" or "static:N" (src/balance.rs).
+    pub balance: String,
+    /// `--frames`: each frame's loads, and their means (then also the top-level
+    /// `imbalance_steps` and `imbalance_time`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frames: Option<Vec<FrameLoadStats>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub summary: Option<FrameLoadStats>,
+}
+
+/// The ranks' loads in one frame of a sequence (or their means in `summary`).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FrameLoadStats {
+    /// 1 − avg / max of the ranks' tet steps.
+    pub imbalance_steps: f64,
+    /// The same of their cast times.
+    pub imbalance_time: f64,
+    pub tet_steps_total: f64,
+    /// Parts that changed rank before this frame (0: static deals never move one).
+    pub parts_moved: f64,
+}
+
+impl FrameLoadStats {
+    /// The means of `frames` (`None` for none).
+    pub fn mean(frames: &[FrameLoadStats]) -> Option<Self> {
+        if frames.is_empty() {
+            return None;
+        }
+        let n = frames.len() as f64;
+        let mean = |f: fn(&FrameLoadStats) -> f64| frames.iter().map(f).sum::<f64>() / n;
+        Some(Self {
+            imbalance_steps: mean(|f| f.imbalance_steps),
+            imbalance_time: mean(|f| f.imbalance_time),
+            tet_steps_total: mean(|f| f.tet_steps_total),
+            parts_moved: mean(|f| f.parts_moved),
+        })
+    }
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -139,6 +176,8 @@ pub struct RankSeconds {
 #[derive(Debug, Clone, Serialize)]
 pub struct PartStats {
     pub part: usize,
+    /// The rank that casts it (`--balance`; the part itself without).
+    pub rank: usize,
     pub tets: usize,
     pub rays: u64,
     pub entries: u64,

@@ -300,3 +300,107 @@ fn bench_distributed_writes_rows_with_partition_invariant_steps() {
     assert!(rows[1]["imbalance_steps"].as_f64().unwrap() > 0.0);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--balance static:N --frames orbit:A,zoom:B` (src/balance.rs, src/camera/sequence.rs):
+/// N·P parts dealt round-robin to P ranks, one load record per frame and their means,
+/// the top-level imbalance equal to the means, and the image of the last frame within
+/// 1e-4 of the same sequence with one part per rank.
+#[test]
+fn a_static_deal_over_a_sequence_reports_each_frame_and_keeps_the_image() {
+    use std::process::Command;
+    let dir = std::env::temp_dir().join(format!("tetcast-balance-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = support::data_dir();
+    let run = |balance: &str| -> (serde_json::Value, tetcast::film::Image) {
+        let (stats, out) = (
+            dir.join(format!("{balance}.json")),
+            dir.join(format!("{}.exr", balance.replace(':', "-"))),
+        );
+        support::stdout_of_success(
+            Command::new(env!("CARGO_BIN_EXE_tetcast"))
+                .arg("render")
+                .arg(data.join("forebody.vtu"))
+                .arg("--camera")
+                .arg(data.join("cam_fb.json"))
+                .arg("--tf")
+                .arg(data.join("tf_fb.json"))
+                .args(["--size", "40x40", "--partitions", "2", "--balance", balance])
+                .args([
+                    "--frames",
+                    "orbit:2,zoom:2",
+                    "--termination",
+                    "1",
+                    "--no-cache",
+                ])
+                .arg("--stats")
+                .arg(&stats)
+                .arg("-o")
+                .arg(&out),
+        );
+        let s = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        (s, tetcast::film::read_image(&out).unwrap().0)
+    };
+    let (none, one_each) = run("none");
+    let (dealt, image) = run("static:2");
+    assert_eq!(dealt["balance"], "static:2");
+    assert_eq!(dealt["partitions"], 4, "{dealt}");
+    assert_eq!(dealt["ranks"].as_array().unwrap().len(), 2);
+    let owners: Vec<u64> = dealt["parts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["rank"].as_u64().unwrap())
+        .collect();
+    assert_eq!(owners, [0, 1, 0, 1]);
+    for s in [&none, &dealt] {
+        let frames = s["frames"].as_array().unwrap();
+        assert_eq!(frames.len(), 4, "{s}");
+        let mean = frames
+            .iter()
+            .map(|f| f["imbalance_steps"].as_f64().unwrap())
+            .sum::<f64>()
+            / 4.0;
+        assert!((s["summary"]["imbalance_steps"].as_f64().unwrap() - mean).abs() < 1e-12);
+        assert_eq!(s["imbalance_steps"], s["summary"]["imbalance_steps"]);
+        assert_eq!(s["imbalance_time"], s["summary"]["imbalance_time"]);
+        assert!(frames.iter().all(|f| f["parts_moved"] == 0.0));
+        // Each frame's steps are the ranks' sum; the zoom's last frame has the eye inside.
+        assert!(frames
+            .iter()
+            .all(|f| f["tet_steps_total"].as_f64().unwrap() > 0.0));
+    }
+    // Every frame marches the same tets however they are dealt (the partition differs:
+    // 2 against 4 METIS parts, so a ray's steps split differently but add up alike).
+    for (a, b) in none["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(dealt["frames"].as_array().unwrap())
+    {
+        assert_eq!(a["tet_steps_total"], b["tet_steps_total"], "{a} vs {b}");
+    }
+    let diff = compare(&image, &one_each).unwrap();
+    assert!(diff.max_abs <= 1e-4, "{diff}");
+    // Refusals.
+    for (args, wanted) in [
+        (vec!["--frames", "orbit:2"], "--partitions P"),
+        (
+            vec!["--partitions", "2", "--balance", "dynamic"],
+            "not built yet",
+        ),
+        (
+            vec!["--partitions", "2", "--frames", "orbit:2", "--repeat", "2"],
+            "--repeat",
+        ),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_tetcast"))
+            .arg("render")
+            .arg(data.join("cube.vtu"))
+            .args(args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success() && err.contains(wanted), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -16,6 +16,7 @@
 //! The JSON form (read, validated, written) lives in `json.rs`.
 
 mod json;
+pub mod sequence;
 
 pub use json::CameraError;
 

@@ -8,6 +8,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
+use tetcast::balance::Balance;
+use tetcast::camera::sequence::Legs;
 use tetcast::camera::{parse_orbit, Camera, DEFAULT_ORBIT};
 use tetcast::composite::ownership::Ownership;
 use tetcast::estimate::{estimate_error, ErrorEstimate, EstimateOptions, INTERVAL_SE};
@@ -169,6 +171,18 @@ pub struct RenderArgs {
     /// scattered.
     #[arg(long, value_name = "P|pieces", value_parser = parse_partitions)]
     pub partitions: Option<Partitions>,
+    /// With --partitions P in one process: how parts are dealt to the P ranks — none (one
+    /// part each) or static:N (N·P parts dealt round-robin, the paper's static scheme;
+    /// src/balance.rs). --stats then gives each rank's load per frame.
+    #[arg(long, default_value = "none", value_parser = |s: &str| s.parse::<Balance>())]
+    pub balance: Balance,
+    /// With --partitions P in one process: render a camera sequence from --camera —
+    /// orbit:N (the paper's orbit, 36° apart) and zoom:N (the eye in N steps to a point
+    /// inside the mesh near the focal point), e.g. orbit:10,zoom:10; --stats gets
+    /// "frames" (per frame: imbalance_steps, imbalance_time, tet_steps_total,
+    /// parts_moved) and their "summary"; -o writes the last frame.
+    #[arg(long, value_name = "LEGS", value_parser = |s: &str| s.parse::<Legs>())]
+    pub frames: Option<Legs>,
     /// How to partition: metis (dual graph, fewest cut faces) or rcb (coordinate
     /// bisection).
     #[arg(long, default_value = "metis", value_parser = parse_partitioner)]
@@ -280,6 +294,13 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     }
     if args.backend == Backend::Cpu && args.mesh_fetch != MeshFetchArg::Auto {
         bail!("--mesh-fetch applies to --backend gpu");
+    }
+    let sequence = args.frames.is_some() || args.balance != Balance::None;
+    if sequence && !matches!(args.partitions, Some(Partitions::Count(_))) {
+        bail!("--frames and --balance apply to --partitions P (in one process, for now)");
+    }
+    if args.frames.is_some() && args.repeat.is_some() {
+        bail!("--frames renders each camera of the sequence once: drop --repeat");
     }
     if args.backend == Backend::Cpu && args.estimate_error {
         bail!("--estimate-error applies to --backend gpu (the reference is what it estimates against)");
@@ -779,7 +800,8 @@ fn render_gpu(
         Some(p) => p,
         None => needed,
     };
-    if parts > 1 {
+    // A sequence or a deal renders through the parts path, also with one part.
+    if parts > 1 || args.frames.is_some() || args.balance != Balance::None {
         if args.partitions.is_none() && args.verbose {
             eprintln!(
                 "the mesh does not fit one storage binding ({} bytes): rendering it in \

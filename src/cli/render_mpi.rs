@@ -400,6 +400,11 @@ mod with_mpi {
         if args.backend != Backend::Gpu {
             bail!("under mpirun tetcast renders with --backend gpu (the f64 reference runs in one process)");
         }
+        if args.frames.is_some() || args.balance != tetcast::balance::Balance::None {
+            bail!(
+                "--frames and --balance run in one process for now (--partitions P without mpirun)"
+            );
+        }
         if args.estimate_error {
             bail!(
                 "--estimate-error runs in one process for now (it traces a sample of the \
@@ -612,6 +617,7 @@ mod with_mpi {
             .enumerate()
             .map(|(p, rep)| PartStats {
                 part: p,
+                rank: p,
                 tets: rep[R_TETS] as usize,
                 rays: rep[R_RAYS] as u64,
                 entries: rep[R_ENTRIES] as u64,
@@ -678,6 +684,9 @@ mod with_mpi {
                 interleaved_pixels: sum(R_INTERLEAVED),
                 scatter_seconds: Some(start.scatter_seconds),
                 partition_cache: start.partition_cache.map(|c| c.name().to_string()),
+                balance: "none".to_string(),
+                frames: None,
+                summary: None,
             }),
             error_estimate: None,
         };

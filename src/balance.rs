@@ -1,0 +1,150 @@
+//! Load balancing (Ma 1996 §5; the balancing issue): which rank casts which part, and
+//! the load each rank carries in a frame.
+//!
+//! Terms: P ranks (virtual ranks in one process); `static:N` over-decomposes the mesh
+//! into N·P parts and deals them round-robin, part k to rank k mod P — the paper's static
+//! scheme, which it found to even the load slightly and cost about 15 % more in total.
+//! The work of a rank is measured per frame from the GPU counters (tet steps: independent
+//! of machine noise) and as time (its parts' cast times added up).
+
+use crate::gpu::partitioned::imbalance;
+use std::fmt;
+use std::str::FromStr;
+
+/// How parts are dealt to ranks (`--balance`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Balance {
+    /// One part per rank.
+    None,
+    /// N parts per rank, dealt round-robin.
+    Static(usize),
+}
+
+impl Balance {
+    /// Parts per rank.
+    pub fn parts_per_rank(self) -> usize {
+        match self {
+            Balance::None => 1,
+            Balance::Static(n) => n,
+        }
+    }
+
+    /// The owner rank of each of the `parts_per_rank() · ranks` parts.
+    pub fn owners(self, ranks: usize) -> Vec<usize> {
+        round_robin(self.parts_per_rank() * ranks, ranks)
+    }
+}
+
+impl fmt::Display for Balance {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Balance::None => write!(f, "none"),
+            Balance::Static(n) => write!(f, "static:{n}"),
+        }
+    }
+}
+
+impl FromStr for Balance {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<Self, String> {
+        match text.trim() {
+            "none" => Ok(Balance::None),
+            "dynamic" => Err("--balance dynamic is not built yet: use none or static:N".into()),
+            other => {
+                let n = other
+                    .strip_prefix("static:")
+                    .ok_or_else(|| format!("--balance wants none or static:N, got \"{other}\""))?;
+                match n.parse::<usize>() {
+                    Ok(n) if n >= 1 => Ok(Balance::Static(n)),
+                    _ => Err(format!(
+                        "--balance static:N wants N ≥ 1 parts per rank, got \"{n}\""
+                    )),
+                }
+            }
+        }
+    }
+}
+
+/// Part k's rank is k mod `ranks` (the paper's round-robin deal).
+pub fn round_robin(parts: usize, ranks: usize) -> Vec<usize> {
+    assert!(ranks > 0, "at least one rank");
+    (0..parts).map(|k| k % ranks).collect()
+}
+
+/// The ranks' loads in one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FrameLoad {
+    /// Tet steps per rank.
+    pub rank_steps: Vec<u64>,
+    /// Cast seconds per rank (its parts one after another).
+    pub rank_seconds: Vec<f64>,
+}
+
+impl FrameLoad {
+    /// The loads of `ranks` ranks from each part's steps and seconds and its owner.
+    pub fn of(owners: &[usize], ranks: usize, part_steps: &[u64], part_seconds: &[f64]) -> Self {
+        assert!(
+            owners.len() == part_steps.len() && owners.len() == part_seconds.len(),
+            "one owner, step count and time per part"
+        );
+        let mut load = Self {
+            rank_steps: vec![0; ranks],
+            rank_seconds: vec![0.0; ranks],
+        };
+        for ((&rank, &steps), &seconds) in owners.iter().zip(part_steps).zip(part_seconds) {
+            load.rank_steps[rank] += steps;
+            load.rank_seconds[rank] += seconds;
+        }
+        load
+    }
+
+    /// 1 − avg / max of the ranks' tet steps.
+    pub fn imbalance_steps(&self) -> f64 {
+        imbalance(self.rank_steps.iter().map(|&s| s as f64))
+    }
+
+    /// 1 − avg / max of the ranks' cast times.
+    pub fn imbalance_time(&self) -> f64 {
+        imbalance(self.rank_seconds.iter().copied())
+    }
+
+    pub fn total_steps(&self) -> u64 {
+        self.rank_steps.iter().sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn balance_parses_and_deals_round_robin() {
+        assert_eq!("none".parse(), Ok(Balance::None));
+        assert_eq!("static:4".parse(), Ok(Balance::Static(4)));
+        for bad in ["static:0", "static:x", "static", "round"] {
+            let err = bad.parse::<Balance>().unwrap_err();
+            assert!(err.contains("--balance"), "{bad}: {err}");
+        }
+        assert!("dynamic"
+            .parse::<Balance>()
+            .unwrap_err()
+            .contains("not built"));
+        assert_eq!(Balance::Static(2).owners(3), [0, 1, 2, 0, 1, 2]);
+        assert_eq!(Balance::None.owners(2), [0, 1]);
+        assert_eq!(Balance::Static(3).to_string(), "static:3");
+    }
+
+    #[test]
+    fn loads_add_up_per_rank() {
+        let owners = round_robin(4, 2);
+        let load = FrameLoad::of(&owners, 2, &[10, 30, 20, 0], &[1.0, 3.0, 2.0, 0.0]);
+        assert_eq!(load.rank_steps, [30, 30]);
+        assert_eq!(load.imbalance_steps(), 0.0);
+        assert_eq!(load.total_steps(), 60);
+        assert!((load.imbalance_time() - 0.0).abs() < 1e-12);
+        let skewed = FrameLoad::of(&[0, 1], 2, &[30, 10], &[3.0, 1.0]);
+        // 1 − 20 / 30.
+        assert!((skewed.imbalance_steps() - 1.0 / 3.0).abs() < 1e-12);
+    }
+}
