@@ -189,13 +189,7 @@ fn cli_gpu_backend_writes_stats_and_matches_cpu() {
     std::fs::create_dir_all(&dir).unwrap();
     let data = data_dir();
     let run = |backend: &str, out: &Path, stats: &Path| {
-        let output = Command::new(env!("CARGO_BIN_EXE_tetcast"))
-            .arg("render")
-            .arg(data.join("forebody.vtu"))
-            .arg("--camera")
-            .arg(data.join("cam_fb.json"))
-            .arg("--tf")
-            .arg(data.join("tf_fb.json"))
+        let output = support::render_forebody()
             .args([
                 "--size",
                 "64x48",

@@ -317,13 +317,7 @@ fn a_static_deal_over_a_sequence_reports_each_frame_and_keeps_the_image() {
             dir.join(format!("{}.exr", balance.replace(':', "-"))),
         );
         support::stdout_of_success(
-            Command::new(env!("CARGO_BIN_EXE_tetcast"))
-                .arg("render")
-                .arg(data.join("forebody.vtu"))
-                .arg("--camera")
-                .arg(data.join("cam_fb.json"))
-                .arg("--tf")
-                .arg(data.join("tf_fb.json"))
+            support::render_forebody()
                 .args(["--size", "40x40", "--partitions", "2", "--balance", balance])
                 .args([
                     "--frames",

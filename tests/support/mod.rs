@@ -183,3 +183,17 @@ pub fn stdout_of_success(command: &mut std::process::Command) -> String {
     );
     out
 }
+
+/// `tetcast render` of the shipped forebody with its camera and TF (more arguments follow).
+pub fn render_forebody() -> std::process::Command {
+    let data = data_dir();
+    let mut command = std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"));
+    command
+        .arg("render")
+        .arg(data.join("forebody.vtu"))
+        .arg("--camera")
+        .arg(data.join("cam_fb.json"))
+        .arg("--tf")
+        .arg(data.join("tf_fb.json"));
+    command
+}

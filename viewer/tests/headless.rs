@@ -158,6 +158,16 @@ impl Headless {
 }
 
 /// The pixels of `rect` (points = pixels here) as (x, y, rgba).
+/// The shipped cube with its camera and TF.
+fn shipped_cube() -> OpenOptions {
+    OpenOptions {
+        mesh: Some(data("cube.vtu")),
+        camera: Some(data("cam_cube.json")),
+        tf: Some(data("tf_cube.json")),
+        ..Default::default()
+    }
+}
+
 fn pixels_in(image: &[u8], rect: egui::Rect) -> Vec<[u8; 4]> {
     let (x0, y0) = (rect.min.x.ceil() as u32, rect.min.y.ceil() as u32);
     let (x1, y1) = (
@@ -177,12 +187,7 @@ fn pixels_in(image: &[u8], rect: egui::Rect) -> Vec<[u8; 4]> {
 #[test]
 fn the_volume_appears_and_a_tf_edit_changes_it() {
     let h = Headless::new();
-    let open = OpenOptions {
-        mesh: Some(data("cube.vtu")),
-        camera: Some(data("cam_cube.json")),
-        tf: Some(data("tf_cube.json")),
-        ..Default::default()
-    };
+    let open = shipped_cube();
     let mut app = h.viewer(open);
     let before = h.settle(&mut app, "the cube");
     assert_eq!(app.message(), None);
@@ -378,12 +383,7 @@ fn key(key: egui::Key, pressed: bool) -> egui::Event {
 #[test]
 fn flying_with_w_enters_the_mesh() {
     let h = Headless::new();
-    let open = OpenOptions {
-        mesh: Some(data("cube.vtu")),
-        camera: Some(data("cam_cube.json")),
-        tf: Some(data("tf_cube.json")),
-        ..Default::default()
-    };
+    let open = shipped_cube();
     let mut app = h.viewer(open);
     h.settle(&mut app, "the cube from outside");
     assert_eq!(app.shown_stats().map(|s| s.eye_inside), Some(false));
