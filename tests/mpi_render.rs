@@ -236,3 +236,55 @@ fn segments_sent_while_casting_give_the_same_image_bit_for_bit() {
         }
     }
 }
+
+/// `--estimate-error` under mpirun: rank 0 keeps the whole mesh and traces the sample in
+/// it after the gather; the interval holds the gathered image's true PSNR, and
+/// `--partitions pieces` (no rank holds the whole mesh) is refused.
+#[test]
+fn the_error_estimate_works_under_mpirun() {
+    let view = vec![
+        data("cube.vtu"),
+        "--camera".into(),
+        data("cam_cube.json"),
+        "--tf".into(),
+        data("tf_cube.json"),
+    ];
+    let (out, stats) = (scratch("estimate.exr"), scratch("estimate.json"));
+    let reference = scratch("estimate-ref.exr");
+    render(1, &view, &reference, &["--backend", "cpu"]);
+    let err = render(
+        2,
+        &view,
+        &out,
+        &["--estimate-error", "-v", "--stats", stats.to_str().unwrap()],
+    );
+    assert!(err.contains("error estimate: PSNR"), "{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let e = &s["error_estimate"];
+    assert_eq!(e["pixels"], 23, "1 % of 48²: {s}");
+    let truth = tetcast::film::compare_files(&out, &reference)
+        .unwrap()
+        .psnr_db;
+    let (low, high) = (e["low_db"].as_f64().unwrap(), e["high_db"].as_f64());
+    assert!(
+        low <= truth && high.is_none_or(|h| truth <= h),
+        "true {truth} dB outside {e}"
+    );
+    let o = support::tetcast_on_ranks(2)
+        .args([
+            "render",
+            &data("cube.vtu"),
+            "--partitions",
+            "pieces",
+            "--estimate-error",
+        ])
+        .env("LP_NUM_THREADS", "1")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("--estimate-error"),
+        "{err}"
+    );
+}

@@ -27,7 +27,7 @@ use tetcast::stats::{
 use tetcast::topology::Topology;
 use tetcast::transfer::{
     default_unit_distance, load_transfer_function, parse_range, preset, LoadedTf, TfContext,
-    DEFAULT_PRESET,
+    TransferFunction, DEFAULT_PRESET,
 };
 
 use super::load_with_progress;
@@ -151,6 +151,7 @@ pub struct RenderArgs {
     /// draws on the shared views), in -v
     /// and the stats' "error_estimate" (its time in seconds.error_estimate, outside the
     /// frame). It estimates the mean error; rare bad pixels can escape a 1 % sample.
+    /// Under mpirun rank 0 keeps the whole mesh for it (not with --partitions pieces).
     #[arg(long)]
     pub estimate_error: bool,
     /// GPU: how the march's tet steps read the mesh (images are identical either way).
@@ -483,17 +484,15 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         )?,
     };
     if args.estimate_error {
-        let start = Instant::now();
         let topology = Topology::build(&mesh);
-        let scene = Scene::new(&mesh, &topology, &field.values, &loaded_tf.tf);
-        let estimate = estimate_error(
-            &scene,
+        estimate_rendered(
+            &mut rendered,
+            &mesh,
+            &topology,
+            &field.values,
+            &loaded_tf.tf,
             &camera,
-            &rendered.image,
-            &EstimateOptions::default(),
         );
-        rendered.seconds.error_estimate = Some(start.elapsed().as_secs_f64());
-        rendered.error_estimate = Some(estimate);
     }
     finish(
         args,
@@ -620,6 +619,23 @@ pub(crate) fn finish(
             .with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+/// `--estimate-error`: the rendered image's error against the f64 reference of the whole
+/// mesh (src/estimate.rs), timed into `seconds.error_estimate`.
+pub(crate) fn estimate_rendered(
+    rendered: &mut Rendered,
+    mesh: &tetcast::mesh::TetMesh,
+    topology: &Topology,
+    field: &[f64],
+    tf: &TransferFunction,
+    camera: &Camera,
+) {
+    let start = Instant::now();
+    let scene = Scene::new(mesh, topology, field, tf);
+    let estimate = estimate_error(&scene, camera, &rendered.image, &EstimateOptions::default());
+    rendered.seconds.error_estimate = Some(start.elapsed().as_secs_f64());
+    rendered.error_estimate = Some(estimate);
 }
 
 /// -v's line of an error estimate.

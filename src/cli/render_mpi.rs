@@ -147,6 +147,16 @@ mod with_mpi {
         load_seconds: f64,
         partition_seconds: f64,
         partition_cache: CacheUse,
+        /// `--estimate-error`: the whole mesh, its topology and field, kept for the
+        /// reference's sample.
+        whole: Option<WholeMesh>,
+    }
+
+    /// What rank 0 keeps of the whole mesh to estimate the gathered image's error.
+    struct WholeMesh {
+        mesh: TetMesh,
+        topology: Topology,
+        field: Vec<f64>,
     }
 
     fn prepare_root(args: &RenderArgs, ranks: usize) -> Result<RootScene> {
@@ -179,6 +189,7 @@ mod with_mpi {
                 (sub, values)
             })
             .collect();
+        let field_values = field.values.clone();
         Ok(RootScene {
             summary,
             parts,
@@ -187,6 +198,11 @@ mod with_mpi {
             load_seconds,
             partition_seconds,
             partition_cache: cache_use,
+            whole: args.estimate_error.then(|| WholeMesh {
+                mesh,
+                topology,
+                field: field_values,
+            }),
         })
     }
 
@@ -203,6 +219,8 @@ mod with_mpi {
         scatter_seconds: f64,
         /// Rank 0's partition cache use (`None`: other ranks, and pieces).
         partition_cache: Option<CacheUse>,
+        /// Rank 0's whole mesh for `--estimate-error` (`None` elsewhere).
+        whole: Option<WholeMesh>,
     }
 
     /// Rank 0 reads and partitions the mesh and scatters the parts.
@@ -225,16 +243,18 @@ mod with_mpi {
         let summary = broadcast_summary(world, root_scene.as_ref().map(|s| &s.summary));
         // Scatter (the paper leaves this step out of its timings; we report it).
         let scatter_start = Instant::now();
-        let (root_eye, parts, load_seconds, partition_seconds, partition_cache) = match root_scene {
-            Some(s) => (
-                Some(s.eye),
-                Some((s.parts, s.globals)),
-                s.load_seconds,
-                s.partition_seconds,
-                Some(s.partition_cache),
-            ),
-            None => (None, None, 0.0, 0.0, None),
-        };
+        let (root_eye, parts, load_seconds, partition_seconds, partition_cache, whole) =
+            match root_scene {
+                Some(s) => (
+                    Some(s.eye),
+                    Some((s.parts, s.globals)),
+                    s.load_seconds,
+                    s.partition_seconds,
+                    Some(s.partition_cache),
+                    s.whole,
+                ),
+                None => (None, None, 0.0, 0.0, None, None),
+            };
         let local = scatter_parts(world, ROOT, parts, &summary.field_name);
         Ok(Start {
             local,
@@ -244,6 +264,7 @@ mod with_mpi {
             partition_seconds,
             scatter_seconds: scatter_start.elapsed().as_secs_f64(),
             partition_cache,
+            whole,
         })
     }
 
@@ -317,6 +338,7 @@ mod with_mpi {
             partition_seconds: 0.0,
             scatter_seconds: 0.0,
             partition_cache: None,
+            whole: None,
         })
     }
 
@@ -405,10 +427,11 @@ mod with_mpi {
                 "--frames and --balance run in one process for now (--partitions P without mpirun)"
             );
         }
-        if args.estimate_error {
+        if args.estimate_error && args.partitions == Some(Partitions::Pieces) {
             bail!(
-                "--estimate-error runs in one process for now (it traces a sample of the \
-                 image in the whole mesh); render without mpirun to estimate the error"
+                "--estimate-error traces a sample of the image in the whole mesh, which no \
+                 rank holds with --partitions pieces; render without mpirun, or let rank 0 \
+                 partition the mesh"
             );
         }
         let pieces = args.partitions == Some(Partitions::Pieces);
@@ -690,6 +713,17 @@ mod with_mpi {
             }),
             error_estimate: None,
         };
+        let mut rendered = rendered;
+        if let Some(whole) = &start.whole {
+            super::super::render::estimate_rendered(
+                &mut rendered,
+                &whole.mesh,
+                &whole.topology,
+                &whole.field,
+                &loaded_tf.tf,
+                &camera,
+            );
+        }
         finish(
             args,
             &settings,
