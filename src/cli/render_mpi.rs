@@ -198,7 +198,7 @@ mod with_mpi {
             load_seconds,
             partition_seconds,
             partition_cache: cache_use,
-            whole: args.estimate_error.then(|| WholeMesh {
+            whole: args.estimate_error.then_some(WholeMesh {
                 mesh,
                 topology,
                 field: field_values,
