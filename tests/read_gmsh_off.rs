@@ -557,7 +557,9 @@ fn msh_2_2_and_4_0_are_refused_with_a_conversion_hint() {
         );
         assert!(e.problem.contains("-format msh41"), "{e}");
         assert!(e.to_string().contains(rel), "{e}");
-        assert!(!e.problem.contains("view"), "{e}");
+        // No fields, so no hint about writing them (the hint names the file's path, which
+        // may hold any word).
+        assert!(!e.problem.contains("gmsh.view.write"), "{e}");
     }
     // With fields, the hint says that `gmsh -save` drops them.
     let mut text = std::fs::read(fixture("gmsh/v22.msh")).unwrap();
