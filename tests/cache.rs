@@ -3,6 +3,8 @@
 //! renders the same image; a damaged entry is a miss and is written again; `--no-cache`
 //! neither reads nor writes; `--cache` and `--no-cache` together are refused.
 
+mod support;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -13,15 +15,10 @@ fn scratch(name: &str) -> PathBuf {
     dir.join(name)
 }
 
+/// (success, stderr) of a tetcast run.
 fn tetcast(args: &[&str]) -> (bool, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tetcast"))
-        .args(args)
-        .output()
-        .expect("tetcast runs");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+    let (ok, _, err) = support::tetcast(args);
+    (ok, err)
 }
 
 /// Renders `mesh` in 3 parts with `extra` flags; returns the stats and the image bytes.

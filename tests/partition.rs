@@ -8,9 +8,11 @@
 //! the heaviest part; measured here: 0.971–1.017 × the mean on the 9³ grids at P ≤ 16,
 //! within 0.01 % on the shipped meshes at P = 4 and 8).
 
+mod support;
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use support::tetcast;
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
 use tetcast::mesh::TetMesh;
 use tetcast::partition::{
@@ -256,18 +258,6 @@ fn shipped_meshes_partition_validly_balanced_and_reproducibly() {
             }
         }
     }
-}
-
-fn tetcast(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tetcast"))
-        .args(args)
-        .output()
-        .expect("tetcast runs");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 fn generated(kind: &str, cells: &str, name: &str) -> PathBuf {

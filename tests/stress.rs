@@ -2,9 +2,11 @@
 //! property asserted (`tetcast::stress`); the catalogue's size and determinism; the
 //! `tetcast stress` command; GPU output bit-identical under LP_NUM_THREADS=1 and 2.
 
+mod support;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Instant;
+use support::tetcast_with_env as tetcast;
 use tetcast::stress::{catalogue, run_case, Backend, CaseResult, Session, Status};
 
 /// Runs the CI subset on `backend`, prints the table, and asserts that every case
@@ -89,19 +91,6 @@ fn the_catalogue_has_40_uniquely_named_cases_and_is_deterministic() {
             c.name
         );
     }
-}
-
-fn tetcast(args: &[&str], env: &[(&str, &str)]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_tetcast"))
-        .args(args)
-        .envs(env.iter().copied())
-        .output()
-        .expect("tetcast runs");
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 fn scratch(name: &str) -> PathBuf {

@@ -6,7 +6,6 @@
 
 mod support;
 
-use std::process::Command;
 use tetcast::reference::Scene;
 use tetcast::stress::sweep::{boundary_crossings, sweep_views, Sweep, SweepSettings};
 use tetcast::stress::{build_mesh, MeshSpec};
@@ -93,17 +92,7 @@ fn the_reported_and_the_minus_x_views_pass_at_64_to_66() {
 
 #[test]
 fn stress_sweep_runs_from_the_command_line_and_names_unknown_views() {
-    let run = |args: &[&str]| {
-        let out = Command::new(env!("CARGO_BIN_EXE_tetcast"))
-            .args(args)
-            .output()
-            .expect("tetcast runs");
-        (
-            out.status.success(),
-            String::from_utf8_lossy(&out.stdout).into_owned(),
-            String::from_utf8_lossy(&out.stderr).into_owned(),
-        )
-    };
+    let run = support::tetcast;
     // 64 and the last size march; 65 checks the entries only.
     let (ok, stdout, stderr) = run(&["stress", "--sweep", "fb-y", "--sizes", "64..66"]);
     assert!(ok, "{stdout}\n{stderr}");

@@ -197,3 +197,22 @@ pub fn render_forebody() -> std::process::Command {
         .arg(data.join("tf_fb.json"));
     command
 }
+
+/// Runs the tetcast binary with `args` and `env`: (success, stdout, stderr).
+pub fn tetcast_with_env(args: &[&str], env: &[(&str, &str)]) -> (bool, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"))
+        .args(args)
+        .envs(env.iter().copied())
+        .output()
+        .expect("tetcast runs");
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Runs the tetcast binary with `args`: (success, stdout, stderr).
+pub fn tetcast(args: &[&str]) -> (bool, String, String) {
+    tetcast_with_env(args, &[])
+}
