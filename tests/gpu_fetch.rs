@@ -59,13 +59,16 @@ fn texel_fetches_render_the_buffer_loads_bits() {
     let mut renderer =
         GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
     let lavapipe = renderer.context().info.device_type == wgpu::DeviceType::Cpu;
-    if lavapipe {
-        assert_eq!(
-            renderer.mesh_fetch(),
-            MeshFetch::Texture,
-            "auto on lavapipe"
-        );
-    }
+    let auto = if lavapipe {
+        MeshFetch::Texture
+    } else {
+        MeshFetch::Buffer
+    };
+    assert_eq!(
+        renderer.mesh_fetch(),
+        auto,
+        "auto: textures on lavapipe only"
+    );
     both(&mut renderer, &s.camera, "demo view, skipping");
     both(
         &mut renderer,

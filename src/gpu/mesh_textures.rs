@@ -12,8 +12,9 @@
 //! there the march reads the buffers, as the passes before it do.
 //!
 //! The storage buffers stay the mesh's one upload: the textures are filled from them
-//! on the device, by copies, whenever the arrays the march reads change (skipping masks
-//! the neighbours anew for each TF). Element `i` of an array is texel
+//! on the device, by copies. Points and tets never change after the upload; the
+//! neighbours are copied again whenever the march's change (skipping masks them anew for
+//! each TF, and turning it on or off swaps the masked and the mesh's own). Element `i` of an array is texel
 //! (`i % MESH_TEXTURE_WIDTH`, `i / MESH_TEXTURE_WIDTH`) — shaders/march.wgsl
 //! `MESH_TEXTURE_SHIFT` is its log2.
 
@@ -101,25 +102,21 @@ impl MeshTextures {
                 wgpu::TextureFormat::Rgba32Uint,
             ),
         };
-        textures.copy_from(ctx, mesh);
+        let mut encoder = encoder(ctx);
+        textures.points.encode_copy(&mut encoder, &mesh.points);
+        textures.tets.encode_copy(&mut encoder, &mesh.tets);
+        textures
+            .neighbors
+            .encode_copy(&mut encoder, &mesh.neighbors);
+        ctx.queue.submit([encoder.finish()]);
         textures
     }
 
-    /// Copies `mesh`'s buffers (of the counts these textures were made for) into the
-    /// textures on the device; submitted, not waited for.
-    pub fn copy_from(&self, ctx: &GpuContext, mesh: &GpuMesh) {
-        assert_eq!(
-            (self.points.count, self.tets.count),
-            (mesh.point_count, mesh.tet_count),
-            "mesh textures vs mesh"
-        );
-        let mut encoder = ctx
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("mesh textures"),
-            });
-        self.points.encode_copy(&mut encoder, &mesh.points);
-        self.tets.encode_copy(&mut encoder, &mesh.tets);
+    /// Copies `mesh`'s neighbours (of the tets these textures were made for) into the
+    /// neighbours texture on the device; submitted, not waited for.
+    pub fn copy_neighbors_from(&self, ctx: &GpuContext, mesh: &GpuMesh) {
+        assert_eq!(self.tets.count, mesh.tet_count, "mesh textures vs mesh");
+        let mut encoder = encoder(ctx);
         self.neighbors.encode_copy(&mut encoder, &mesh.neighbors);
         ctx.queue.submit([encoder.finish()]);
     }
@@ -153,6 +150,13 @@ impl MeshTextures {
             ),
         }
     }
+}
+
+fn encoder(ctx: &GpuContext) -> wgpu::CommandEncoder {
+    ctx.device
+        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+            label: Some("mesh textures"),
+        })
 }
 
 impl Texture {

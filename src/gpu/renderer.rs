@@ -359,7 +359,10 @@ impl GpuRenderer {
     fn sync_textures(&mut self) {
         match (self.fetch, &self.textures) {
             (MeshFetch::Buffer, _) => self.textures = None,
-            (MeshFetch::Texture, Some(textures)) => textures.copy_from(&self.ctx, &self.mesh),
+            // Only the neighbours differ between the mesh's views.
+            (MeshFetch::Texture, Some(textures)) => {
+                textures.copy_neighbors_from(&self.ctx, &self.mesh)
+            }
             (MeshFetch::Texture, None) => {
                 self.textures = Some(MeshTextures::new(&self.ctx, &self.mesh));
             }
