@@ -28,11 +28,6 @@ impl Balance {
             Balance::Static(n) => n,
         }
     }
-
-    /// The owner rank of each of the `parts_per_rank() · ranks` parts.
-    pub fn owners(self, ranks: usize) -> Vec<usize> {
-        round_robin(self.parts_per_rank() * ranks, ranks)
-    }
 }
 
 impl fmt::Display for Balance {
@@ -130,8 +125,9 @@ mod tests {
             .parse::<Balance>()
             .unwrap_err()
             .contains("not built"));
-        assert_eq!(Balance::Static(2).owners(3), [0, 1, 2, 0, 1, 2]);
-        assert_eq!(Balance::None.owners(2), [0, 1]);
+        assert_eq!(Balance::Static(2).parts_per_rank(), 2);
+        assert_eq!(Balance::None.parts_per_rank(), 1);
+        assert_eq!(round_robin(6, 3), [0, 1, 2, 0, 1, 2]);
         assert_eq!(Balance::Static(3).to_string(), "static:3");
     }
 
