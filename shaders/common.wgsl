@@ -51,8 +51,10 @@ struct Camera {
     ray_base: vec3<f32>,
     base_x: f32,
     base_y: f32,
-    _pad1: u32,
-    _pad2: u32,
+    /// The rows cast, row_begin..row_end (the whole image unless a rank casts some rows
+    /// of a part): the raster clips face boxes to them, the march skips other pixels.
+    row_begin: u32,
+    row_end: u32,
     _pad3: u32,
 }
 

@@ -26,7 +26,7 @@
 /// t of the first point integrated, MARCH_F32_MAX for none.
 @group(0) @binding(10) var<storage, read_write> out_depth: array<f32>;
 /// tet steps, step-cap hits, fallback steps, starts, rays with a start.
-@group(0) @binding(11) var<storage, read_write> counters: array<atomic<u32>, 5>;
+@group(0) @binding(11) var<storage, read_write> counters: array<atomic<u32>, MARCH_COUNTER_WORDS>;
 /// Only this window's pixels are marched; their lists sit at offset − entry_base.
 @group(0) @binding(12) var<uniform> window: EntryWindow;
 /// Segment mode: one segment per start, two vec4 per slot — (r, g, b, alpha)
@@ -856,10 +856,15 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
     px.steps = 0u;
     px.fallback_steps = 0u;
     px.cap_hit = false;
+    // Rows outside the cast ones have no entries (the raster clips them) and no eye
+    // start; their eye slot still gets a dead segment, since every slot is read back.
+    px.done = px.done || j < camera.row_begin || j >= camera.row_end;
     var starts = 0u;
-    if params.eye_tet != MARCH_NO_TET && !px.done {
-        starts++;
-        march_stretch(&px, &ray, params.eye_tet, NO_LOCAL_FACE, 0.0, params.eye_s);
+    if params.eye_tet != MARCH_NO_TET {
+        if !px.done {
+            starts++;
+            march_stretch(&px, &ray, params.eye_tet, NO_LOCAL_FACE, 0.0, params.eye_s);
+        }
         if MARCH_SEGMENTS {
             write_segment(&px, params.segment_eye_base + pixel - window.pixel_begin);
         }
@@ -901,5 +906,7 @@ fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) l
         atomicAdd(&counters[2], px.fallback_steps);
         atomicAdd(&counters[3], starts);
         atomicAdd(&counters[4], 1u);
+        // Steps by band of rows: the balancer's cost of casting those rows of this part.
+        atomicAdd(&counters[MARCH_SCALAR_COUNTERS + j * MARCH_STEP_BANDS / camera.height], px.steps);
     }
 }

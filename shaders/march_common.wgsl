@@ -9,6 +9,11 @@ const MARCH_EXACT: u32 = 0u;
 const MARCH_FIXED: u32 = 1u;
 /// "No tet" (topology NO_NEIGHBOR): also `MarchParams.eye_tet` when the eye is outside.
 const MARCH_NO_TET: u32 = 0xffffffffu;
+/// The march's scalar counters (src/gpu/march.rs SCALAR_COUNTERS), then its steps by
+/// band of rows: row j of H in band j · MARCH_STEP_BANDS / H (STEP_BANDS).
+const MARCH_SCALAR_COUNTERS: u32 = 5u;
+const MARCH_STEP_BANDS: u32 = 128u;
+const MARCH_COUNTER_WORDS: u32 = 133u;
 /// f32::MAX: the far plane's "none" and the depth of a pixel with nothing integrated.
 const MARCH_F32_MAX: f32 = 3.40282347e38;
 /// Optical depth past which a piece's emission is neglected (integrate.rs DEPTH_CUTOFF).

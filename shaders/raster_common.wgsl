@@ -190,6 +190,12 @@ fn raster_setup(cam: Camera, ids: vec3<u32>, p0: vec3<f32>, p1: vec3<f32>, p2: v
         // Reaches behind the eye: the whole image, the edge functions clip.
         raster_box = vec4<u32>(0u, cam.width - 1u, 0u, cam.height - 1u);
     }
+    // Only the rows cast (a rank's share of a part's rows).
+    raster_box.z = max(raster_box.z, cam.row_begin);
+    if cam.row_end == 0u || raster_box.z > raster_box.w || raster_box.z >= cam.row_end {
+        return false;
+    }
+    raster_box.w = min(raster_box.w, cam.row_end - 1u);
     return true;
 }
 

@@ -126,8 +126,19 @@ pub struct FrameLoadStats {
     /// The same of their cast times.
     pub imbalance_time: f64,
     pub tet_steps_total: f64,
-    /// Parts that changed rank before this frame (0: static deals never move one).
+    /// Parts that changed rank before this frame (0: static deals never move one); with
+    /// `dynamic`, part copies fetched by a rank that did not hold them.
     pub parts_moved: f64,
+    /// The bytes of those parts (as the MPI scatter sends a part).
+    pub bytes_moved: f64,
+    /// Tasks cast (one per part, or with `dynamic` one per rank's run of a part's rows):
+    /// each past one per part repeats that part's visible-face pass and raster set-up.
+    pub tasks: f64,
+    /// Tasks a rank stole from another's queue within the frame (`dynamic`).
+    pub tasks_stolen: f64,
+    /// Tet steps of the pilot frame that predicts a frame without history (`dynamic`'s
+    /// first frame, at 1/8 of the size; included in `tet_steps_total`).
+    pub pilot_tet_steps: f64,
 }
 
 impl FrameLoadStats {
@@ -143,6 +154,10 @@ impl FrameLoadStats {
             imbalance_time: mean(|f| f.imbalance_time),
             tet_steps_total: mean(|f| f.tet_steps_total),
             parts_moved: mean(|f| f.parts_moved),
+            bytes_moved: mean(|f| f.bytes_moved),
+            tasks: mean(|f| f.tasks),
+            tasks_stolen: mean(|f| f.tasks_stolen),
+            pilot_tet_steps: mean(|f| f.pilot_tet_steps),
         })
     }
 }

@@ -182,6 +182,13 @@ fn shared_constants_match_rust() {
     assert_eq!(literal("MODE_ORTHOGRAPHIC"), U32(MODE_ORTHOGRAPHIC));
     assert_eq!(literal("MARCH_EXACT"), U32(MARCH_EXACT));
     assert_eq!(literal("MARCH_FIXED"), U32(MARCH_FIXED));
+    use tetcast::gpu::march::{COUNTERS, SCALAR_COUNTERS, STEP_BANDS};
+    assert_eq!(
+        literal("MARCH_SCALAR_COUNTERS"),
+        U32(SCALAR_COUNTERS as u32)
+    );
+    assert_eq!(literal("MARCH_STEP_BANDS"), U32(STEP_BANDS as u32));
+    assert_eq!(literal("MARCH_COUNTER_WORDS"), U32(COUNTERS as u32));
     // The march's integration constants are the twin's.
     use tetcast::gpu::twin::integrate::{DEPTH_CUTOFF, THIN_DEPTH};
     assert_eq!(literal("MARCH_THIN_DEPTH"), F32(THIN_DEPTH));

@@ -378,10 +378,7 @@ fn a_static_deal_over_a_sequence_reports_each_frame_and_keeps_the_image() {
     // Refusals.
     for (args, wanted) in [
         (vec!["--frames", "orbit:2"], "--partitions P"),
-        (
-            vec!["--partitions", "2", "--balance", "dynamic"],
-            "not built yet",
-        ),
+        (vec!["--balance", "dynamic"], "--partitions P"),
         (
             vec!["--partitions", "2", "--frames", "orbit:2", "--repeat", "2"],
             "--repeat",

@@ -173,15 +173,19 @@ pub struct RenderArgs {
     #[arg(long, value_name = "P|pieces", value_parser = parse_partitions)]
     pub partitions: Option<Partitions>,
     /// With --partitions P in one process: how parts are dealt to the P ranks — none (one
-    /// part each) or static:N (N·P parts dealt round-robin, the paper's static scheme;
-    /// src/balance.rs). --stats then gives each rank's load per frame.
+    /// part each), static:N (N·P parts dealt round-robin, the paper's static scheme) or
+    /// dynamic (one part each; every frame the parts' bands of rows are dealt by the last
+    /// frame's measured steps, the first frame's by a pilot at 1/8 of the size, and a
+    /// rank that runs out steals from the rank expected to finish last; src/balance).
+    /// --stats then gives each rank's load per frame.
     #[arg(long, default_value = "none", value_parser = |s: &str| s.parse::<Balance>())]
     pub balance: Balance,
     /// With --partitions P in one process: render a camera sequence from --camera —
     /// orbit:N (the paper's orbit, 36° apart) and zoom:N (the eye in N steps to a point
     /// inside the mesh near the focal point), e.g. orbit:10,zoom:10; --stats gets
     /// "frames" (per frame: imbalance_steps, imbalance_time, tet_steps_total,
-    /// parts_moved) and their "summary"; -o writes the last frame.
+    /// parts_moved, bytes_moved, tasks, tasks_stolen, pilot_tet_steps) and their
+    /// "summary"; -o writes the last frame.
     #[arg(long, value_name = "LEGS", value_parser = |s: &str| s.parse::<Legs>())]
     pub frames: Option<Legs>,
     /// How to partition: metis (dual graph, fewest cut faces) or rcb (coordinate

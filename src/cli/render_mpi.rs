@@ -541,6 +541,7 @@ mod with_mpi {
                             &options,
                             my_eye,
                             local.part,
+                            None,
                             &mut counted,
                         );
                         r.map(|stats| (stats, counted.segments))
@@ -557,8 +558,8 @@ mod with_mpi {
                     Some(streamed_seconds.1),
                 )
             } else {
-                let cast =
-                    renderer.render_segments(&camera, width, height, &options, my_eye, local.part);
+                let cast = renderer
+                    .render_segments(&camera, width, height, &options, my_eye, local.part, None);
                 // A failed cast still takes part in the exchange (with nothing), as a
                 // streamed one does, so that delivery times mean the same in both.
                 let segments = cast.as_ref().map_or(&[][..], |(s, _)| &s[..]);

@@ -5,13 +5,14 @@
 use super::render::{FrameCounts, Partitions, RenderArgs, Rendered};
 use anyhow::Result;
 use std::time::Instant;
-use tetcast::balance::{round_robin, Balance, FrameLoad};
+use tetcast::balance::dynamic::{Pool, Task};
+use tetcast::balance::{Balance, Dealer, FrameLoad};
 use tetcast::cache::cached_partition;
 use tetcast::camera::sequence::sequence as camera_sequence;
 use tetcast::camera::Camera;
 use tetcast::gpu::device::GpuContext;
-use tetcast::gpu::partitioned::{parts_fit, PartitionedRenderer, PartitionedStats};
-use tetcast::gpu::renderer::{GpuRenderOptions, PartGlobals};
+use tetcast::gpu::partitioned::{parts_fit, PartRows, PartitionedRenderer, PartitionedStats};
+use tetcast::gpu::renderer::{GpuFrameStats, GpuRenderOptions, PartGlobals};
 use tetcast::partition::{partition, Partition};
 use tetcast::stats::{
     median, AdapterStats, DistributedStats, FrameLoadStats, PartStats, RankSeconds, RankStats,
@@ -94,10 +95,12 @@ pub(crate) fn render_partitioned(
     }
     // Ranks: P with a balance (each holding its dealt parts), else every part its own.
     let ranks = match (args.balance, args.partitions) {
-        (Balance::Static(_), Some(Partitions::Count(p))) => p,
+        (Balance::Static(_) | Balance::Dynamic, Some(Partitions::Count(p))) => p,
         _ => partition.parts,
     };
-    let owners = round_robin(partition.parts, ranks);
+    let mut dealer = Dealer::new(args.balance, partition.parts, ranks);
+    let owners = dealer.home().to_vec();
+    let part_bytes = renderer.part_bytes();
     let sequence = args.frames.as_ref().map(|legs| legs.0.as_slice());
     let cameras = match sequence {
         Some(legs) => camera_sequence(camera, legs, inside_near(mesh, camera.focal_point)),
@@ -111,21 +114,60 @@ pub(crate) fn render_partitioned(
     let mut loads = Vec::new();
     let mut last = None;
     for (frame, camera) in cameras.iter().enumerate() {
-        let (image, stats) = renderer.render(camera, width, height, &options)?;
+        // A deal without history is predicted by a pilot frame at 1/8 of the size
+        // (1/64 of the rays): its bands are the same fractions of the image.
+        let mut pilot_steps = 0;
+        let mut pilot_seconds = 0.0;
+        let pilot = if dealer.needs_pilot() {
+            let (w, h) = (
+                (width / PILOT_SHRINK).max(1),
+                (height / PILOT_SHRINK).max(1),
+            );
+            let (_, st) = renderer.render(camera, w, h, &options)?;
+            pilot_steps = st.tet_steps();
+            pilot_seconds = st.frame_seconds;
+            Some((st.parts.iter().map(|p| p.band_steps).collect::<Vec<_>>(), h))
+        } else {
+            None
+        };
+        let plan = dealer.plan(pilot.as_ref().map(|(b, h)| (b.as_slice(), *h)));
+        let mut stolen = 0;
+        let (image, stats, tasks) = if args.balance == Balance::Dynamic {
+            // Each rank casts its share and then steals (src/balance/dynamic.rs).
+            let mut pool = Pool::new(&plan.tasks, &plan.costs, ranks);
+            let mut next = |last: Option<&GpuFrameStats>| {
+                let task = pool.next(last.map(|s| s.tet_steps));
+                task.map(|t| t.part_rows(height))
+            };
+            let (image, stats) =
+                renderer.render_pool(camera, width, height, &options, &mut next)?;
+            stolen = pool.stolen;
+            (image, stats, pool.cast)
+        } else {
+            let rows: Vec<PartRows> = plan.tasks.iter().map(|t| t.part_rows(height)).collect();
+            let (image, stats) = renderer.render_tasks(camera, width, height, &options, &rows)?;
+            (image, stats, plan.tasks)
+        };
+        let band_steps: Vec<_> = stats.parts.iter().map(|p| p.band_steps).collect();
+        let moved = dealer.finish(&tasks, &band_steps, &part_bytes);
         if sequence.is_some() || cameras.len() == 1 || frame > 0 {
-            frame_seconds.push(stats.frame_seconds);
+            frame_seconds.push(stats.frame_seconds + pilot_seconds);
         }
-        let load = frame_load(&stats, &owners, ranks);
+        let load = frame_load(&stats, &tasks, ranks);
         loads.push(FrameLoadStats {
             imbalance_steps: load.imbalance_steps(),
             imbalance_time: load.imbalance_time(),
-            tet_steps_total: load.total_steps() as f64,
-            parts_moved: 0.0,
+            tet_steps_total: (load.total_steps() + pilot_steps) as f64,
+            parts_moved: moved.parts as f64,
+            bytes_moved: moved.bytes as f64,
+            tasks: tasks.len() as f64,
+            tasks_stolen: stolen as f64,
+            pilot_tet_steps: pilot_steps as f64,
         });
-        last = Some((image, stats));
+        last = Some((image, stats, tasks));
     }
-    let (image, stats) = last.expect("at least one frame");
-    let last_load = frame_load(&stats, &owners, ranks);
+    let (image, stats, tasks) = last.expect("at least one frame");
+    let last_load = frame_load(&stats, &tasks, ranks);
     let summary = FrameLoadStats::mean(&loads).expect("at least one frame");
     if stats.step_cap_hits() > 0 {
         eprintln!(
@@ -138,10 +180,10 @@ pub(crate) fn render_partitioned(
         stats.parts.iter().map(f).sum()
     };
     let part_setup = renderer.part_setup_seconds().to_vec();
-    // A rank's figures add up its parts'.
+    // A rank's figures add up its tasks' (its home parts' for the set-up).
     let of_rank = |rank: usize, f: &dyn Fn(usize) -> Option<f64>| -> Option<f64> {
-        (0..owners.len())
-            .filter(|&k| owners[k] == rank)
+        (0..tasks.len())
+            .filter(|&i| tasks[i].rank == rank)
             .map(f)
             .try_fold(0.0, |sum, v| v.map(|v| sum + v))
     };
@@ -154,9 +196,13 @@ pub(crate) fn render_partitioned(
             bytes_sent: 0,
             // In one process rank 0 sorts and composites every pixel.
             seconds: RankSeconds {
-                view_indep_prep: of_rank(rank, &|k| Some(part_setup[k])),
-                view_dep_prep: of_rank(rank, &|k| stats.parts[k].seconds.raster),
-                ray_casting: of_rank(rank, &|k| stats.parts[k].seconds.march),
+                view_indep_prep: (0..owners.len())
+                    .filter(|&k| owners[k] == rank)
+                    .map(|k| part_setup[k])
+                    .sum::<f64>()
+                    .into(),
+                view_dep_prep: of_rank(rank, &|i| stats.tasks[i].seconds.raster),
+                ray_casting: of_rank(rank, &|i| stats.tasks[i].seconds.march),
                 segment_deliver: Some(0.0),
                 segment_deliver_overlapped: None,
                 segment_sort: (rank == 0).then_some(stats.sort_seconds),
@@ -226,12 +272,16 @@ pub(crate) fn render_partitioned(
     })
 }
 
-/// The ranks' loads in a partitioned frame: each part's steps and cast time to its owner.
-fn frame_load(stats: &PartitionedStats, owners: &[usize], ranks: usize) -> FrameLoad {
-    let steps: Vec<u64> = stats.parts.iter().map(|p| p.tet_steps).collect();
-    let seconds: Vec<f64> = stats.parts.iter().map(|p| p.seconds.frame).collect();
-    FrameLoad::of(owners, ranks, &steps, &seconds)
+/// The ranks' loads in a partitioned frame: each task's steps and cast time to its rank.
+fn frame_load(stats: &PartitionedStats, tasks: &[Task], ranks: usize) -> FrameLoad {
+    let owners: Vec<usize> = tasks.iter().map(|t| t.rank).collect();
+    let steps: Vec<u64> = stats.tasks.iter().map(|t| t.tet_steps).collect();
+    let seconds: Vec<f64> = stats.tasks.iter().map(|t| t.seconds.frame).collect();
+    FrameLoad::of(&owners, ranks, &steps, &seconds)
 }
+
+/// How much smaller a pilot frame is, each way.
+const PILOT_SHRINK: u32 = 8;
 
 /// A point inside the mesh near `point`: the centroid of the tet whose centroid is
 /// nearest (a zoom ends there, inside a tet).

@@ -55,8 +55,11 @@ pub struct CameraUniform {
     pub ray_base: [f32; 3],
     pub base_x: f32,
     pub base_y: f32,
-    pub _pad1: u32,
-    pub _pad2: u32,
+    /// The rows cast, `row_begin..row_end` (the whole image unless a rank casts some
+    /// rows of a part, src/balance): the raster clips each face's box to them and the
+    /// march leaves the other pixels without a start.
+    pub row_begin: u32,
+    pub row_end: u32,
     pub _pad3: u32,
 }
 
@@ -118,10 +121,19 @@ impl CameraUniform {
             } else {
                 0.0
             },
-            _pad1: 0,
-            _pad2: 0,
+            row_begin: 0,
+            row_end: height,
             _pad3: 0,
         }
+    }
+
+    /// This uniform casting only rows `rows.0..rows.1` (clamped to the image).
+    pub fn with_rows(mut self, rows: Option<(u32, u32)>) -> Self {
+        if let Some((begin, end)) = rows {
+            self.row_end = end.min(self.height);
+            self.row_begin = begin.min(self.row_end);
+        }
+        self
     }
 
     /// [`CameraUniform::new`] with every ray's origin moved, in f64, to the plane
@@ -320,8 +332,8 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
                 ray_base,
                 base_x,
                 base_y,
-                _pad1,
-                _pad2,
+                row_begin,
+                row_end,
                 _pad3
             ]
         ),

@@ -79,10 +79,78 @@ pub struct MarchCounters {
     pub starts: u64,
     /// Pixels with at least one start.
     pub rays: u64,
+    /// Tet steps by band of rows ([`BandSteps`]).
+    pub band_steps: BandSteps,
 }
 
-/// How many u32 counters the march sums.
-pub const COUNTERS: usize = 5;
+impl MarchCounters {
+    /// The counters from the shader's words, in its order (`counters` in march.wgsl).
+    pub fn from_words(c: &[u32]) -> Self {
+        let mut band_steps = BandSteps::default();
+        band_steps
+            .0
+            .copy_from_slice(&c[SCALAR_COUNTERS..SCALAR_COUNTERS + STEP_BANDS]);
+        Self {
+            tet_steps: c[0] as u64,
+            step_cap_hits: c[1] as u64,
+            fallback_steps: c[2] as u64,
+            starts: c[3] as u64,
+            rays: c[4] as u64,
+            band_steps,
+        }
+    }
+}
+
+/// The march's scalar counters (steps, cap hits, fallback steps, starts, rays).
+pub const SCALAR_COUNTERS: usize = 5;
+/// Bands of rows the march counts steps in: row j of an H-row image is in band
+/// ⌊j · STEP_BANDS / H⌋ (shaders/march.wgsl). They are the balancer's work units
+/// (src/balance): a rank casts whole bands of a part.
+pub const STEP_BANDS: usize = 128;
+/// How many u32 counters the march sums: the scalars, then the bands.
+pub const COUNTERS: usize = SCALAR_COUNTERS + STEP_BANDS;
+
+/// Tet steps of one march by band of rows ([`STEP_BANDS`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BandSteps(pub [u32; STEP_BANDS]);
+
+impl Default for BandSteps {
+    fn default() -> Self {
+        Self([0; STEP_BANDS])
+    }
+}
+
+impl BandSteps {
+    /// A pilot frame's band steps (an image `pilot_height` rows high) spread over the
+    /// bands of a taller image: each band gets the steps of the pilot row that covers
+    /// its middle, shared among the bands that row covers (when the pilot has fewer rows
+    /// than bands, most of its bands are empty).
+    pub fn resampled(&self, pilot_height: u32) -> [f64; STEP_BANDS] {
+        let h = pilot_height.max(1) as usize;
+        let pilot_row = |b: usize| ((2 * b + 1) * h / (2 * STEP_BANDS)).min(h - 1);
+        let mut sharing = vec![0usize; h];
+        for b in 0..STEP_BANDS {
+            sharing[pilot_row(b)] += 1;
+        }
+        // The pilot's band of row j is j · STEP_BANDS / h; a band may hold several rows.
+        let mut rows_in_band = [0usize; STEP_BANDS];
+        for j in 0..h {
+            rows_in_band[j * STEP_BANDS / h] += 1;
+        }
+        std::array::from_fn(|b| {
+            let j = pilot_row(b);
+            let band = j * STEP_BANDS / h;
+            self.0[band] as f64 / rows_in_band[band] as f64 / sharing[j] as f64
+        })
+    }
+
+    /// The rows `begin..end` of band `band` in an image `height` rows high (the inverse
+    /// of the shader's ⌊j · STEP_BANDS / H⌋).
+    pub fn rows(band: usize, height: u32) -> (u32, u32) {
+        let first = |b: usize| ((b as u64 * height as u64).div_ceil(STEP_BANDS as u64)) as u32;
+        (first(band), first(band + 1))
+    }
+}
 
 /// Settings of one march.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -447,12 +515,6 @@ impl MarchPass {
     /// The last march's counters.
     pub fn read_counters(&self, ctx: &GpuContext) -> Result<MarchCounters, GpuError> {
         let c = ctx.read_u32s("march counters", &self.counters, COUNTERS)?;
-        Ok(MarchCounters {
-            tet_steps: c[0] as u64,
-            step_cap_hits: c[1] as u64,
-            fallback_steps: c[2] as u64,
-            starts: c[3] as u64,
-            rays: c[4] as u64,
-        })
+        Ok(MarchCounters::from_words(&c))
     }
 }

@@ -36,11 +36,29 @@ use crate::topology::Topology;
 use crate::transfer::TransferFunction;
 use std::time::Instant;
 
+/// Some rows of one part: a task of a partitioned frame ([`PartitionedRenderer::render_tasks`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PartRows {
+    pub part: usize,
+    /// Rows `begin..end`; `None`: all.
+    pub rows: Option<(u32, u32)>,
+}
+
+impl PartRows {
+    /// All of part `part`.
+    pub fn whole(part: usize) -> Self {
+        Self { part, rows: None }
+    }
+}
+
 /// Counts and times of one partitioned frame.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PartitionedStats {
-    /// Per part, its own counters and the time of its (synchronised) frame.
+    /// Per part, its own counters and the time of its (synchronised) frame: the sums of
+    /// its tasks'.
     pub parts: Vec<GpuFrameStats>,
+    /// Per task of the frame, in the order given.
+    pub tasks: Vec<GpuFrameStats>,
     /// Segments of all parts.
     pub segments: u64,
     /// Pixels with at least one segment.
@@ -295,6 +313,19 @@ impl PartitionedRenderer {
         &self.setup_seconds
     }
 
+    /// Per part, the bytes it takes on the wire as the MPI scatter sends it: x, y, z
+    /// and the field per point (f64 each), 4 vertex ids per tet (what a rank fetches to
+    /// cast a part it does not hold, src/balance/dynamic.rs).
+    pub fn part_bytes(&self) -> Vec<u64> {
+        self.parts
+            .iter()
+            .map(|p| {
+                let a = p.arrays();
+                a.points.len() as u64 * 32 + a.tets.len() as u64 * 16
+            })
+            .collect()
+    }
+
     pub fn part_count(&self) -> usize {
         self.parts.len()
     }
@@ -314,7 +345,39 @@ impl PartitionedRenderer {
         height: u32,
         options: &GpuRenderOptions,
     ) -> Result<(Image, PartitionedStats), GpuRenderError> {
+        let tasks: Vec<PartRows> = (0..self.parts.len()).map(PartRows::whole).collect();
+        self.render_tasks(camera, width, height, options, &tasks)
+    }
+
+    /// One frame cast as `tasks` (each some rows of one part, src/balance), in order,
+    /// then composited. The tasks must cover each part's rows once for the whole image;
+    /// `stats.tasks` has each task's counters, `stats.parts` each part's sum.
+    pub fn render_tasks(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        tasks: &[PartRows],
+    ) -> Result<(Image, PartitionedStats), GpuRenderError> {
+        let mut queue = tasks.iter().copied();
+        self.render_pool(camera, width, height, options, &mut |_| queue.next())
+    }
+
+    /// [`PartitionedRenderer::render_tasks`] with each task chosen by `next` once the one
+    /// before is cast: it gets the last task's counters (`None` before the first) and
+    /// gives the next task, or `None` when the frame is done (a pool or a steal decides
+    /// by what the tasks cast so far cost).
+    pub fn render_pool(
+        &mut self,
+        camera: &Camera,
+        width: u32,
+        height: u32,
+        options: &GpuRenderOptions,
+        next: &mut dyn FnMut(Option<&GpuFrameStats>) -> Option<PartRows>,
+    ) -> Result<(Image, PartitionedStats), GpuRenderError> {
         let start = Instant::now();
+        let mut tasks = Vec::new();
         let eye = self.eye.locate(camera, width, height);
         let mut stats = PartitionedStats {
             eye_inside: eye.is_some(),
@@ -331,17 +394,20 @@ impl PartitionedRenderer {
             }
             let compositor = self.compositor.as_mut().expect("made above");
             compositor.begin()?;
-            for (k, part) in self.parts.iter_mut().enumerate() {
-                let st = part.render_segments_on_device(
+            while let Some(task) = next(stats.tasks.last()) {
+                tasks.push(task);
+                let k = task.part;
+                let st = self.parts[k].render_segments_on_device(
                     camera,
                     width,
                     height,
                     options,
                     part_eye(k),
                     k as u32,
+                    task.rows,
                     compositor,
                 )?;
-                stats.parts.push(st);
+                stats.tasks.push(st);
             }
             stats.cast_seconds = start.elapsed().as_secs_f64();
             let sort_start = Instant::now();
@@ -365,11 +431,20 @@ impl PartitionedRenderer {
                 }
             }
         } else {
-            for (k, part) in self.parts.iter_mut().enumerate() {
-                let (mut s, st) =
-                    part.render_segments(camera, width, height, options, part_eye(k), k as u32)?;
+            while let Some(task) = next(stats.tasks.last()) {
+                tasks.push(task);
+                let k = task.part;
+                let (mut s, st) = self.parts[k].render_segments(
+                    camera,
+                    width,
+                    height,
+                    options,
+                    part_eye(k),
+                    k as u32,
+                    task.rows,
+                )?;
                 segments.append(&mut s);
-                stats.parts.push(st);
+                stats.tasks.push(st);
             }
             stats.cast_seconds = start.elapsed().as_secs_f64();
         }
@@ -397,6 +472,12 @@ impl PartitionedRenderer {
             self.globals.radius,
         );
         add_eye_offsets(&mut image, &uniform);
+        stats.parts = (0..self.parts.len())
+            .map(|k| {
+                let of_part = tasks.iter().zip(&stats.tasks).filter(|(t, _)| t.part == k);
+                GpuFrameStats::sum(of_part.map(|(_, st)| st))
+            })
+            .collect();
         stats.frame_seconds = start.elapsed().as_secs_f64();
         Ok((image, stats))
     }

@@ -13,7 +13,7 @@ use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::entries::{Entries, EntriesError, EntriesPipelines};
 use crate::gpu::layout::CameraUniform;
 use crate::gpu::march::{
-    GpuEntryLists, GpuTf, MarchCounters, MarchMesh, MarchPass, MarchSettings, COUNTERS,
+    BandSteps, GpuEntryLists, GpuTf, MarchCounters, MarchMesh, MarchPass, MarchSettings, COUNTERS,
     SEGMENT_BYTES,
 };
 use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays, MeshBuffersError};
@@ -105,10 +105,49 @@ pub struct GpuFrameStats {
     /// A part frame that did no work: its box is outside the view, or (with skipping)
     /// its TF makes every tet transparent ([`GpuRenderer::set_culling`]).
     pub culled: bool,
+    /// `tet_steps` by band of rows (src/gpu/march.rs `STEP_BANDS`).
+    pub band_steps: BandSteps,
     pub seconds: GpuStageSeconds,
 }
 
 impl GpuFrameStats {
+    /// The counters and times of several frames added up (a part cast as several tasks);
+    /// `culled` when every one was, `eye_inside` when any was.
+    pub fn sum<'a>(frames: impl Iterator<Item = &'a GpuFrameStats>) -> Self {
+        let mut total = Self::default();
+        let mut any = false;
+        let mut all_culled = true;
+        let add = |a: &mut Option<f64>, b: Option<f64>| {
+            if let Some(b) = b {
+                *a = Some(a.unwrap_or(0.0) + b);
+            }
+        };
+        for f in frames {
+            any = true;
+            all_culled &= f.culled;
+            total.pixels = total.pixels.max(f.pixels);
+            total.rays += f.rays;
+            total.entries += f.entries;
+            total.starts += f.starts;
+            total.tet_steps += f.tet_steps;
+            total.step_cap_hits += f.step_cap_hits;
+            total.fallback_steps += f.fallback_steps;
+            total.entry_retries += f.entry_retries;
+            total.entry_tiles += f.entry_tiles;
+            total.eye_inside |= f.eye_inside;
+            for (t, b) in total.band_steps.0.iter_mut().zip(f.band_steps.0) {
+                *t += b;
+            }
+            add(&mut total.seconds.visible_faces, f.seconds.visible_faces);
+            add(&mut total.seconds.raster, f.seconds.raster);
+            add(&mut total.seconds.march, f.seconds.march);
+            add(&mut total.seconds.readback, f.seconds.readback);
+            total.seconds.frame += f.seconds.frame;
+        }
+        total.culled = any && all_culled;
+        total
+    }
+
     /// A frame's stats from the march's counters and the raster's total.
     fn of(
         pixels: u64,
@@ -130,6 +169,7 @@ impl GpuFrameStats {
             entry_tiles: tiles as u64,
             eye_inside,
             culled: false,
+            band_steps: counters.band_steps,
             seconds,
         }
     }
@@ -807,13 +847,7 @@ impl GpuRenderer {
                 image
             });
             let c: Vec<u32> = bytemuck::pod_collect_to_vec(&counters[..COUNTERS * 4]);
-            let counters = MarchCounters {
-                tet_steps: c[0] as u64,
-                step_cap_hits: c[1] as u64,
-                fallback_steps: c[2] as u64,
-                starts: c[3] as u64,
-                rays: c[4] as u64,
-            };
+            let counters = MarchCounters::from_words(&c);
             (image, counters)
         };
         frame.staging.unmap();

@@ -46,7 +46,9 @@ pub const IDLE_SLICE: std::time::Duration = std::time::Duration::from_micros(500
 impl GpuRenderer {
     /// One frame of a part ([`GpuRenderer::new_part`]): every start's segment, read back
     /// window by window. `eye` is the eye start, given by the caller to the one part that
-    /// holds the eye's tet (as a tet of this part).
+    /// holds the eye's tet (as a tet of this part). `rows` (`begin..end`) casts only
+    /// those rows (a rank's share of the part, src/balance); `None` casts all.
+    #[allow(clippy::too_many_arguments)]
     pub fn render_segments(
         &mut self,
         camera: &Camera,
@@ -55,10 +57,12 @@ impl GpuRenderer {
         options: &GpuRenderOptions,
         eye: Option<EyeStart>,
         part: u32,
+        rows: Option<(u32, u32)>,
     ) -> Result<(Vec<RaySegment>, GpuFrameStats), GpuRenderError> {
         let mut segments = Vec::new();
         let sink = SegmentSink::Stream(&mut segments);
-        let stats = self.segments_to(camera, width, height, options, eye, part, sink)?;
+        let target = (part, rows);
+        let stats = self.segments_to(camera, width, height, options, eye, target, sink)?;
         Ok((segments, stats))
     }
 
@@ -73,10 +77,11 @@ impl GpuRenderer {
         options: &GpuRenderOptions,
         eye: Option<EyeStart>,
         part: u32,
+        rows: Option<(u32, u32)>,
         stream: &mut dyn SegmentStream,
     ) -> Result<GpuFrameStats, GpuRenderError> {
         let sink = SegmentSink::Stream(stream);
-        self.segments_to(camera, width, height, options, eye, part, sink)
+        self.segments_to(camera, width, height, options, eye, (part, rows), sink)
     }
 
     /// [`GpuRenderer::render_segments`] with the segments left on the device: each
@@ -91,10 +96,11 @@ impl GpuRenderer {
         options: &GpuRenderOptions,
         eye: Option<EyeStart>,
         part: u32,
+        rows: Option<(u32, u32)>,
         compositor: &mut SegmentCompositor,
     ) -> Result<GpuFrameStats, GpuRenderError> {
         let sink = SegmentSink::Device(compositor);
-        self.segments_to(camera, width, height, options, eye, part, sink)
+        self.segments_to(camera, width, height, options, eye, (part, rows), sink)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -105,7 +111,7 @@ impl GpuRenderer {
         height: u32,
         options: &GpuRenderOptions,
         eye: Option<EyeStart>,
-        part: u32,
+        (part, rows): (u32, Option<(u32, u32)>),
         mut sink: SegmentSink,
     ) -> Result<GpuFrameStats, GpuRenderError> {
         assert!(self.segment_mode, "render_segments needs a part renderer");
@@ -118,7 +124,8 @@ impl GpuRenderer {
         }
         self.prepare(width, height)?;
         let start = Instant::now();
-        let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
+        let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius)
+            .with_rows(rows);
         let settings = self.march_settings(options);
         let ctx = &self.ctx;
         let frame = self.frame.as_mut().expect("prepared above");

@@ -300,6 +300,14 @@ fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster>
     } else {
         full
     };
+    // Only the rows cast (a rank's share of a part's rows).
+    let rows = (
+        rows.0.max(camera.row_begin),
+        rows.1.min(camera.row_end.checked_sub(1)?),
+    );
+    if rows.0 > rows.1 {
+        return None;
+    }
     let side_reach = [0usize, 1, 2].map(|k| 2.0 * edge_side_bound(camera, p[k], p[(k + 1) % 3]));
     Some(Raster {
         edges,

@@ -5,8 +5,12 @@
 //! into N·P parts and deals them round-robin, part k to rank k mod P — the paper's static
 //! scheme, which it found to even the load slightly and cost about 15 % more in total.
 //! The work of a rank is measured per frame from the GPU counters (tet steps: independent
-//! of machine noise) and as time (its parts' cast times added up).
+//! of machine noise) and as time (its parts' cast times added up). `dynamic` keeps one
+//! part per rank and deals the parts' bands of rows anew each frame ([`dynamic`]).
 
+pub mod dynamic;
+
+use crate::gpu::march::{BandSteps, STEP_BANDS};
 use crate::gpu::partitioned::imbalance;
 use std::fmt;
 use std::str::FromStr;
@@ -18,13 +22,16 @@ pub enum Balance {
     None,
     /// N parts per rank, dealt round-robin.
     Static(usize),
+    /// One part per rank, its bands of rows dealt each frame from the last frame's
+    /// measured costs ([`dynamic`]).
+    Dynamic,
 }
 
 impl Balance {
     /// Parts per rank.
     pub fn parts_per_rank(self) -> usize {
         match self {
-            Balance::None => 1,
+            Balance::None | Balance::Dynamic => 1,
             Balance::Static(n) => n,
         }
     }
@@ -35,6 +42,7 @@ impl fmt::Display for Balance {
         match self {
             Balance::None => write!(f, "none"),
             Balance::Static(n) => write!(f, "static:{n}"),
+            Balance::Dynamic => write!(f, "dynamic"),
         }
     }
 }
@@ -45,11 +53,11 @@ impl FromStr for Balance {
     fn from_str(text: &str) -> Result<Self, String> {
         match text.trim() {
             "none" => Ok(Balance::None),
-            "dynamic" => Err("--balance dynamic is not built yet: use none or static:N".into()),
+            "dynamic" => Ok(Balance::Dynamic),
             other => {
-                let n = other
-                    .strip_prefix("static:")
-                    .ok_or_else(|| format!("--balance wants none or static:N, got \"{other}\""))?;
+                let n = other.strip_prefix("static:").ok_or_else(|| {
+                    format!("--balance wants none, static:N or dynamic, got \"{other}\"")
+                })?;
                 match n.parse::<usize>() {
                     Ok(n) if n >= 1 => Ok(Balance::Static(n)),
                     _ => Err(format!(
@@ -65,6 +73,85 @@ impl FromStr for Balance {
 pub fn round_robin(parts: usize, ranks: usize) -> Vec<usize> {
     assert!(ranks > 0, "at least one rank");
     (0..parts).map(|k| k % ranks).collect()
+}
+
+/// Deals each frame's tasks to the ranks by a [`Balance`]: whole parts to their
+/// round-robin ranks (`none`, `static:N`), or bands dealt from the last frame's measured
+/// costs (`dynamic`; a frame without history is predicted by a pilot frame).
+#[derive(Debug, Clone)]
+pub struct Dealer {
+    balance: Balance,
+    ranks: usize,
+    home: Vec<usize>,
+    holdings: dynamic::Holdings,
+    last: Option<Vec<[f64; STEP_BANDS]>>,
+}
+
+impl Dealer {
+    pub fn new(balance: Balance, parts: usize, ranks: usize) -> Self {
+        let home = round_robin(parts, ranks);
+        Self {
+            balance,
+            ranks,
+            holdings: dynamic::Holdings::new(&home, ranks),
+            home,
+            last: None,
+        }
+    }
+
+    /// Each part's rank (the round-robin deal).
+    pub fn home(&self) -> &[usize] {
+        &self.home
+    }
+
+    /// Whether the next deal needs a pilot frame's band steps (no history yet).
+    pub fn needs_pilot(&self) -> bool {
+        self.balance == Balance::Dynamic && self.last.is_none()
+    }
+
+    /// The next frame's plan: each part whole to its rank, or (`dynamic`) the bands
+    /// dealt by their predicted costs. `pilot`: each part's band steps in a pilot frame,
+    /// when [`Dealer::needs_pilot`].
+    pub fn plan(&self, pilot: Option<(&[BandSteps], u32)>) -> Plan {
+        let costs = match (&self.last, pilot) {
+            (Some(last), _) => last.clone(),
+            (None, Some((pilot, height))) => pilot.iter().map(|b| b.resampled(height)).collect(),
+            (None, None) => vec![[0.0; STEP_BANDS]; self.home.len()],
+        };
+        let tasks = if self.balance == Balance::Dynamic {
+            dynamic::deal_bands(&costs, &self.home, self.ranks)
+        } else {
+            let whole = |(part, &rank): (usize, &usize)| dynamic::Task {
+                rank,
+                part,
+                bands: 0..STEP_BANDS,
+            };
+            self.home.iter().enumerate().map(whole).collect()
+        };
+        Plan { tasks, costs }
+    }
+
+    /// Records the frame cast: the tasks as cast (with the rank that cast each), each
+    /// part's measured steps per band (the next plan's prediction) and each part's
+    /// bytes; returns the part copies the casts made ranks fetch.
+    pub fn finish(
+        &mut self,
+        cast: &[dynamic::Task],
+        part_band_steps: &[BandSteps],
+        part_bytes: &[u64],
+    ) -> dynamic::Moved {
+        self.last = Some(dynamic::band_costs(part_band_steps));
+        self.holdings.fetch(cast, part_bytes)
+    }
+}
+
+/// A frame's plan ([`Dealer::plan`]).
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// Each task with its rank.
+    pub tasks: Vec<dynamic::Task>,
+    /// The predicted steps per part and band it was dealt by.
+    pub costs: Vec<[f64; STEP_BANDS]>,
 }
 
 /// The ranks' loads in one frame.
@@ -121,10 +208,8 @@ mod tests {
             let err = bad.parse::<Balance>().unwrap_err();
             assert!(err.contains("--balance"), "{bad}: {err}");
         }
-        assert!("dynamic"
-            .parse::<Balance>()
-            .unwrap_err()
-            .contains("not built"));
+        assert_eq!("dynamic".parse(), Ok(Balance::Dynamic));
+        assert_eq!(Balance::Dynamic.to_string(), "dynamic");
         assert_eq!(Balance::Static(2).parts_per_rank(), 2);
         assert_eq!(Balance::None.parts_per_rank(), 1);
         assert_eq!(round_robin(6, 3), [0, 1, 2, 0, 1, 2]);
