@@ -12,8 +12,8 @@ const MARCH_NO_TET: u32 = 0xffffffffu;
 /// The march's scalar counters (src/gpu/march.rs SCALAR_COUNTERS), then its steps by
 /// band of rows: row j of H in band j · MARCH_STEP_BANDS / H (STEP_BANDS).
 const MARCH_SCALAR_COUNTERS: u32 = 5u;
-const MARCH_STEP_BANDS: u32 = 128u;
-const MARCH_COUNTER_WORDS: u32 = 133u;
+const MARCH_STEP_BANDS: u32 = 256u;
+const MARCH_COUNTER_WORDS: u32 = 261u;
 /// f32::MAX: the far plane's "none" and the depth of a pixel with nothing integrated.
 const MARCH_F32_MAX: f32 = 3.40282347e38;
 /// Optical depth past which a piece's emission is neglected (integrate.rs DEPTH_CUTOFF).

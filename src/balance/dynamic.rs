@@ -114,6 +114,8 @@ const PIECE_CUTS: [f64; 5] = [0.25, 0.5, 0.75, 0.875, 0.9375];
 
 /// The most bands one piece of a share holds (a quarter of the image's rows).
 const MAX_PIECE_BANDS: usize = STEP_BANDS / 4;
+/// A task is expected at most 1/BUDGET_SHARE of a rank's share of what remains.
+const BUDGET_SHARE: f64 = 4.0;
 /// The most bands of predicted nothing a task takes in a row (a sixteenth of the rows):
 /// what a prediction calls empty may have come into view.
 const BLIND_PIECE_BANDS: usize = STEP_BANDS / 16;
@@ -221,7 +223,7 @@ impl Pool {
         // to remain (guided self-scheduling, with room for estimates 4× low: a part that
         // came into view, or zoomed in, is off by that much), so that tasks shrink as
         // the frame ends.
-        let budget = self.expected_left() / self.clocks.len() as f64 / 4.0;
+        let budget = self.expected_left() / self.clocks.len() as f64 / BUDGET_SHARE;
         let task = if let Some((t, _)) = self.queues[rank].pop_front() {
             let (taken, rest) = self.trim(t, budget, false);
             if let Some(rest) = rest {

@@ -106,7 +106,7 @@ pub const SCALAR_COUNTERS: usize = 5;
 /// Bands of rows the march counts steps in: row j of an H-row image is in band
 /// ⌊j · STEP_BANDS / H⌋ (shaders/march.wgsl). They are the balancer's work units
 /// (src/balance): a rank casts whole bands of a part.
-pub const STEP_BANDS: usize = 128;
+pub const STEP_BANDS: usize = 256;
 /// How many u32 counters the march sums: the scalars, then the bands.
 pub const COUNTERS: usize = SCALAR_COUNTERS + STEP_BANDS;
 
