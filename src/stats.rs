@@ -126,6 +126,14 @@ pub struct FrameLoadStats {
     /// The same of their cast times.
     pub imbalance_time: f64,
     pub tet_steps_total: f64,
+    /// Entries marched and eye starts (segments) of every rank: the work of leaving and
+    /// re-entering parts.
+    pub starts_total: f64,
+    /// Exterior faces the visible-face passes tested, every task's part's: what a part
+    /// cast as several tasks repeats.
+    pub faces_tested: f64,
+    /// Every task's cast seconds added up (in one process, the whole frame's casting).
+    pub cast_seconds_total: f64,
     /// Parts that changed rank before this frame (0: static deals never move one); with
     /// `dynamic`, part copies fetched by a rank that did not hold them.
     pub parts_moved: f64,
@@ -153,6 +161,9 @@ impl FrameLoadStats {
             imbalance_steps: mean(|f| f.imbalance_steps),
             imbalance_time: mean(|f| f.imbalance_time),
             tet_steps_total: mean(|f| f.tet_steps_total),
+            starts_total: mean(|f| f.starts_total),
+            faces_tested: mean(|f| f.faces_tested),
+            cast_seconds_total: mean(|f| f.cast_seconds_total),
             parts_moved: mean(|f| f.parts_moved),
             bytes_moved: mean(|f| f.bytes_moved),
             tasks: mean(|f| f.tasks),

@@ -37,6 +37,10 @@ pub enum BenchCommand {
     /// Run time against error: each integrator over its knob, against the f64
     /// reference (table, JSON, log-log SVG), with VTK's points from benches/peers.
     Accuracy(super::bench_accuracy::AccuracyArgs),
+    /// Load balancing over P ranks in one process: one part per rank, the paper's
+    /// static n·p deal and dynamic balancing, over an orbit and a zoom (imbalance, work
+    /// against P = 1, the fit of k_o and k_l, and plots like the paper's Figures 8–9).
+    Balance(super::bench_balance::BalanceArgs),
 }
 
 #[derive(Debug, Args)]
@@ -117,6 +121,7 @@ pub fn run(command: &BenchCommand) -> Result<()> {
         BenchCommand::Distributed(args) => distributed(args),
         BenchCommand::Skip(args) => super::bench_skip::run(args),
         BenchCommand::Accuracy(args) => super::bench_accuracy::run(args),
+        BenchCommand::Balance(args) => super::bench_balance::run(args),
     }
 }
 

@@ -2,11 +2,14 @@
 
 pub mod bench;
 mod bench_accuracy;
+mod bench_balance;
 mod bench_mpi;
 mod bench_skip;
 pub mod partition;
 pub mod render;
 pub mod render_mpi;
+#[cfg(feature = "mpi")]
+mod render_mpi_dynamic;
 pub mod render_parts;
 pub mod stress;
 pub mod view;

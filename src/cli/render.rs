@@ -301,7 +301,9 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
         bail!("--mesh-fetch applies to --backend gpu");
     }
     let sequence = args.frames.is_some() || args.balance != Balance::None;
-    if sequence && !matches!(args.partitions, Some(Partitions::Count(_))) {
+    // Under mpirun the ranks are the parts (render_mpi.rs checks its own).
+    let under_mpi = super::render_mpi::launcher_ranks() > 1;
+    if sequence && !under_mpi && !matches!(args.partitions, Some(Partitions::Count(_))) {
         bail!("--frames and --balance apply to --partitions P (in one process, for now)");
     }
     if args.frames.is_some() && args.repeat.is_some() {

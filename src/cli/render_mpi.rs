@@ -13,7 +13,7 @@ use anyhow::Result;
 const SIZE_VARS: [&str; 3] = ["PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE"];
 
 /// The number of ranks a launcher started this process among (1 without one).
-fn launcher_ranks() -> usize {
+pub(crate) fn launcher_ranks() -> usize {
     SIZE_VARS
         .iter()
         .find_map(|v| std::env::var(v).ok()?.parse::<usize>().ok())
@@ -100,6 +100,10 @@ mod with_mpi {
         median, AdapterStats, DistributedStats, PartStats, RankSeconds, RankStats, StageSeconds,
     };
     use tetcast::topology::Topology;
+
+    use super::super::render_mpi_dynamic::DynamicRank;
+    use tetcast::balance::Balance;
+    use tetcast::stats::FrameLoadStats;
 
     const ROOT: i32 = 0;
 
@@ -422,10 +426,15 @@ mod with_mpi {
         if args.backend != Backend::Gpu {
             bail!("under mpirun tetcast renders with --backend gpu (the f64 reference runs in one process)");
         }
-        if args.frames.is_some() || args.balance != tetcast::balance::Balance::None {
+        let dynamic = args.balance == tetcast::balance::Balance::Dynamic;
+        if args.frames.is_some() || !matches!(args.balance, Balance::None | Balance::Dynamic) {
             bail!(
-                "--frames and --balance run in one process for now (--partitions P without mpirun)"
+                "--frames and --balance static:N run in one process for now (--partitions P \
+                 without mpirun); under mpirun --balance takes none or dynamic"
             );
+        }
+        if dynamic && (args.send_chunks > 1 || args.partitions == Some(Partitions::Pieces)) {
+            bail!("--balance dynamic under mpirun deals rank 0's partition: without --send-chunks or --partitions pieces");
         }
         if args.estimate_error && args.partitions == Some(Partitions::Pieces) {
             bail!(
@@ -516,11 +525,15 @@ mod with_mpi {
             termination: settings.termination as f32,
         };
         let setup_seconds = frame_start.elapsed().as_secs_f64();
+        let mut balancer =
+            dynamic.then(|| DynamicRank::new(&world, &local, &summary.field_name, &loaded_tf.tf));
+        let mut loads = Vec::new();
 
         let mut frame_seconds = Vec::new();
         let mut last = None;
         for frame in 0..settings.frames {
             world.barrier();
+            let mut dynamic_frame = None;
             let start = Instant::now();
             let (width, height) = args.size;
             let (stats, owned, delivery, deliver, produced, overlapped) = if args.send_chunks > 1 {
@@ -558,8 +571,19 @@ mod with_mpi {
                     Some(streamed_seconds.1),
                 )
             } else {
-                let cast = renderer
-                    .render_segments(&camera, width, height, &options, my_eye, local.part, None);
+                let cast = match &mut balancer {
+                    Some(b) => {
+                        let frame =
+                            b.cast(&world, &mut renderer, &camera, args.size, &options, eye);
+                        frame.map(|f| {
+                            dynamic_frame = Some((f.moved, f.pilot_steps, f.tasks));
+                            (f.segments, f.stats)
+                        })
+                    }
+                    None => renderer
+                        .render_segments(&camera, width, height, &options, my_eye, local.part, None)
+                        .map_err(anyhow::Error::from),
+                };
                 // A failed cast still takes part in the exchange (with nothing), as a
                 // streamed one does, so that delivery times mean the same in both.
                 let segments = cast.as_ref().map_or(&[][..], |(s, _)| &s[..]);
@@ -608,6 +632,31 @@ mod with_mpi {
             report[R_TETS] = local.mesh.tets.len() as f64;
             report[R_SEGMENTS] = produced as f64;
             report[R_CULLED] = f64::from(u8::from(stats.culled));
+            // Each frame's loads, as the in-process sequence reports them.
+            let (moved, pilot, tasks) = dynamic_frame.unwrap_or_default();
+            let load = [
+                stats.tet_steps as f64,
+                report[R_CAST],
+                pilot as f64,
+                tasks as f64,
+                stats.starts as f64,
+            ];
+            if let Some(all) = gather_reports(&world, ROOT, load) {
+                let steps = all.iter().map(|r| r[0]);
+                loads.push(FrameLoadStats {
+                    imbalance_steps: imbalance(steps.clone()),
+                    imbalance_time: imbalance(all.iter().map(|r| r[1])),
+                    tet_steps_total: steps.sum::<f64>() + all.iter().map(|r| r[2]).sum::<f64>(),
+                    starts_total: all.iter().map(|r| r[4]).sum(),
+                    faces_tested: f64::NAN,
+                    cast_seconds_total: all.iter().map(|r| r[1]).sum(),
+                    parts_moved: moved.parts as f64,
+                    bytes_moved: moved.bytes as f64,
+                    tasks: all.iter().map(|r| r[3]).sum(),
+                    tasks_stolen: 0.0,
+                    pilot_tet_steps: all.iter().map(|r| r[2]).sum(),
+                });
+            }
             last = Some((image, report));
         }
         let (image, report) = last.ok_or_else(|| anyhow!("no frame rendered"))?;
@@ -708,9 +757,9 @@ mod with_mpi {
                 interleaved_pixels: sum(R_INTERLEAVED),
                 scatter_seconds: Some(start.scatter_seconds),
                 partition_cache: start.partition_cache.map(|c| c.name().to_string()),
-                balance: "none".to_string(),
-                frames: None,
-                summary: None,
+                balance: args.balance.to_string(),
+                summary: dynamic.then(|| FrameLoadStats::mean(&loads)).flatten(),
+                frames: dynamic.then_some(loads),
             }),
             error_estimate: None,
         };

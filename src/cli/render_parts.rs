@@ -101,6 +101,7 @@ pub(crate) fn render_partitioned(
     let mut dealer = Dealer::new(args.balance, partition.parts, ranks);
     let owners = dealer.home().to_vec();
     let part_bytes = renderer.part_bytes();
+    let part_faces = renderer.part_exterior_faces();
     let sequence = args.frames.as_ref().map(|legs| legs.0.as_slice());
     let cameras = match sequence {
         Some(legs) => camera_sequence(camera, legs, inside_near(mesh, camera.focal_point)),
@@ -158,6 +159,9 @@ pub(crate) fn render_partitioned(
             imbalance_steps: load.imbalance_steps(),
             imbalance_time: load.imbalance_time(),
             tet_steps_total: (load.total_steps() + pilot_steps) as f64,
+            starts_total: stats.tasks.iter().map(|t| t.starts).sum::<u64>() as f64,
+            faces_tested: tasks.iter().map(|t| part_faces[t.part]).sum::<u64>() as f64,
+            cast_seconds_total: load.rank_seconds.iter().sum(),
             parts_moved: moved.parts as f64,
             bytes_moved: moved.bytes as f64,
             tasks: tasks.len() as f64,

@@ -1,9 +1,11 @@
 //! Distribution over MPI ranks, behind the `mpi` feature: the distributed frame
 //! (`render`: scatter of the parts, segment delivery, compositing by owner, the image
 //! gathered on rank 0), delivery that overlaps casting (`stream`), what ranks that read
-//! their own pieces agree on (`pieces`) and,
+//! their own pieces agree on (`pieces`), dynamic balancing's deal and part fetches
+//! (`balance`) and,
 //! for the MPI self-check, a broadcast of a whole mesh.
 
+pub mod balance;
 pub mod pieces;
 pub mod render;
 pub mod stream;

@@ -326,6 +326,12 @@ impl PartitionedRenderer {
             .collect()
     }
 
+    /// Per part, its exterior faces (what its visible-face pass tests each frame).
+    pub fn part_exterior_faces(&self) -> Vec<u64> {
+        let faces = |p: &GpuRenderer| p.arrays().exterior_faces.len() as u64;
+        self.parts.iter().map(faces).collect()
+    }
+
     pub fn part_count(&self) -> usize {
         self.parts.len()
     }

@@ -507,6 +507,11 @@ impl GpuRenderer {
     }
 
     /// Whether empty-space skipping is on.
+    /// Whether part frames skip a part outside the view or wholly transparent.
+    pub fn culling(&self) -> bool {
+        self.culling
+    }
+
     pub fn skipping(&self) -> bool {
         self.skip.is_some()
     }
