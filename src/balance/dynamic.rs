@@ -156,6 +156,16 @@ impl Pool {
             let mut done = 0.0;
             let mut cut = 0;
             for t in share {
+                let mut push = |piece: Range<usize>| {
+                    let cost = costs[t.part][piece.clone()].iter().sum();
+                    queue.push_back((
+                        Task {
+                            bands: piece,
+                            ..t.clone()
+                        },
+                        cost,
+                    ));
+                };
                 let mut start = t.bands.start;
                 for b in t.bands.clone() {
                     done += costs[t.part][b];
@@ -166,27 +176,11 @@ impl Pool {
                         while cut < PIECE_CUTS.len() && done >= PIECE_CUTS[cut] * total {
                             cut += 1;
                         }
-                        let piece = start..b + 1;
-                        let cost = costs[t.part][piece.clone()].iter().sum();
-                        queue.push_back((
-                            Task {
-                                bands: piece,
-                                ..t.clone()
-                            },
-                            cost,
-                        ));
+                        push(start..b + 1);
                         start = b + 1;
                     }
                 }
-                let piece = start..t.bands.end;
-                let cost = costs[t.part][piece.clone()].iter().sum();
-                queue.push_back((
-                    Task {
-                        bands: piece,
-                        ..t.clone()
-                    },
-                    cost,
-                ));
+                push(start..t.bands.end);
             }
         }
         Self {

@@ -9,6 +9,7 @@
 //! frame after a warm-up each, the median reported. The reference integrates to the end.
 
 use super::bench::{load_scene, Scene};
+use super::plot::{draw_error, draw_legend, line_with_points};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use plotters::prelude::*;
@@ -243,10 +244,6 @@ fn print_table(rows: &[AccuracyRow]) {
     }
 }
 
-fn draw_error<E: std::fmt::Display>(e: E) -> anyhow::Error {
-    anyhow::anyhow!("drawing the plot failed: {e}")
-}
-
 /// One log-log panel (ms per frame against RMSE) per scene and size, a series per method.
 fn plot(rows: &[AccuracyRow]) -> Result<String> {
     let mut panels: Vec<(String, u32)> = Vec::new();
@@ -305,21 +302,9 @@ fn plot(rows: &[AccuracyRow]) -> Result<String> {
                     .filter(|r| r.method == *method)
                     .map(|r| (r.ms_per_frame, r.rmse))
                     .collect();
-                chart
-                    .draw_series(LineSeries::new(series.clone(), colour.stroke_width(2)))
-                    .map_err(draw_error)?
-                    .label(*method)
-                    .legend(move |(x, y)| Circle::new((x, y), 4, colour.filled()));
-                chart
-                    .draw_series(series.iter().map(|&p| Circle::new(p, 4, colour.filled())))
-                    .map_err(draw_error)?;
+                line_with_points(&mut chart, &series, colour, method)?;
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(draw_error)?;
+            draw_legend(&mut chart)?;
         }
         root.present().map_err(draw_error)?;
     }

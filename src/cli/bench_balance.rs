@@ -14,6 +14,7 @@
 //! tasks'. The model is fitted to the counters, where the slowest rank's load is
 //! W/P / (1 − imbalance), so that the fit does not depend on this machine's noise.
 
+use super::plot::{draw_error, draw_legend, line_with_points};
 use super::render::RenderArgs;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser};
@@ -72,6 +73,11 @@ struct BalanceRow {
     /// one device casts every rank's tasks in turn).
     cast_time_vs_p1: f64,
     cast_seconds_total: f64,
+    starts_total: f64,
+    faces_tested: f64,
+    /// Work units (a tet step, a segment and a face tested each one) over `none`'s at
+    /// this P: what a deal adds, duplicated face tests included.
+    work_vs_none: f64,
     /// Median frame seconds (every rank's casting in turn, and the composite).
     frame_seconds: f64,
     tasks: f64,
@@ -180,6 +186,9 @@ pub fn run(args: &BalanceArgs) -> Result<()> {
                 faces_vs_p1: faces / p1.2,
                 cast_time_vs_p1: cast / p1.3,
                 cast_seconds_total: cast,
+                starts_total: starts,
+                faces_tested: faces,
+                work_vs_none: f64::NAN,
                 frame_seconds: value(&stats["seconds"], "frame"),
                 tasks: value(summary, "tasks"),
                 tasks_stolen: value(summary, "tasks_stolen"),
@@ -196,6 +205,18 @@ pub fn run(args: &BalanceArgs) -> Result<()> {
                 row.frame_seconds
             );
             rows.push(row);
+        }
+    }
+    // Work units against one part per rank at the same P.
+    let units = |r: &BalanceRow| r.tet_steps_total + r.starts_total + r.faces_tested;
+    let nones: Vec<(String, usize, f64)> = rows
+        .iter()
+        .filter(|r| r.balance == "none")
+        .map(|r| (r.mesh.clone(), r.ranks, units(r)))
+        .collect();
+    for r in &mut rows {
+        if let Some((_, _, none)) = nones.iter().find(|(m, p, _)| *m == r.mesh && *p == r.ranks) {
+            r.work_vs_none = units(r) / none;
         }
     }
     let fits = fit(&rows);
@@ -254,12 +275,12 @@ fn fit(rows: &[BalanceRow]) -> Vec<Fit> {
 
 fn table(rows: &[BalanceRow], fits: &[Fit]) -> String {
     let mut out = String::from(
-        "| mesh | P | balance | parts | imbalance (steps) | imbalance (time) | steps vs P = 1 | segments | faces tested | cast time | tasks | stolen | parts moved | MB moved |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| mesh | P | balance | parts | imbalance (steps) | imbalance (time) | steps vs P = 1 | segments | faces tested | cast time | work vs none | tasks | stolen | parts moved | MB moved |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         out += &format!(
-            "| {} | {} | {} | {} | {:.1} % | {:.1} % | {:.4} | ×{:.2} | ×{:.2} | ×{:.2} | {:.1} | {:.1} | {:.1} | {:.2} |\n",
+            "| {} | {} | {} | {} | {:.1} % | {:.1} % | {:.4} | ×{:.2} | ×{:.2} | ×{:.2} | ×{:.3} | {:.1} | {:.1} | {:.1} | {:.2} |\n",
             r.mesh,
             r.ranks,
             r.balance,
@@ -270,6 +291,7 @@ fn table(rows: &[BalanceRow], fits: &[Fit]) -> String {
             r.starts_vs_p1,
             r.faces_vs_p1,
             r.cast_time_vs_p1,
+            r.work_vs_none,
             r.tasks,
             r.tasks_stolen,
             r.parts_moved,
@@ -291,10 +313,6 @@ fn table(rows: &[BalanceRow], fits: &[Fit]) -> String {
         );
     }
     out
-}
-
-fn draw_error<E: std::fmt::Display>(e: E) -> anyhow::Error {
-    anyhow::anyhow!("drawing the plot failed: {e}")
 }
 
 /// The meshes of `rows`, in order.
@@ -352,21 +370,9 @@ fn plot_imbalance(rows: &[BalanceRow]) -> Result<String> {
                     .filter(|r| r.balance == *deal && r.ranks > 1)
                     .map(|r| (r.ranks as f64, 100.0 * r.imbalance_steps))
                     .collect();
-                chart
-                    .draw_series(LineSeries::new(series.clone(), colour.stroke_width(2)))
-                    .map_err(draw_error)?
-                    .label(*deal)
-                    .legend(move |(x, y)| Circle::new((x, y), 4, colour.filled()));
-                chart
-                    .draw_series(series.iter().map(|&p| Circle::new(p, 4, colour.filled())))
-                    .map_err(draw_error)?;
+                line_with_points(&mut chart, &series, colour, deal)?;
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(draw_error)?;
+            draw_legend(&mut chart)?;
         }
         root.present().map_err(draw_error)?;
     }
@@ -426,21 +432,13 @@ fn plot_deals(rows: &[BalanceRow]) -> Result<String> {
                     .enumerate()
                     .map(|(f, &v)| (f as f64, 100.0 * v))
                     .collect();
-                chart
-                    .draw_series(LineSeries::new(series, colour.stroke_width(2)))
-                    .map_err(draw_error)?
-                    .label(format!(
-                        "{} (work ×{:.3} of P = 1)",
-                        r.balance, r.work_vs_p1
-                    ))
-                    .legend(move |(x, y)| Circle::new((x, y), 4, colour.filled()));
+                let label = format!(
+                    "{} (cast time ×{:.2} of P = 1)",
+                    r.balance, r.cast_time_vs_p1
+                );
+                line_with_points(&mut chart, &series, colour, &label)?;
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(draw_error)?;
+            draw_legend(&mut chart)?;
         }
         root.present().map_err(draw_error)?;
     }

@@ -6,6 +6,7 @@ mod bench_balance;
 mod bench_mpi;
 mod bench_skip;
 pub mod partition;
+mod plot;
 pub mod render;
 pub mod render_mpi;
 #[cfg(feature = "mpi")]
