@@ -455,7 +455,11 @@ impl MarchPass {
             encoder.clear_buffer(&self.counters, 0, None);
         }
         if self.segment_mode {
-            encoder.clear_buffer(&self.segments, 0, None);
+            // Only the slots a window can use: its entries', then the eye slots.
+            let eye_base = self.segment_eye_base.load(Ordering::Relaxed) as u64;
+            let pixels = self.width as u64 * self.height as u64;
+            let bytes = ((eye_base + pixels) * SEGMENT_BYTES).min(self.segments.size());
+            encoder.clear_buffer(&self.segments, 0, Some(bytes));
         }
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("march"),

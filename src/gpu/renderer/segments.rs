@@ -145,34 +145,37 @@ impl GpuRenderer {
         frame.entries.encode_count(&mut enc);
         ctx.queue.submit([enc.finish()]);
         let total = frame.entries.read_total(ctx)?;
-        // View-dependent prep (visible faces and raster) and ray casting (march and the
-        // segments' readback), timed apart by a wait after each window's fill.
-        let mut view_dep = start.elapsed().as_secs_f64();
+        // View-dependent prep (visible faces, the raster's count and offsets) and ray
+        // casting (the lists' fill, the march and the segments' readback).
         let mut casting = 0.0;
-        frame
-            .march
-            .set_segment_slots(ctx, frame.entries.capacity(), pixels)?;
-        frame
-            .march
-            .set_frame(ctx, &uniform, &self.tf, eye, &settings);
         let offsets = ctx.read_u32s(
             "entry offsets",
             frame.entries.offsets(),
             pixels as usize + 1,
         )?;
-        let lists = frame.entry_lists();
         let windows = frame.entries.windows().to_vec();
-        let eye_base = frame.entries.capacity();
+        // The eye slots follow the most entries a window uses, so that a readback of a
+        // window's slots is no longer than it needs (not the whole entry buffer).
+        let eye_base = windows
+            .iter()
+            .map(|w| (offsets[w.pixel_end as usize] - w.entry_base) as u64)
+            .max()
+            .unwrap_or(0);
+        frame.march.set_segment_slots(ctx, eye_base, pixels)?;
+        frame
+            .march
+            .set_frame(ctx, &uniform, &self.tf, eye, &settings);
+        let view_dep = start.elapsed().as_secs_f64();
+        let lists = frame.entry_lists();
         for (tile, window) in windows.iter().enumerate() {
             if tile > 0 {
                 frame.entries.set_window(ctx, tile);
             }
+            // The fill and the march in one submission (one wait): the fill is counted
+            // with the casting.
             let lap = Instant::now();
-            let mut enc = encoder("part fill");
+            let mut enc = encoder("part fill and march");
             frame.entries.encode_fill(&mut enc);
-            sink.wait(ctx, enc)?;
-            view_dep += lap.elapsed().as_secs_f64();
-            let lap = Instant::now();
             let (begin, end) = (window.pixel_begin as usize, window.pixel_end as usize);
             let base = window.entry_base as u64;
             let used = offsets[end] as u64 - base;
@@ -182,7 +185,6 @@ impl GpuRenderer {
             } else {
                 used
             };
-            let mut enc = encoder("part march");
             frame
                 .march
                 .encode_window(ctx, &mut enc, march_mesh, &self.tf, &lists, tile == 0);
