@@ -14,7 +14,7 @@
 //! tasks'. The model is fitted to the counters, where the slowest rank's load is
 //! W/P / (1 − imbalance), so that the fit does not depend on this machine's noise.
 
-use super::plot::{draw_error, draw_legend, line_with_points};
+use super::plot::{draw_error, draw_legend, line_with_points, svg_panels};
 use super::render::RenderArgs;
 use anyhow::{bail, Context, Result};
 use clap::{Args, Parser};
@@ -328,119 +328,95 @@ fn meshes(rows: &[BalanceRow]) -> Vec<String> {
 
 /// Figure 8: the imbalance against P (log₂), a series per deal, a panel per mesh.
 fn plot_imbalance(rows: &[BalanceRow]) -> Result<String> {
-    let meshes = meshes(rows);
-    let mut out = String::new();
-    {
-        let height = 360 * meshes.len().max(1) as u32;
-        let root = SVGBackend::with_string(&mut out, (720, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(draw_error)?;
-        for (area, mesh) in root
-            .split_evenly((meshes.len().max(1), 1))
-            .iter()
-            .zip(&meshes)
-        {
-            let of_mesh: Vec<&BalanceRow> = rows.iter().filter(|r| &r.mesh == mesh).collect();
-            let p_max = of_mesh.iter().map(|r| r.ranks).max().unwrap_or(2) as f64;
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!("{mesh}: load imbalance against P (work counters)"),
-                    ("sans-serif", 16),
-                )
-                .margin(12)
-                .x_label_area_size(36)
-                .y_label_area_size(50)
-                .build_cartesian_2d((1.0..p_max * 1.5).log_scale(), 0.0..100.0)
-                .map_err(draw_error)?;
-            chart
-                .configure_mesh()
-                .x_desc("ranks P")
-                .y_desc("1 − avg/max (%)")
-                .draw()
-                .map_err(draw_error)?;
-            let mut deals: Vec<&str> = Vec::new();
-            for r in &of_mesh {
-                if r.ranks > 1 && !deals.contains(&r.balance.as_str()) {
-                    deals.push(&r.balance);
-                }
+    svg_panels(&meshes(rows), |area, mesh| {
+        let of_mesh: Vec<&BalanceRow> = rows.iter().filter(|r| &r.mesh == mesh).collect();
+        let p_max = of_mesh.iter().map(|r| r.ranks).max().unwrap_or(2) as f64;
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                format!("{mesh}: load imbalance against P (work counters)"),
+                ("sans-serif", 16),
+            )
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(50)
+            .build_cartesian_2d((1.0..p_max * 1.5).log_scale(), 0.0..100.0)
+            .map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("ranks P")
+            .y_desc("1 − avg/max (%)")
+            .draw()
+            .map_err(draw_error)?;
+        let mut deals: Vec<&str> = Vec::new();
+        for r in &of_mesh {
+            if r.ranks > 1 && !deals.contains(&r.balance.as_str()) {
+                deals.push(&r.balance);
             }
-            for (k, deal) in deals.iter().enumerate() {
-                let colour = Palette99::pick(k).to_rgba();
-                let series: Vec<(f64, f64)> = of_mesh
-                    .iter()
-                    .filter(|r| r.balance == *deal && r.ranks > 1)
-                    .map(|r| (r.ranks as f64, 100.0 * r.imbalance_steps))
-                    .collect();
-                line_with_points(&mut chart, &series, colour, deal)?;
-            }
-            draw_legend(&mut chart)?;
         }
-        root.present().map_err(draw_error)?;
-    }
-    Ok(out)
+        for (k, deal) in deals.iter().enumerate() {
+            let colour = Palette99::pick(k).to_rgba();
+            let series: Vec<(f64, f64)> = of_mesh
+                .iter()
+                .filter(|r| r.balance == *deal && r.ranks > 1)
+                .map(|r| (r.ranks as f64, 100.0 * r.imbalance_steps))
+                .collect();
+            line_with_points(&mut chart, &series, colour, deal)?;
+        }
+        draw_legend(&mut chart)?;
+        Ok(())
+    })
 }
 
 /// Figure 9: at the largest P, each deal's imbalance and its work against one part per
 /// rank, per frame of the sequence, a panel per mesh.
 fn plot_deals(rows: &[BalanceRow]) -> Result<String> {
-    let meshes = meshes(rows);
-    let mut out = String::new();
-    {
-        let height = 360 * meshes.len().max(1) as u32;
-        let root = SVGBackend::with_string(&mut out, (720, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(draw_error)?;
-        for (area, mesh) in root
-            .split_evenly((meshes.len().max(1), 1))
+    svg_panels(&meshes(rows), |area, mesh| {
+        let p = rows
             .iter()
-            .zip(&meshes)
-        {
-            let p = rows
+            .filter(|r| &r.mesh == mesh)
+            .map(|r| r.ranks)
+            .max()
+            .unwrap_or(1);
+        let at_p: Vec<&BalanceRow> = rows
+            .iter()
+            .filter(|r| &r.mesh == mesh && r.ranks == p)
+            .collect();
+        let frames = at_p
+            .iter()
+            .map(|r| r.frame_imbalance_steps.len())
+            .max()
+            .unwrap_or(1);
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                format!("{mesh}, P = {p}: imbalance per frame (orbit, then zoom)"),
+                ("sans-serif", 16),
+            )
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(50)
+            .build_cartesian_2d(0.0..frames as f64, 0.0..100.0)
+            .map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("frame")
+            .y_desc("1 − avg/max (%)")
+            .draw()
+            .map_err(draw_error)?;
+        for (k, r) in at_p.iter().enumerate() {
+            let colour = Palette99::pick(k).to_rgba();
+            let series: Vec<(f64, f64)> = r
+                .frame_imbalance_steps
                 .iter()
-                .filter(|r| &r.mesh == mesh)
-                .map(|r| r.ranks)
-                .max()
-                .unwrap_or(1);
-            let at_p: Vec<&BalanceRow> = rows
-                .iter()
-                .filter(|r| &r.mesh == mesh && r.ranks == p)
+                .enumerate()
+                .map(|(f, &v)| (f as f64, 100.0 * v))
                 .collect();
-            let frames = at_p
-                .iter()
-                .map(|r| r.frame_imbalance_steps.len())
-                .max()
-                .unwrap_or(1);
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    format!("{mesh}, P = {p}: imbalance per frame (orbit, then zoom)"),
-                    ("sans-serif", 16),
-                )
-                .margin(12)
-                .x_label_area_size(36)
-                .y_label_area_size(50)
-                .build_cartesian_2d(0.0..frames as f64, 0.0..100.0)
-                .map_err(draw_error)?;
-            chart
-                .configure_mesh()
-                .x_desc("frame")
-                .y_desc("1 − avg/max (%)")
-                .draw()
-                .map_err(draw_error)?;
-            for (k, r) in at_p.iter().enumerate() {
-                let colour = Palette99::pick(k).to_rgba();
-                let series: Vec<(f64, f64)> = r
-                    .frame_imbalance_steps
-                    .iter()
-                    .enumerate()
-                    .map(|(f, &v)| (f as f64, 100.0 * v))
-                    .collect();
-                let label = format!(
-                    "{} (cast time ×{:.2} of P = 1)",
-                    r.balance, r.cast_time_vs_p1
-                );
-                line_with_points(&mut chart, &series, colour, &label)?;
-            }
-            draw_legend(&mut chart)?;
+            let label = format!(
+                "{} (cast time ×{:.2} of P = 1)",
+                r.balance, r.cast_time_vs_p1
+            );
+            line_with_points(&mut chart, &series, colour, &label)?;
         }
-        root.present().map_err(draw_error)?;
-    }
-    Ok(out)
+        draw_legend(&mut chart)?;
+        Ok(())
+    })
 }

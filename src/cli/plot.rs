@@ -1,9 +1,28 @@
-//! What the benches' SVG plots share (plotters): a series drawn as a line with its
-//! points and a legend entry, the legend box, and drawing errors as messages.
+//! What the benches' SVG plots share (plotters): stacked panels, a series drawn as a
+//! line with its points and a legend entry, the legend box, and drawing errors as
+//! messages.
 
 use anyhow::Result;
-use plotters::coord::CoordTranslate;
+use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
+
+/// An SVG of one 720 × 360 panel per key, stacked, each drawn by `draw`.
+pub(super) fn svg_panels<K>(
+    keys: &[K],
+    mut draw: impl FnMut(&DrawingArea<SVGBackend, Shift>, &K) -> Result<()>,
+) -> Result<String> {
+    let mut out = String::new();
+    {
+        let height = 360 * keys.len().max(1) as u32;
+        let root = SVGBackend::with_string(&mut out, (720, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_error)?;
+        for (area, key) in root.split_evenly((keys.len().max(1), 1)).iter().zip(keys) {
+            draw(area, key)?;
+        }
+        root.present().map_err(draw_error)?;
+    }
+    Ok(out)
+}
 
 pub(super) fn draw_error<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow::anyhow!("drawing the plot failed: {e}")

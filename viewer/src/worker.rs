@@ -67,10 +67,23 @@ pub struct Frame {
     pub seconds: f64,
 }
 
-/// The UI's end of the worker.
+/// The UI's end of the worker. Dropping it ends the thread and waits for it, so that
+/// its GPU objects are gone before the process exits (a thread still tearing down its
+/// device at exit crashed lavapipe under load: SIGSEGV after a passing test).
 pub struct Worker {
-    sender: Sender<Request>,
+    sender: Option<Sender<Request>>,
     receiver: Receiver<Reply>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        // The thread ends once its requests' sender is gone.
+        self.sender = None;
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
 }
 
 impl Worker {
@@ -78,16 +91,22 @@ impl Worker {
     pub fn spawn(ctx: GpuContext, wake: impl Fn() + Send + 'static) -> Self {
         let (sender, requests) = mpsc::channel();
         let (replies, receiver) = mpsc::channel();
-        std::thread::Builder::new()
+        let thread = std::thread::Builder::new()
             .name("tetcast render".into())
             .spawn(move || run(ctx, requests, replies, wake))
             .expect("spawning the render thread");
-        Self { sender, receiver }
+        Self {
+            sender: Some(sender),
+            receiver,
+            thread: Some(thread),
+        }
     }
 
     pub fn send(&self, request: Request) {
         // The thread ends only when this sender is dropped.
-        let _ = self.sender.send(request);
+        if let Some(sender) = &self.sender {
+            let _ = sender.send(request);
+        }
     }
 
     /// The replies waiting, without blocking.
