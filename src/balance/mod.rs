@@ -75,6 +75,18 @@ pub fn round_robin(parts: usize, ranks: usize) -> Vec<usize> {
     (0..parts).map(|k| k % ranks).collect()
 }
 
+/// How much smaller, each way, the pilot frame is that predicts a dynamic deal without
+/// history (1/64 of the rays; its bands are the same fractions of the image).
+pub const PILOT_SHRINK: u32 = 8;
+
+/// The size of the pilot frame of a `width` × `height` frame.
+pub fn pilot_size(width: u32, height: u32) -> (u32, u32) {
+    (
+        (width / PILOT_SHRINK).max(1),
+        (height / PILOT_SHRINK).max(1),
+    )
+}
+
 /// Deals each frame's tasks to the ranks by a [`Balance`]: whole parts to their
 /// round-robin ranks (`none`, `static:N`), or bands dealt from the last frame's measured
 /// costs (`dynamic`; a frame without history is predicted by a pilot frame).
@@ -113,21 +125,24 @@ impl Dealer {
     /// dealt by their predicted costs. `pilot`: each part's band steps in a pilot frame,
     /// when [`Dealer::needs_pilot`].
     pub fn plan(&self, pilot: Option<(&[BandSteps], u32)>) -> Plan {
-        let costs = match (&self.last, pilot) {
-            (Some(last), _) => last.clone(),
-            (None, Some((pilot, height))) => pilot.iter().map(|b| b.resampled(height)).collect(),
-            (None, None) => vec![[0.0; STEP_BANDS]; self.home.len()],
-        };
-        let tasks = if self.balance == Balance::Dynamic {
-            dynamic::deal_bands(&costs, &self.home, self.ranks)
-        } else {
+        if self.balance != Balance::Dynamic {
             let whole = |(part, &rank): (usize, &usize)| dynamic::Task {
                 rank,
                 part,
                 bands: 0..STEP_BANDS,
             };
-            self.home.iter().enumerate().map(whole).collect()
+            let tasks = self.home.iter().enumerate().map(whole).collect();
+            return Plan {
+                tasks,
+                costs: Vec::new(),
+            };
+        }
+        let costs = match (&self.last, pilot) {
+            (Some(last), _) => last.clone(),
+            (None, Some((pilot, height))) => pilot.iter().map(|b| b.resampled(height)).collect(),
+            (None, None) => vec![[0.0; STEP_BANDS]; self.home.len()],
         };
+        let tasks = dynamic::deal_bands(&costs, &self.home, self.ranks);
         Plan { tasks, costs }
     }
 
@@ -140,6 +155,9 @@ impl Dealer {
         part_band_steps: &[BandSteps],
         part_bytes: &[u64],
     ) -> dynamic::Moved {
+        if self.balance != Balance::Dynamic {
+            return dynamic::Moved::default();
+        }
         self.last = Some(dynamic::band_costs(part_band_steps));
         self.holdings.fetch(cast, part_bytes)
     }
@@ -150,7 +168,7 @@ impl Dealer {
 pub struct Plan {
     /// Each task with its rank.
     pub tasks: Vec<dynamic::Task>,
-    /// The predicted steps per part and band it was dealt by.
+    /// The predicted steps per part and band it was dealt by (`dynamic`; else empty).
     pub costs: Vec<[f64; STEP_BANDS]>,
 }
 

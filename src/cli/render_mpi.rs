@@ -632,30 +632,31 @@ mod with_mpi {
             report[R_TETS] = local.mesh.tets.len() as f64;
             report[R_SEGMENTS] = produced as f64;
             report[R_CULLED] = f64::from(u8::from(stats.culled));
-            // Each frame's loads, as the in-process sequence reports them.
-            let (moved, pilot, tasks) = dynamic_frame.unwrap_or_default();
-            let load = [
-                stats.tet_steps as f64,
-                report[R_CAST],
-                pilot as f64,
-                tasks as f64,
-                stats.starts as f64,
-            ];
-            if let Some(all) = gather_reports(&world, ROOT, load) {
-                let steps = all.iter().map(|r| r[0]);
-                loads.push(FrameLoadStats {
-                    imbalance_steps: imbalance(steps.clone()),
-                    imbalance_time: imbalance(all.iter().map(|r| r[1])),
-                    tet_steps_total: steps.sum::<f64>() + all.iter().map(|r| r[2]).sum::<f64>(),
-                    starts_total: all.iter().map(|r| r[4]).sum(),
-                    faces_tested: f64::NAN,
-                    cast_seconds_total: all.iter().map(|r| r[1]).sum(),
-                    parts_moved: moved.parts as f64,
-                    bytes_moved: moved.bytes as f64,
-                    tasks: all.iter().map(|r| r[3]).sum(),
-                    tasks_stolen: 0.0,
-                    pilot_tet_steps: all.iter().map(|r| r[2]).sum(),
-                });
+            // Each dynamic frame's loads, as the in-process sequence reports them.
+            if let Some((moved, pilot, tasks)) = dynamic_frame {
+                let load = [
+                    stats.tet_steps as f64,
+                    report[R_CAST],
+                    pilot as f64,
+                    tasks as f64,
+                    stats.starts as f64,
+                ];
+                if let Some(all) = gather_reports(&world, ROOT, load) {
+                    let steps = all.iter().map(|r| r[0]);
+                    loads.push(FrameLoadStats {
+                        imbalance_steps: imbalance(steps.clone()),
+                        imbalance_time: imbalance(all.iter().map(|r| r[1])),
+                        tet_steps_total: steps.sum::<f64>() + all.iter().map(|r| r[2]).sum::<f64>(),
+                        starts_total: all.iter().map(|r| r[4]).sum(),
+                        faces_tested: f64::NAN,
+                        cast_seconds_total: all.iter().map(|r| r[1]).sum(),
+                        parts_moved: moved.parts as f64,
+                        bytes_moved: moved.bytes as f64,
+                        tasks: all.iter().map(|r| r[3]).sum(),
+                        tasks_stolen: 0.0,
+                        pilot_tet_steps: all.iter().map(|r| r[2]).sum(),
+                    });
+                }
             }
             last = Some((image, report));
         }

@@ -6,6 +6,7 @@ use anyhow::{anyhow, Result};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use tetcast::balance::dynamic::{band_costs, deal_bands, Holdings, Moved};
+use tetcast::balance::pilot_size;
 use tetcast::camera::Camera;
 use tetcast::dist::balance::{all_part_bytes, fetch_parts, mesh_of, summed_band_steps, PartData};
 use tetcast::dist::render::LocalPart;
@@ -16,9 +17,6 @@ use tetcast::gpu::renderer::{
 use tetcast::gpu::twin::entries::EyeStart;
 use tetcast::topology::Topology;
 use tetcast::transfer::TransferFunction;
-
-/// How much smaller the first frame's pilot is, each way.
-const PILOT_SHRINK: u32 = 8;
 
 /// What one rank keeps between dynamic frames.
 pub(crate) struct DynamicRank {
@@ -91,10 +89,7 @@ impl DynamicRank {
         let costs = match &self.last {
             Some(last) => band_costs(last),
             None => {
-                let (w, h) = (
-                    (width / PILOT_SHRINK).max(1),
-                    (height / PILOT_SHRINK).max(1),
-                );
+                let (w, h) = pilot_size(width, height);
                 let mut mine = vec![BandSteps::default(); self.ranks];
                 match home.render_segments(camera, w, h, options, eye_of(me), me as u32, None) {
                     Ok((_, st)) => {

@@ -6,7 +6,7 @@ use super::render::{FrameCounts, Partitions, RenderArgs, Rendered};
 use anyhow::Result;
 use std::time::Instant;
 use tetcast::balance::dynamic::{Pool, Task};
-use tetcast::balance::{Balance, Dealer, FrameLoad};
+use tetcast::balance::{pilot_size, Balance, Dealer, FrameLoad};
 use tetcast::cache::cached_partition;
 use tetcast::camera::sequence::sequence as camera_sequence;
 use tetcast::camera::Camera;
@@ -120,10 +120,7 @@ pub(crate) fn render_partitioned(
         let mut pilot_steps = 0;
         let mut pilot_seconds = 0.0;
         let pilot = if dealer.needs_pilot() {
-            let (w, h) = (
-                (width / PILOT_SHRINK).max(1),
-                (height / PILOT_SHRINK).max(1),
-            );
+            let (w, h) = pilot_size(width, height);
             let (_, st) = renderer.render(camera, w, h, &options)?;
             pilot_steps = st.tet_steps();
             pilot_seconds = st.frame_seconds;
@@ -283,9 +280,6 @@ fn frame_load(stats: &PartitionedStats, tasks: &[Task], ranks: usize) -> FrameLo
     let seconds: Vec<f64> = stats.tasks.iter().map(|t| t.seconds.frame).collect();
     FrameLoad::of(&owners, ranks, &steps, &seconds)
 }
-
-/// How much smaller a pilot frame is, each way.
-const PILOT_SHRINK: u32 = 8;
 
 /// A point inside the mesh near `point`: the centroid of the tet whose centroid is
 /// nearest (a zoom ends there, inside a tet).
