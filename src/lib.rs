@@ -19,6 +19,7 @@ pub mod mesh;
 pub mod optics;
 pub mod partition;
 pub mod reference;
+pub mod simulate;
 pub mod stats;
 pub mod stress;
 pub mod topology;

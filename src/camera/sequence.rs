@@ -90,6 +90,24 @@ pub fn sequence(camera: &Camera, legs: &[Leg], inside: DVec3) -> Vec<Camera> {
     cameras
 }
 
+/// A point inside the mesh near `point`: the centroid of the tet whose centroid is
+/// nearest (a zoom ends there, inside a tet).
+pub fn inside_near(mesh: &crate::mesh::TetMesh, point: DVec3) -> DVec3 {
+    mesh.tets
+        .iter()
+        .map(|t| {
+            t.iter()
+                .map(|&v| mesh.points[v as usize])
+                .sum::<DVec3>()
+                / 4.0
+        })
+        .min_by(|a, b| {
+            a.distance_squared(point)
+                .total_cmp(&b.distance_squared(point))
+        })
+        .unwrap_or(point)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

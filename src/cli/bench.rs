@@ -41,6 +41,15 @@ pub enum BenchCommand {
     /// static n·p deal and dynamic balancing, over an orbit and a zoom (imbalance, work
     /// against P = 1, the fit of k_o and k_l, and plots like the paper's Figures 8–9).
     Balance(super::bench_balance::BalanceArgs),
+    /// Past this machine by simulation: traces the sequence once, plays every deal for
+    /// P up to 4096 on the counters, fits the time model to measured in-process frames,
+    /// validates it (in process and under mpirun) and predicts time, imbalance and
+    /// compositing traffic on a cluster (table, JSON, SVG).
+    Scale(super::bench_scale::ScaleArgs),
+    /// MPI ping-pong between ranks 0 and 1 (run under `mpiexec -n 2`): prints the
+    /// latency α and bandwidth β as JSON. `bench scale` runs it.
+    #[command(hide = true)]
+    Pingpong,
 }
 
 #[derive(Debug, Args)]
@@ -122,6 +131,8 @@ pub fn run(command: &BenchCommand) -> Result<()> {
         BenchCommand::Skip(args) => super::bench_skip::run(args),
         BenchCommand::Accuracy(args) => super::bench_accuracy::run(args),
         BenchCommand::Balance(args) => super::bench_balance::run(args),
+        BenchCommand::Scale(args) => super::bench_scale::run(args),
+        BenchCommand::Pingpong => ping_pong(),
     }
 }
 
@@ -572,4 +583,24 @@ fn print_tables(rows: &[Row], first_size: u32) {
             }
         }
     }
+}
+
+/// `bench pingpong`: rank 0 prints the fit as JSON.
+#[cfg(feature = "mpi")]
+fn ping_pong() -> Result<()> {
+    use mpi::traits::Communicator;
+    let universe = mpi::initialize().context("MPI was initialised twice")?;
+    let world = universe.world();
+    if world.size() < 2 {
+        bail!("bench pingpong needs two ranks: mpiexec -n 2 tetcast bench pingpong");
+    }
+    if let Some(fit) = tetcast::dist::pingpong::ping_pong(&world, 1000) {
+        println!("{}", serde_json::to_string(&fit)?);
+    }
+    Ok(())
+}
+
+#[cfg(not(feature = "mpi"))]
+fn ping_pong() -> Result<()> {
+    bail!("bench pingpong needs MPI: build with --features mpi")
 }

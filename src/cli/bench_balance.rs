@@ -101,9 +101,9 @@ struct Fit {
 
 /// Parses `render` arguments (the bench runs the CLI's own in-process path).
 #[derive(Parser)]
-struct RenderCommand {
+pub(super) struct RenderCommand {
     #[command(flatten)]
-    render: RenderArgs,
+    pub(super) render: RenderArgs,
 }
 
 pub fn run(args: &BalanceArgs) -> Result<()> {

@@ -8,7 +8,7 @@ use std::time::Instant;
 use tetcast::balance::dynamic::{Pool, Task};
 use tetcast::balance::{pilot_size, Balance, Dealer, FrameLoad};
 use tetcast::cache::cached_partition;
-use tetcast::camera::sequence::sequence as camera_sequence;
+use tetcast::camera::sequence::{inside_near, sequence as camera_sequence};
 use tetcast::camera::Camera;
 use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::partitioned::{parts_fit, PartRows, PartitionedRenderer, PartitionedStats};
@@ -279,24 +279,6 @@ fn frame_load(stats: &PartitionedStats, tasks: &[Task], ranks: usize) -> FrameLo
     let steps: Vec<u64> = stats.tasks.iter().map(|t| t.tet_steps).collect();
     let seconds: Vec<f64> = stats.tasks.iter().map(|t| t.seconds.frame).collect();
     FrameLoad::of(&owners, ranks, &steps, &seconds)
-}
-
-/// A point inside the mesh near `point`: the centroid of the tet whose centroid is
-/// nearest (a zoom ends there, inside a tet).
-fn inside_near(mesh: &tetcast::mesh::TetMesh, point: glam::DVec3) -> glam::DVec3 {
-    mesh.tets
-        .iter()
-        .map(|t| {
-            t.iter()
-                .map(|&v| mesh.points[v as usize])
-                .sum::<glam::DVec3>()
-                / 4.0
-        })
-        .min_by(|a, b| {
-            a.distance_squared(point)
-                .total_cmp(&b.distance_squared(point))
-        })
-        .unwrap_or(point)
 }
 
 /// The whole mesh's globals, every bit (`-v` with --partitions pieces, in one process

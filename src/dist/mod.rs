@@ -7,6 +7,7 @@
 
 pub mod balance;
 pub mod pieces;
+pub mod pingpong;
 pub mod render;
 pub mod stream;
 

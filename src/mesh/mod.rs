@@ -16,6 +16,7 @@ pub mod generate;
 pub mod pvtu_writer;
 pub mod raw;
 pub mod readers;
+pub mod refine;
 pub mod vtu_writer;
 
 pub use build::{build_tet_mesh, build_tet_mesh_cells};

@@ -223,8 +223,11 @@ fn face_towards(mesh: &MeshArrays, tet: u32, from: u32) -> usize {
     (0..4).find(|&f| n[f] == from).unwrap_or(NO_LOCAL_FACE)
 }
 
+/// Marks the start of a stretch in a recorded path ([`march_pixel_path`]).
+pub const STRETCH_START: u32 = u32::MAX;
+
 /// The compositing state of one pixel across its starts.
-struct PixelState {
+struct PixelState<'p> {
     acc: Composite,
     /// Everything before this t is integrated (or before `t_near`).
     t_done: f32,
@@ -234,9 +237,11 @@ struct PixelState {
     stop_depth: f32,
     /// The TF at the field where the ray is (exact only; set at each stretch's start).
     cursor: Option<TfCursor>,
+    /// Where to record each tet stepped, if anywhere ([`march_pixel_path`]).
+    path: Option<&'p mut Vec<u32>>,
 }
 
-impl PixelState {
+impl PixelState<'_> {
     /// Integrates the piece of the tet segment `[t0, t1]` (field `s0 → s1`) that lies
     /// in `[t_done, t_far]`.
     fn segment(
@@ -298,6 +303,9 @@ fn march_stretch(
     let mesh = inputs.mesh;
     // The TF is searched once per stretch, at its start.
     state.cursor = None;
+    if let Some(path) = state.path.as_mut() {
+        path.push(STRETCH_START);
+    }
     loop {
         if result.steps >= inputs.step_cap {
             result.step_cap_hit = true;
@@ -305,6 +313,9 @@ fn march_stretch(
             return;
         }
         result.steps += 1;
+        if let Some(path) = state.path.as_mut() {
+            path.push(tet);
+        }
         let view = TetView::new(mesh, line, tet);
         let (exit, fallback) = view.exit_face(entry);
         result.fallback_steps += fallback as u32;
@@ -332,6 +343,28 @@ pub fn march_pixel(
     entries: &[Entry],
     eye: Option<EyeStart>,
 ) -> PixelResult {
+    shade_pixel(inputs, ray, entries, eye, None)
+}
+
+/// [`march_pixel`], also appending to `path` each tet stepped, every stretch (start
+/// marched) led by [`STRETCH_START`]: the work trace of src/simulate.
+pub fn march_pixel_path(
+    inputs: &MarchInputs,
+    ray: &TwinRay,
+    entries: &[Entry],
+    eye: Option<EyeStart>,
+    path: &mut Vec<u32>,
+) -> PixelResult {
+    shade_pixel(inputs, ray, entries, eye, Some(path))
+}
+
+fn shade_pixel(
+    inputs: &MarchInputs,
+    ray: &TwinRay,
+    entries: &[Entry],
+    eye: Option<EyeStart>,
+    path: Option<&mut Vec<u32>>,
+) -> PixelResult {
     let mut result = PixelResult {
         depth: f32::INFINITY,
         ..Default::default()
@@ -344,6 +377,7 @@ pub fn march_pixel(
         done: ray.t_near.is_nan() || ray.t_far.is_nan() || ray.t_near > ray.t_far,
         stop_depth: termination_depth(inputs.termination),
         cursor: None,
+        path,
     };
     let line = ray.decision_line();
     if let Some(eye) = eye {

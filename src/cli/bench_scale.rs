@@ -1,0 +1,922 @@
+//! `tetcast bench scale`: the balancing issue's simulation past this machine
+//! (src/simulate). For the scene's mesh (and, with `--refine`, the mesh refined 1:8),
+//! each frame of the camera sequence is traced once by the march's CPU twin; every
+//! partition's counters follow from the trace, and every deal is played on them with the
+//! renderer's own dealer and pool. The cost model turns each rank's work into time.
+//!
+//! 1. **Calibration and validation in one process**: `tetcast render --partitions P
+//!    --balance … --frames …` for the `--calibrate-*` runs measures cast time against
+//!    counters; the cast constants are fitted to the even frames and the prediction is
+//!    checked on the odd ones (time), and the simulated imbalance on every frame
+//!    against the measured one.
+//! 2. **Validation under mpirun** (`--mpi-ranks`): α and β by ping-pong here, then
+//!    `mpiexec -n R tetcast render` frames against the shared-node prediction.
+//! 3. **Prediction** for `--ranks` up to 4096, on a cluster of ranks with a device each
+//!    and a cited InfiniBand network (and this machine's α, β): imbalance, frame time by
+//!    phase, speed-up against P = 1, compositing traffic and bytes fetched; a table,
+//!    JSON and SVG plots.
+
+use super::bench::load_scene;
+use super::bench_balance::RenderCommand;
+use super::plot::{draw_error, draw_legend, line_with_points, svg_panels};
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser};
+use plotters::prelude::*;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use tetcast::balance::Balance;
+use tetcast::cache::{cached_partition, Cache};
+use tetcast::camera::sequence::{inside_near, parse_frames, sequence};
+use tetcast::camera::Camera;
+use tetcast::composite::ownership::Ownership;
+use tetcast::mesh::refine::refine;
+use tetcast::mesh::TetMesh;
+use tetcast::partition::{partition, Partitioner};
+use tetcast::simulate::cost::{CastCost, CastSample, CostModel, FrameTime, Network, Placement};
+use tetcast::simulate::deal::{Casting, DealPlay, FrameWork};
+use tetcast::simulate::trace::{FrameTrace, TraceScene};
+use tetcast::simulate::work::{PartShape, PartWork};
+use tetcast::topology::Topology;
+
+#[derive(Debug, Args)]
+pub struct ScaleArgs {
+    /// The scene, MESH:CAMERA:TF.
+    #[arg(
+        long,
+        value_name = "MESH:CAMERA:TF",
+        default_value = "data/forebody.vtu:data/cam_fb.json:data/tf_fb.json"
+    )]
+    pub scene: String,
+    /// Also simulate the mesh refined uniformly (every tet split into 8).
+    #[arg(long)]
+    pub refine: bool,
+    /// Rank counts to predict.
+    #[arg(long, value_delimiter = ',',
+          default_value = "1,2,4,8,16,32,64,128,256,512,1024,2048,4096")]
+    pub ranks: Vec<usize>,
+    /// Deals to predict: none, static:N, dynamic (the in-frame pool, as in one process)
+    /// and dynamic-dealt (cast as dealt, as under mpirun).
+    #[arg(long, value_delimiter = ',',
+          default_value = "none,static:2,static:4,static:8,dynamic,dynamic-dealt",
+          value_parser = parse_deal)]
+    pub deals: Vec<Deal>,
+    /// The pool is played only up to this P (its bookkeeping grows with the tasks).
+    #[arg(long, default_value = "256")]
+    pub pool_max_ranks: usize,
+    /// Image size (square).
+    #[arg(long, default_value = "256")]
+    pub size: u32,
+    /// The camera sequence, as `render --frames` takes it.
+    #[arg(long, default_value = "orbit:10,zoom:10")]
+    pub frames: String,
+    /// In-process runs that calibrate and validate the model: P values (P = 1 is
+    /// always run).
+    #[arg(long, value_delimiter = ',', default_value = "2,4,8")]
+    pub calibrate_ranks: Vec<usize>,
+    /// The deals of the calibration runs.
+    #[arg(long, value_delimiter = ',', default_value = "none,static:4,dynamic",
+          value_parser = |s: &str| s.parse::<Balance>())]
+    pub calibrate_deals: Vec<Balance>,
+    /// mpirun runs that validate the shared-node model: rank counts (empty: none).
+    #[arg(long, value_delimiter = ',', default_value = "2,4")]
+    pub mpi_ranks: Vec<usize>,
+    /// Frames of the sequence each mpirun validation renders (indices).
+    #[arg(long, value_delimiter = ',', default_value = "0,10,19")]
+    pub mpi_frames: Vec<usize>,
+    /// Keep the calibration runs' measured frames here: read them back when the file
+    /// holds the same scene, size, sequence and runs, else measure and write them.
+    #[arg(long, value_name = "FILE")]
+    pub measured: Option<PathBuf>,
+    /// Write everything as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write PREFIX-speedup.svg and PREFIX-imbalance.svg.
+    #[arg(long, value_name = "PREFIX")]
+    pub plot: Option<PathBuf>,
+}
+
+/// A deal the simulation plays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Deal {
+    pub balance: Balance,
+    pub casting: Casting,
+}
+
+impl Deal {
+    fn name(&self) -> String {
+        match (self.balance, self.casting) {
+            (Balance::Dynamic, Casting::AsDealt) => "dynamic-dealt".into(),
+            (b, _) => b.to_string(),
+        }
+    }
+}
+
+fn parse_deal(s: &str) -> Result<Deal, String> {
+    if s == "dynamic-dealt" {
+        return Ok(Deal {
+            balance: Balance::Dynamic,
+            casting: Casting::AsDealt,
+        });
+    }
+    let balance: Balance = s.parse()?;
+    Ok(Deal {
+        balance,
+        casting: Casting::Pool,
+    })
+}
+
+/// The networks predicted with: cited, and measured here when MPI runs.
+fn cited_networks() -> Vec<Network> {
+    vec![Network {
+        name: "EDR InfiniBand".into(),
+        alpha: 1.0e-6,
+        beta: 12.0e9,
+        source: "100 Gb/s EDR: ~1 µs MPI half round trip and ~12 GB/s, the usual \
+                 osu_latency / osu_bw figures for ConnectX-4/5 (link data rate 12.5 GB/s)"
+            .into(),
+    }]
+}
+
+/// One mesh the simulation runs on.
+struct SimMesh {
+    name: String,
+    mesh: TetMesh,
+    topology: Topology,
+    field: Vec<f64>,
+}
+
+/// One predicted (mesh, deal, P), averaged over the frames.
+#[derive(Debug, Clone, Serialize)]
+struct Prediction {
+    mesh: String,
+    deal: String,
+    ranks: usize,
+    parts: usize,
+    network: String,
+    imbalance_steps: f64,
+    tet_steps_total: f64,
+    starts_total: f64,
+    time: FrameTime,
+    speedup: f64,
+    /// Bytes of segments sent between ranks, and messages, per frame.
+    exchange_bytes: f64,
+    exchange_messages: f64,
+    bytes_fetched: f64,
+    frame_imbalance_steps: Vec<f64>,
+}
+
+/// One in-process validation run (measured against simulated).
+#[derive(Debug, Clone, Serialize)]
+struct InProcessCheck {
+    ranks: usize,
+    deal: String,
+    measured_imbalance: f64,
+    simulated_imbalance: f64,
+    measured_steps: f64,
+    simulated_steps: f64,
+    /// Held-out (odd) frames: measured and predicted cast seconds, summed.
+    measured_cast_seconds: f64,
+    predicted_cast_seconds: f64,
+}
+
+/// One mpirun validation frame.
+#[derive(Debug, Clone, Serialize)]
+struct MpiCheck {
+    ranks: usize,
+    frame: usize,
+    measured_imbalance: f64,
+    simulated_imbalance: f64,
+    measured_seconds: f64,
+    predicted_seconds: f64,
+}
+
+pub fn run(args: &ScaleArgs) -> Result<()> {
+    if args.ranks.is_empty() || args.ranks.contains(&0) || args.size == 0 {
+        bail!("--ranks and --size must be at least 1");
+    }
+    let legs = parse_frames(&args.frames).map_err(|e| anyhow::anyhow!(e))?;
+    let scene = load_scene(&args.scene)?;
+    let cpu = cpu_model();
+    println!("cpu: {cpu}");
+    let inside = inside_near(&scene.mesh, scene.camera.focal_point);
+    let cameras = sequence(&scene.camera, &legs, inside);
+    let cache = Cache::default_dir().map(Cache::new);
+    let size = args.size;
+
+    let mut meshes = vec![SimMesh {
+        name: stem(&scene.mesh_path),
+        mesh: scene.mesh.clone(),
+        topology: scene.topology.clone(),
+        field: scene.field.clone(),
+    }];
+    if args.refine {
+        let start = Instant::now();
+        let mesh = refine(&scene.mesh);
+        let topology = Topology::build(&mesh);
+        let field = mesh
+            .default_field()
+            .context("the refined mesh has no field")?
+            .values
+            .clone();
+        eprintln!(
+            "refined: {} tets in {:.1} s",
+            mesh.tets.len(),
+            start.elapsed().as_secs_f64()
+        );
+        meshes.push(SimMesh {
+            name: format!("{} ×8", stem(&scene.mesh_path)),
+            mesh,
+            topology,
+            field,
+        });
+    }
+
+    // 1. Calibration runs in one process, measured.
+    let scratch =
+        std::env::temp_dir().join(format!("tetcast-bench-scale-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch)
+        .with_context(|| format!("creating {}", scratch.display()))?;
+    let mut calibration_runs = vec![(1, Balance::None)];
+    for &p in &args.calibrate_ranks {
+        for &b in &args.calibrate_deals {
+            if p > 1 {
+                calibration_runs.push((p, b));
+            }
+        }
+    }
+    let key = serde_json::json!({
+        "scene": args.scene,
+        "size": size,
+        "frames": args.frames,
+        "runs": calibration_runs.iter().map(|(p, b)| format!("{p} {b}")).collect::<Vec<_>>(),
+        "version": env!("CARGO_PKG_VERSION"),
+    });
+    let kept = args.measured.as_ref().and_then(|path| {
+        let text = std::fs::read_to_string(path).ok()?;
+        let kept: serde_json::Value = serde_json::from_str(&text).ok()?;
+        (kept["key"] == key).then(|| kept["runs"].as_array().cloned()).flatten()
+    });
+    let mut measured: Vec<(usize, Balance, Vec<serde_json::Value>)> = Vec::new();
+    for (i, &(p, balance)) in calibration_runs.iter().enumerate() {
+        let frames = match kept.as_ref().and_then(|runs| runs.get(i)) {
+            Some(frames) => frames.as_array().cloned().unwrap_or_default(),
+            None => render_in_process(args, &scratch, p, balance)?,
+        };
+        measured.push((p, balance, frames));
+    }
+    if kept.is_some() {
+        eprintln!("calibration runs read back from {}", args.measured.as_ref().unwrap().display());
+    } else if let Some(path) = &args.measured {
+        let runs: Vec<&Vec<serde_json::Value>> = measured.iter().map(|(_, _, f)| f).collect();
+        let json = serde_json::json!({ "key": key, "runs": runs });
+        std::fs::write(path, serde_json::to_string(&json)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+
+    // The deals every mesh plays: the predictions', and (first mesh) the calibration's.
+    let sim_start = Instant::now();
+    let mut results: Vec<MeshResult> = Vec::new();
+    for (m, sim_mesh) in meshes.iter().enumerate() {
+        let mut plays: Vec<PlaySpec> = Vec::new();
+        for deal in &args.deals {
+            for &p in &args.ranks {
+                let pool_too_big = deal.casting == Casting::Pool
+                    && deal.balance == Balance::Dynamic
+                    && p > args.pool_max_ranks;
+                let parts = p * deal.balance.parts_per_rank();
+                if !pool_too_big && parts <= sim_mesh.mesh.tets.len() {
+                    plays.push(PlaySpec::new(*deal, p));
+                }
+            }
+        }
+        if m == 0 {
+            for &(p, balance) in &calibration_runs {
+                let deal = Deal {
+                    balance,
+                    casting: Casting::Pool,
+                };
+                if !plays.iter().any(|s| s.deal == deal && s.ranks == p) {
+                    plays.push(PlaySpec::new(deal, p));
+                }
+            }
+        }
+        results.push(simulate_mesh(sim_mesh, &scene.tf, &cameras, size, &plays, cache.as_ref())?);
+    }
+    eprintln!("simulated in {:.1} s", sim_start.elapsed().as_secs_f64());
+
+    // 2. The cast constants: fitted to the even frames' measured times against the
+    // same frames' simulated counts (steps and starts are the GPU's own: the checks
+    // below; lane steps the GPU does not count).
+    let mut fit_samples: Vec<CastSample> = Vec::new();
+    for (p, balance, frames) in &measured {
+        let played = results[0]
+            .find(Deal { balance: *balance, casting: Casting::Pool }, *p)
+            .context("the calibration's deal was not played")?;
+        for (f, frame) in frames.iter().enumerate().step_by(2) {
+            let mut x = [0.0; tetcast::simulate::cost::TERMS];
+            for r in &played.frames[f].ranks {
+                for (sum, n) in x.iter_mut().zip(CastCost::counts(r)) {
+                    *sum += n;
+                }
+            }
+            fit_samples.push((x, frame["cast_seconds_total"].as_f64().unwrap_or(0.0)));
+        }
+    }
+    let cast = CastCost::fit(&fit_samples).context("no calibration frames to fit")?;
+    let per_segment = composite_cost_per_segment();
+    println!(
+        "cast model (fitted to {} frames): {:.3} ns/step, {:.3} ns/lane step, {:.3} µs/start, \
+         {:.3} µs/face, {:.3} ms/task; composite {:.1} ns/segment",
+        fit_samples.len(),
+        1e9 * cast.per_step,
+        1e9 * cast.per_lane_step,
+        1e6 * cast.per_start,
+        1e6 * cast.per_face,
+        1e3 * cast.per_task,
+        1e9 * per_segment
+    );
+
+    // In-process validation: imbalance on every frame, time on the odd ones.
+    let mut checks = Vec::new();
+    for (p, balance, frames) in &measured {
+        let deal = Deal {
+            balance: *balance,
+            casting: Casting::Pool,
+        };
+        let played = results[0]
+            .find(deal, *p)
+            .context("the calibration's deal was not played")?;
+        let mean = |f: &dyn Fn(&serde_json::Value) -> f64| {
+            frames.iter().map(f).sum::<f64>() / frames.len().max(1) as f64
+        };
+        let held_out = |f: &dyn Fn(usize) -> f64| (1..frames.len()).step_by(2).map(f).sum::<f64>();
+        let model = CostModel {
+            cast,
+            per_segment,
+            network: cited_networks().remove(0),
+        };
+        checks.push(InProcessCheck {
+            ranks: *p,
+            deal: balance.to_string(),
+            measured_imbalance: mean(&|f| f["imbalance_steps"].as_f64().unwrap_or(f64::NAN)),
+            simulated_imbalance: played
+                .frames
+                .iter()
+                .map(FrameWork::imbalance_steps)
+                .sum::<f64>()
+                / played.frames.len() as f64,
+            measured_steps: mean(&|f| {
+                f["tet_steps_total"].as_f64().unwrap_or(0.0) - f["pilot_tet_steps"].as_f64().unwrap_or(0.0)
+            }),
+            simulated_steps: played.frames.iter().map(|f| f.total_steps() as f64).sum::<f64>()
+                / played.frames.len() as f64,
+            measured_cast_seconds: held_out(&|k| frames[k]["cast_seconds_total"].as_f64().unwrap_or(0.0)),
+            predicted_cast_seconds: held_out(&|k| {
+                played.frames[k].ranks.iter().map(|r| model.cast.seconds(r)).sum()
+            }),
+        });
+    }
+    print!("{}", in_process_table(&checks));
+
+    // 3. mpirun validation, with α and β measured here.
+    let mut networks = cited_networks();
+    let mut mpi_checks = Vec::new();
+    match (super::bench_mpi::launcher(), args.mpi_ranks.is_empty()) {
+        (_, true) => {}
+        _ if !cfg!(feature = "mpi") => {
+            println!("mpirun validation: this tetcast is built without MPI (--features mpi), skipped")
+        }
+        (None, false) => println!("mpirun validation: no mpiexec on the PATH, skipped"),
+        (Some(mpiexec), false) => {
+            let here = ping_pong(&mpiexec)?;
+            println!(
+                "ping-pong here: α = {:.2} µs, β = {:.2} GB/s",
+                1e6 * here.alpha,
+                here.beta / 1e9
+            );
+            let model = CostModel {
+                cast,
+                per_segment,
+                network: here.clone(),
+            };
+            for &r in &args.mpi_ranks {
+                let deal = Deal {
+                    balance: Balance::None,
+                    casting: Casting::AsDealt,
+                };
+                let played = results[0].find(deal, r).or_else(|| {
+                    results[0].find(
+                        Deal {
+                            casting: Casting::Pool,
+                            ..deal
+                        },
+                        r,
+                    )
+                });
+                let Some(played) = played else {
+                    println!("mpirun -n {r}: not simulated (add {r} to --ranks)");
+                    continue;
+                };
+                for &k in &args.mpi_frames {
+                    let Some(camera) = cameras.get(k) else { continue };
+                    let frame = super::bench_mpi::mpi_frame(
+                        &mpiexec,
+                        r,
+                        1,
+                        (&scene.mesh_path, &scene.tf_path),
+                        camera,
+                        size,
+                        &scratch,
+                    )?;
+                    let predicted = model.frame_time(&played.frames[k], Placement::SharedNode);
+                    mpi_checks.push(MpiCheck {
+                        ranks: r,
+                        frame: k,
+                        measured_imbalance: frame.imbalance_steps,
+                        simulated_imbalance: played.frames[k].imbalance_steps(),
+                        measured_seconds: frame.frame,
+                        predicted_seconds: predicted.total,
+                    });
+                }
+            }
+            print!("{}", mpi_table(&mpi_checks));
+            networks.push(here);
+        }
+    }
+
+    // 4. Predictions on a cluster.
+    let mut predictions = Vec::new();
+    for result in &results {
+        for network in &networks {
+            let model = CostModel {
+                cast,
+                per_segment,
+                network: network.clone(),
+            };
+            predictions.extend(result.predictions(&model, &args.deals));
+        }
+    }
+    print!("{}", prediction_table(&predictions));
+    if let Some(path) = &args.json {
+        let json = serde_json::json!({
+            "cpu": cpu,
+            "size": size,
+            "frames": args.frames,
+            "cast_model": cast,
+            "composite_seconds_per_segment": per_segment,
+            "networks": networks,
+            "in_process_checks": checks,
+            "mpi_checks": mpi_checks,
+            "predictions": predictions,
+        });
+        std::fs::write(path, serde_json::to_string_pretty(&json)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(prefix) = &args.plot {
+        let network = &networks[0].name;
+        for (suffix, svg) in [
+            ("speedup", plot(&predictions, network, Plotted::Speedup)?),
+            ("imbalance", plot(&predictions, network, Plotted::Imbalance)?),
+        ] {
+            let p = PathBuf::from(format!("{}-{suffix}.svg", prefix.display()));
+            std::fs::write(&p, svg).with_context(|| format!("writing {}", p.display()))?;
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
+    Ok(())
+}
+
+fn stem(path: &str) -> String {
+    Path::new(path)
+        .file_stem()
+        .map_or(path.to_string(), |s| s.to_string_lossy().into_owned())
+}
+
+/// The CPU's model name, as /proc/cpuinfo gives it (every figure is this machine's).
+fn cpu_model() -> String {
+    std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split_once(':'))
+                .map(|(_, v)| v.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown".into())
+}
+
+/// Renders the sequence in one process (`tetcast render`, as `bench balance` does) and
+/// returns its per-frame load stats.
+fn render_in_process(
+    args: &ScaleArgs,
+    scratch: &Path,
+    ranks: usize,
+    balance: Balance,
+) -> Result<Vec<serde_json::Value>> {
+    let [mesh, camera, tf]: [&str; 3] = args
+        .scene
+        .split(':')
+        .collect::<Vec<_>>()
+        .try_into()
+        .map_err(|_| anyhow::anyhow!("--scene: expected MESH:CAMERA:TF"))?;
+    let stats_path = scratch.join("stats.json");
+    let size = format!("{0}x{0}", args.size);
+    let (ranks_text, balance_text) = (ranks.to_string(), balance.to_string());
+    let argv = [
+        "render", mesh, "--camera", camera, "--tf", tf, "--size", &size, "--partitions",
+        &ranks_text, "--balance", &balance_text, "--frames", &args.frames, "--termination", "1",
+    ];
+    let mut render = RenderCommand::try_parse_from(argv)
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .render;
+    render.stats = Some(stats_path.clone());
+    render.output = scratch.join("last.exr");
+    super::render::run(&render).with_context(|| format!("P = {ranks}, --balance {balance}"))?;
+    let stats: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats_path)?)?;
+    let frames = stats["frames"].as_array().cloned().unwrap_or_default();
+    eprintln!(
+        "measured P={ranks} {balance}: {} frames, imbalance {:.1} %",
+        frames.len(),
+        100.0 * stats["imbalance_steps"].as_f64().unwrap_or(f64::NAN)
+    );
+    Ok(frames)
+}
+
+/// A deal at one P, and its state and frames as it is played.
+struct PlaySpec {
+    deal: Deal,
+    ranks: usize,
+}
+
+impl PlaySpec {
+    fn new(deal: Deal, ranks: usize) -> Self {
+        Self { deal, ranks }
+    }
+
+    fn parts(&self) -> usize {
+        self.ranks * self.deal.balance.parts_per_rank()
+    }
+}
+
+/// What a mesh's plays gave, frame by frame.
+struct MeshResult {
+    mesh: String,
+    plays: Vec<(Deal, usize, Played)>,
+}
+
+struct Played {
+    frames: Vec<FrameWork>,
+}
+
+impl MeshResult {
+    fn find(&self, deal: Deal, ranks: usize) -> Option<&Played> {
+        self.plays
+            .iter()
+            .find(|(d, p, _)| *d == deal && *p == ranks)
+            .map(|(_, _, played)| played)
+    }
+
+    /// Each of `deals` at each P, on `model`'s network, speed-up against P = 1 `none`.
+    fn predictions(&self, model: &CostModel, deals: &[Deal]) -> Vec<Prediction> {
+        let mean_time = |played: &Played| -> FrameTime {
+            let n = played.frames.len() as f64;
+            let mut sum = FrameTime::default();
+            for f in &played.frames {
+                let t = model.frame_time(f, Placement::Cluster);
+                sum.pilot += t.pilot / n;
+                sum.fetch += t.fetch / n;
+                sum.cast += t.cast / n;
+                sum.exchange += t.exchange / n;
+                sum.composite += t.composite / n;
+                sum.total += t.total / n;
+            }
+            sum
+        };
+        // One part on one rank.
+        let base = self
+            .plays
+            .iter()
+            .find(|(d, p, _)| *p == 1 && d.balance == Balance::None)
+            .map(|(_, _, played)| mean_time(played).total);
+        let mut out = Vec::new();
+        for (deal, ranks, played) in &self.plays {
+            if !deals.contains(deal) {
+                continue;
+            }
+            let n = played.frames.len() as f64;
+            let mean = |f: &dyn Fn(&FrameWork) -> f64| played.frames.iter().map(f).sum::<f64>() / n;
+            let time = mean_time(played);
+            out.push(Prediction {
+                mesh: self.mesh.clone(),
+                deal: deal.name(),
+                ranks: *ranks,
+                parts: played.frames.first().map_or(0, |f| f.parts),
+                network: model.network.name.clone(),
+                imbalance_steps: mean(&FrameWork::imbalance_steps),
+                tet_steps_total: mean(&|f| f.total_steps() as f64),
+                starts_total: mean(&|f| f.ranks.iter().map(|r| r.starts as f64).sum()),
+                speedup: base.map_or(f64::NAN, |b| b / time.total),
+                time,
+                exchange_bytes: mean(&|f| {
+                    f.ranks.iter().map(|r| (r.segments_sent * tetcast::simulate::cost::SEGMENT_BYTES) as f64).sum()
+                }),
+                exchange_messages: mean(&|f| f.ranks.iter().map(|r| r.messages_sent as f64).sum()),
+                bytes_fetched: mean(&|f| f.ranks.iter().map(|r| r.bytes_fetched as f64).sum()),
+                frame_imbalance_steps: played.frames.iter().map(FrameWork::imbalance_steps).collect(),
+            });
+        }
+        out
+    }
+}
+
+/// Traces `cameras` on `sim`'s mesh and plays every spec on each frame.
+fn simulate_mesh(
+    sim: &SimMesh,
+    tf: &tetcast::transfer::TransferFunction,
+    cameras: &[Camera],
+    size: u32,
+    specs: &[PlaySpec],
+    cache: Option<&Cache>,
+) -> Result<MeshResult> {
+    let start = Instant::now();
+    let scene = TraceScene::new(&sim.mesh, &sim.topology, &sim.field, tf, true);
+    // Every partition the specs need, by part count, with its shape.
+    let mut partitions: BTreeMap<usize, (Vec<u32>, PartShape)> = BTreeMap::new();
+    for spec in specs {
+        let k = spec.parts();
+        if partitions.contains_key(&k) {
+            continue;
+        }
+        let (p, _) = cached_partition(cache, &sim.mesh, k, Partitioner::Metis, || {
+            partition(&sim.mesh, &sim.topology, k, Partitioner::Metis, None)
+        })
+        .with_context(|| format!("{}: {k} parts", sim.name))?;
+        let shape = PartShape::of(&sim.mesh.tets, &sim.topology, &p.part_of, k);
+        partitions.insert(k, (p.part_of, shape));
+    }
+    eprintln!(
+        "{}: {} partitions in {:.1} s",
+        sim.name,
+        partitions.len(),
+        start.elapsed().as_secs_f64()
+    );
+    let mut plays: Vec<(Deal, usize, DealPlay, Played)> = specs
+        .iter()
+        .map(|s| {
+            let play = DealPlay::new(s.deal.balance, s.deal.casting, s.parts(), s.ranks, Ownership::Interleaved);
+            (s.deal, s.ranks, play, Played { frames: Vec::new() })
+        })
+        .collect();
+    let (pw, ph) = tetcast::balance::pilot_size(size, size);
+    for (f, camera) in cameras.iter().enumerate() {
+        let t0 = Instant::now();
+        let trace = scene.trace(camera, size, size);
+        let pilot_trace: Option<FrameTrace> = plays
+            .iter()
+            .any(|(_, _, play, _)| play.needs_pilot())
+            .then(|| scene.trace(camera, pw, ph));
+        let works: BTreeMap<usize, (PartWork, Option<PartWork>)> = partitions
+            .par_iter()
+            .map(|(&k, (part_of, _))| {
+                let pilot = pilot_trace.as_ref().map(|t| PartWork::of(t, part_of, k));
+                (k, (PartWork::of(&trace, part_of, k), pilot))
+            })
+            .collect();
+        plays.par_iter_mut().for_each(|(_, _, play, played)| {
+            let k = play.parts();
+            let (work, pilot) = &works[&k];
+            let shape = &partitions[&k].1;
+            let pilot = pilot.as_ref().filter(|_| play.needs_pilot());
+            played.frames.push(play.frame(work, pilot, shape));
+        });
+        eprintln!(
+            "{} frame {f}: {:.1} M steps, {:.1} s",
+            sim.name,
+            trace.steps() as f64 / 1e6,
+            t0.elapsed().as_secs_f64()
+        );
+    }
+    Ok(MeshResult {
+        mesh: sim.name.clone(),
+        plays: plays.into_iter().map(|(d, p, _, played)| (d, p, played)).collect(),
+    })
+}
+
+/// α and β measured here: `mpiexec -n 2 tetcast bench pingpong`.
+fn ping_pong(mpiexec: &Path) -> Result<Network> {
+    let exe = std::env::current_exe().context("finding this binary")?;
+    let output = std::process::Command::new(mpiexec)
+        .args(["-n", "2"])
+        .arg(&exe)
+        .args(["bench", "pingpong"])
+        .output()
+        .with_context(|| format!("running {}", mpiexec.display()))?;
+    if !output.status.success() {
+        bail!(
+            "{} -n 2 tetcast bench pingpong failed: {}",
+            mpiexec.display(),
+            String::from_utf8_lossy(&output.stderr)
+        );
+    }
+    let json: serde_json::Value = serde_json::from_slice(&output.stdout)
+        .context("tetcast bench pingpong: not JSON")?;
+    Ok(Network {
+        name: "this machine (MPICH, shared memory)".into(),
+        alpha: json["alpha"].as_f64().context("no alpha")?,
+        beta: json["beta"].as_f64().context("no beta")?,
+        source: "ping-pong here, mpiexec -n 2".into(),
+    })
+}
+
+/// Seconds per segment to sort by pixel and depth and composite: timed on synthetic
+/// segments (1 M over a 256² image, random depths), median of 3.
+fn composite_cost_per_segment() -> f64 {
+    use tetcast::gpu::renderer::RaySegment;
+    let (width, height, count) = (256u32, 256u32, 1usize << 20);
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    };
+    let segments: Vec<RaySegment> = (0..count)
+        .map(|_| {
+            let r = next();
+            let t = (r >> 40) as f32 / (1u64 << 24) as f32;
+            RaySegment {
+                pixel: (r % (width * height) as u64) as u32,
+                part: (r >> 20) as u32 % 64,
+                t_in: t,
+                t_out: t + 0.01,
+                rgba: [0.1, 0.1, 0.1, 0.2],
+            }
+        })
+        .collect();
+    let mut times: Vec<f64> = (0..3)
+        .map(|_| {
+            let mut s = segments.clone();
+            let start = Instant::now();
+            tetcast::composite::sort_segments(&mut s);
+            let image = tetcast::composite::composite_sorted_image(width, height, &s);
+            std::hint::black_box(image);
+            start.elapsed().as_secs_f64()
+        })
+        .collect();
+    times.sort_by(f64::total_cmp);
+    times[1] / count as f64
+}
+
+fn in_process_table(checks: &[InProcessCheck]) -> String {
+    let mut out = String::from(
+        "\nin-process validation (imbalance on every frame; cast time on the held-out odd frames)\n\
+         P   deal       imbalance measured  simulated  Δ points   steps sim/measured   cast s measured  predicted  Δ %\n",
+    );
+    for c in checks {
+        out += &format!(
+            "{:<3} {:<10} {:>17.1} % {:>8.1} % {:>9.2} {:>20.4} {:>16.3} {:>10.3} {:>5.1}\n",
+            c.ranks,
+            c.deal,
+            100.0 * c.measured_imbalance,
+            100.0 * c.simulated_imbalance,
+            100.0 * (c.simulated_imbalance - c.measured_imbalance),
+            c.simulated_steps / c.measured_steps,
+            c.measured_cast_seconds,
+            c.predicted_cast_seconds,
+            100.0 * (c.predicted_cast_seconds / c.measured_cast_seconds - 1.0),
+        );
+    }
+    out
+}
+
+fn mpi_table(checks: &[MpiCheck]) -> String {
+    let mut out = String::from(
+        "\nmpirun validation (one part per rank; shared node: casting is the ranks' sum)\n\
+         R   frame  imbalance measured  simulated  Δ points   frame s measured  predicted  Δ %\n",
+    );
+    for c in checks {
+        out += &format!(
+            "{:<3} {:<6} {:>17.1} % {:>8.1} % {:>9.2} {:>18.3} {:>10.3} {:>5.1}\n",
+            c.ranks,
+            c.frame,
+            100.0 * c.measured_imbalance,
+            100.0 * c.simulated_imbalance,
+            100.0 * (c.simulated_imbalance - c.measured_imbalance),
+            c.measured_seconds,
+            c.predicted_seconds,
+            100.0 * (c.predicted_seconds / c.measured_seconds - 1.0),
+        );
+    }
+    out
+}
+
+fn prediction_table(predictions: &[Prediction]) -> String {
+    let mut out = String::from(
+        "\npredicted on a cluster (each rank this machine's device; phases in ms per frame, means over the frames)\n\
+         mesh            network              deal           P      parts  imbalance  cast      exchange  composite  fetch+pilot  frame     speed-up  MB sent  MB fetched\n",
+    );
+    for p in predictions {
+        out += &format!(
+            "{:<15} {:<20} {:<14} {:<6} {:<6} {:>8.1} % {:>9.2} {:>9.3} {:>10.3} {:>12.3} {:>9.2} {:>9.1} {:>8.2} {:>10.2}\n",
+            p.mesh,
+            p.network.chars().take(20).collect::<String>(),
+            p.deal,
+            p.ranks,
+            p.parts,
+            100.0 * p.imbalance_steps,
+            1e3 * p.time.cast,
+            1e3 * p.time.exchange,
+            1e3 * p.time.composite,
+            1e3 * (p.time.fetch + p.time.pilot),
+            1e3 * p.time.total,
+            p.speedup,
+            p.exchange_bytes / 1e6,
+            p.bytes_fetched / 1e6,
+        );
+    }
+    out
+}
+
+#[derive(Clone, Copy, PartialEq)]
+enum Plotted {
+    Speedup,
+    Imbalance,
+}
+
+/// Speed-up (log-log) or imbalance (log-lin) against P, a panel per mesh, a line per
+/// deal.
+fn plot(predictions: &[Prediction], network: &str, what: Plotted) -> Result<String> {
+    let mut meshes: Vec<String> = predictions.iter().map(|p| p.mesh.clone()).collect();
+    meshes.dedup();
+    let mut deals: Vec<String> = predictions.iter().map(|p| p.deal.clone()).collect();
+    deals.sort();
+    deals.dedup();
+    let max_p = predictions.iter().map(|p| p.ranks).max().unwrap_or(1) as f64;
+    let x_range = (0.8f64..max_p * 1.5).log_scale();
+    svg_panels(&meshes, |area, mesh| {
+        let rows: Vec<&Prediction> = predictions
+            .iter()
+            .filter(|p| &p.mesh == mesh && p.network == network)
+            .collect();
+        let series = |value: &dyn Fn(&Prediction) -> f64| -> Vec<(String, Vec<(f64, f64)>)> {
+            deals
+                .iter()
+                .map(|deal| {
+                    let points = rows
+                        .iter()
+                        .filter(|p| &p.deal == deal)
+                        .map(|p| (p.ranks as f64, value(p)))
+                        .collect();
+                    (deal.clone(), points)
+                })
+                .collect()
+        };
+        match what {
+            Plotted::Speedup => {
+                let lines = series(&|p| p.speedup.max(0.1));
+                let top = lines.iter().flat_map(|(_, v)| v.iter().map(|q| q.1)).fold(1.0, f64::max);
+                let mut chart = ChartBuilder::on(area)
+                    .caption(format!("{mesh}: predicted speed-up ({network})"), ("sans-serif", 16))
+                    .margin(10)
+                    .x_label_area_size(40)
+                    .y_label_area_size(60)
+                    .build_cartesian_2d(x_range.clone(), (0.5f64..top * 2.0).log_scale())
+                    .map_err(draw_error)?;
+                chart
+                    .configure_mesh()
+                    .x_desc("ranks P")
+                    .y_desc("T(1) / T(P)")
+                    .draw()
+                    .map_err(draw_error)?;
+                for (i, (deal, points)) in lines.iter().enumerate() {
+                    line_with_points(&mut chart, points, Palette99::pick(i).to_rgba(), deal)?;
+                }
+                draw_legend(&mut chart)
+            }
+            Plotted::Imbalance => {
+                let lines = series(&|p| 100.0 * p.imbalance_steps);
+                let mut chart = ChartBuilder::on(area)
+                    .caption(format!("{mesh}: imbalance 1 − avg/max of tet steps"), ("sans-serif", 16))
+                    .margin(10)
+                    .x_label_area_size(40)
+                    .y_label_area_size(60)
+                    .build_cartesian_2d(x_range.clone(), 0f64..100.0)
+                    .map_err(draw_error)?;
+                chart
+                    .configure_mesh()
+                    .x_desc("ranks P")
+                    .y_desc("imbalance, %")
+                    .draw()
+                    .map_err(draw_error)?;
+                for (i, (deal, points)) in lines.iter().enumerate() {
+                    line_with_points(&mut chart, points, Palette99::pick(i).to_rgba(), deal)?;
+                }
+                draw_legend(&mut chart)
+            }
+        }
+    })
+}

@@ -1,0 +1,315 @@
+//! The time model: what a frame's work ([`super::deal::FrameWork`]) costs.
+//!
+//! - **Casting**, per rank: `per_step · steps + per_lane_step · lane steps + per_start ·
+//!   starts + per_face · faces + per_task · tasks`, seconds. Lane steps are what SIMD
+//!   lanes pay (src/simulate/work.rs `LANES`): a part of long and short rays side by
+//!   side costs more per step than one of even rays. The five constants are fitted
+//!   (least squares of the relative error, none negative) to the cast times that
+//!   in-process frames measured on this machine's device against the same frames'
+//!   counters, so a predicted rank is a rank of this device.
+//! - **Segment exchange**, per rank: the postal model of the radix-k and binary-swap
+//!   papers, α per message plus bytes / β, for what it sends and for what it receives;
+//!   the phase takes the slowest rank's larger of the two. A segment is
+//!   [`SEGMENT_BYTES`] on the wire.
+//! - **Compositing**: `per_segment` seconds per segment a rank sorts and merges
+//!   (measured on the host's sort and composite).
+//! - **Fetching parts** (dynamic): α per part plus its bytes / β, the slowest rank.
+//! - **Pilot** (dynamic's first frame): the slowest rank's pilot cast, plus an
+//!   all-reduce of the band counts (⌈log₂ P⌉ rounds of α plus the counts' bytes / β).
+//!
+//! Phases follow one another (no overlap of casting and exchange): the frame is their
+//! sum. On one node that several ranks share (the validation runs here), casting takes
+//! the ranks' cast times added up, since each rank's lavapipe alone already uses every
+//! core; on a cluster each rank has its own device and casting takes the slowest's.
+
+use super::deal::{FrameWork, RankWork};
+use serde::Serialize;
+
+/// Bytes of one ray segment on the wire (src/gpu/renderer/segments.rs `RaySegment`:
+/// pixel, part, t_in, t_out, premultiplied RGBA).
+pub const SEGMENT_BYTES: u64 = 32;
+
+/// Seconds per unit of cast work.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CastCost {
+    pub per_step: f64,
+    pub per_lane_step: f64,
+    pub per_start: f64,
+    pub per_face: f64,
+    pub per_task: f64,
+}
+
+/// The terms of the cast model, in [`CastCost`]'s order.
+pub const TERMS: usize = 5;
+
+/// One measured sample: the terms' counts ([`CastCost::counts`]) and the seconds they
+/// took.
+pub type CastSample = ([f64; TERMS], f64);
+
+impl CastCost {
+    /// `r`'s counts of each term.
+    pub fn counts(r: &RankWork) -> [f64; TERMS] {
+        [r.steps, r.lane_steps, r.starts, r.faces, r.tasks].map(|v| v as f64)
+    }
+
+    pub fn seconds(&self, r: &RankWork) -> f64 {
+        let c = self.constants();
+        Self::counts(r).iter().zip(c).map(|(n, k)| n * k).sum()
+    }
+
+    fn constants(&self) -> [f64; TERMS] {
+        [self.per_step, self.per_lane_step, self.per_start, self.per_face, self.per_task]
+    }
+
+    fn of(c: [f64; TERMS]) -> Self {
+        Self {
+            per_step: c[0],
+            per_lane_step: c[1],
+            per_start: c[2],
+            per_face: c[3],
+            per_task: c[4],
+        }
+    }
+
+    /// The least-squares fit of the *relative* error to `samples` (each sample divided
+    /// by its seconds, so that a 20 ms frame counts as much as a 2 s one: the model is
+    /// judged by its relative error), with no constant negative: a term whose constant
+    /// comes out negative is dropped (set to 0) and the rest refitted. `None` with no
+    /// sample of positive time.
+    pub fn fit(samples: &[CastSample]) -> Option<Self> {
+        let samples: Vec<CastSample> = samples
+            .iter()
+            .filter(|(_, y)| *y > 0.0)
+            .map(|(x, y)| (x.map(|v| v / y), 1.0))
+            .collect();
+        if samples.is_empty() {
+            return None;
+        }
+        let samples = &samples[..];
+        let mut used = [true; TERMS];
+        loop {
+            let c = least_squares(samples, &used)?;
+            let negative = (0..TERMS).filter(|&i| used[i] && c[i] < 0.0);
+            match negative.min_by(|&a, &b| c[a].total_cmp(&c[b])) {
+                Some(worst) => used[worst] = false,
+                None => return Some(Self::of(c)),
+            }
+            if !used.iter().any(|&u| u) {
+                return Some(Self::of([0.0; TERMS]));
+            }
+        }
+    }
+}
+
+/// Least squares over the columns `used` (columns scaled to unit norm so that steps,
+/// in millions, and tasks, in tens, condition alike); unused constants are 0.
+fn least_squares(samples: &[CastSample], used: &[bool; TERMS]) -> Option<[f64; TERMS]> {
+    let cols: Vec<usize> = (0..TERMS).filter(|&i| used[i]).collect();
+    let n = cols.len();
+    let norm: Vec<f64> = cols
+        .iter()
+        .map(|&c| samples.iter().map(|(x, _)| x[c] * x[c]).sum::<f64>().sqrt())
+        .collect();
+    // Normal equations A^T A c = A^T y on the scaled columns; a zero column is dropped.
+    let mut a = vec![vec![0.0; n + 1]; n];
+    for (x, y) in samples {
+        for i in 0..n {
+            let xi = if norm[i] > 0.0 { x[cols[i]] / norm[i] } else { 0.0 };
+            for j in 0..n {
+                let xj = if norm[j] > 0.0 { x[cols[j]] / norm[j] } else { 0.0 };
+                a[i][j] += xi * xj;
+            }
+            a[i][n] += xi * y;
+        }
+    }
+    for (i, &nrm) in norm.iter().enumerate() {
+        if nrm == 0.0 {
+            a[i][i] = 1.0;
+            a[i][n] = 0.0;
+        }
+    }
+    // Gaussian elimination with partial pivoting.
+    for col in 0..n {
+        let pivot = (col..n).max_by(|&p, &q| a[p][col].abs().total_cmp(&a[q][col].abs()))?;
+        if a[pivot][col].abs() < 1e-14 {
+            return None;
+        }
+        a.swap(col, pivot);
+        for row in 0..n {
+            if row != col {
+                let f = a[row][col] / a[col][col];
+                for k in col..=n {
+                    a[row][k] -= f * a[col][k];
+                }
+            }
+        }
+    }
+    let mut c = [0.0; TERMS];
+    for (i, &col) in cols.iter().enumerate() {
+        c[col] = if norm[i] > 0.0 { a[i][n] / a[i][i] / norm[i] } else { 0.0 };
+    }
+    Some(c)
+}
+
+/// A network: latency per message and bandwidth.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Network {
+    pub name: String,
+    /// Seconds per message.
+    pub alpha: f64,
+    /// Bytes per second.
+    pub beta: f64,
+    /// Where the figures come from.
+    pub source: String,
+}
+
+impl Network {
+    fn message(&self, messages: u64, bytes: u64) -> f64 {
+        self.alpha * messages as f64 + bytes as f64 / self.beta
+    }
+}
+
+/// Where a frame's time goes, seconds.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct FrameTime {
+    pub pilot: f64,
+    pub fetch: f64,
+    pub cast: f64,
+    pub exchange: f64,
+    pub composite: f64,
+    pub total: f64,
+}
+
+/// How ranks share devices.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Placement {
+    /// Each rank its own device: a phase lasts as long as its slowest rank.
+    Cluster,
+    /// Every rank on one node's cores: casting takes the ranks' times added up.
+    SharedNode,
+}
+
+/// The model's constants.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CostModel {
+    pub cast: CastCost,
+    /// Seconds per segment sorted and composited.
+    pub per_segment: f64,
+    pub network: Network,
+}
+
+impl CostModel {
+    /// The frame's time with ranks placed as `placement`.
+    pub fn frame_time(&self, frame: &FrameWork, placement: Placement) -> FrameTime {
+        let net = &self.network;
+        let ranks = frame.ranks.len().max(1);
+        let cast_phase = |work: &[RankWork]| -> f64 {
+            let times = work.iter().map(|r| self.cast.seconds(r));
+            match placement {
+                Placement::Cluster => times.fold(0.0, f64::max),
+                Placement::SharedNode => times.sum(),
+            }
+        };
+        let pilot = frame.pilot.as_ref().map_or(0.0, |p| {
+            // Every part's band counts (u32), all-reduced in ⌈log₂ P⌉ rounds.
+            let rounds = (ranks as f64).log2().ceil();
+            let bytes = (frame.parts * crate::gpu::march::STEP_BANDS * 4) as u64;
+            cast_phase(p) + rounds * net.message(1, bytes)
+        });
+        let slowest =
+            |f: &dyn Fn(&RankWork) -> f64| frame.ranks.iter().map(f).fold(0.0, f64::max);
+        let fetch = slowest(&|r| net.message(r.parts_fetched, r.bytes_fetched));
+        let cast = cast_phase(&frame.ranks);
+        let exchange = slowest(&|r| {
+            let send = net.message(r.messages_sent, r.segments_sent * SEGMENT_BYTES);
+            let receive = net.message(r.messages_received, r.segments_from_others * SEGMENT_BYTES);
+            send.max(receive)
+        });
+        let composite = slowest(&|r| self.per_segment * r.segments_received as f64);
+        FrameTime {
+            pilot,
+            fetch,
+            cast,
+            exchange,
+            composite,
+            total: pilot + fetch + cast + exchange + composite,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_fit_recovers_constants_and_drops_negative_ones() {
+        let truth = [2e-8, 5e-9, 1e-7, 3e-7, 4e-3];
+        let samples: Vec<CastSample> = (0..40)
+            .map(|i| {
+                let x = [
+                    1e6 * (1.0 + (i % 7) as f64),
+                    3e6 * (1.0 + (i % 11) as f64),
+                    1e4 * (1.0 + (i % 3) as f64),
+                    5e3 * (1.0 + (i % 5) as f64),
+                    (1 + i % 4) as f64,
+                ];
+                let y = (0..TERMS).map(|k| truth[k] * x[k]).sum();
+                (x, y)
+            })
+            .collect();
+        let fit = CastCost::fit(&samples).unwrap();
+        for (got, want) in fit.constants().iter().zip(truth) {
+            assert!((got - want).abs() < 1e-6 * want, "{got} vs {want}");
+        }
+        // A cost that falls with faces cannot be: the faces term goes, the rest stays ≥ 0.
+        let falling: Vec<CastSample> = samples
+            .iter()
+            .map(|(x, y)| (*x, y - 6e-7 * x[3]))
+            .collect();
+        let fit = CastCost::fit(&falling).unwrap();
+        assert_eq!(fit.per_face, 0.0);
+        assert!(fit.constants().iter().all(|&c| c >= 0.0));
+        assert!(CastCost::fit(&[]).is_none());
+    }
+
+    #[test]
+    fn phases_add_and_placement_decides_casting() {
+        let model = CostModel {
+            cast: CastCost {
+                per_step: 1e-6,
+                per_lane_step: 0.0,
+                per_start: 0.0,
+                per_face: 0.0,
+                per_task: 0.0,
+            },
+            per_segment: 1e-7,
+            network: Network {
+                name: "test".into(),
+                alpha: 1e-6,
+                beta: 1e9,
+                source: "test".into(),
+            },
+        };
+        let rank = |steps, sent| RankWork {
+            steps,
+            segments_sent: sent,
+            messages_sent: u64::from(sent > 0),
+            segments_received: 10,
+            ..Default::default()
+        };
+        let frame = FrameWork {
+            ranks: vec![rank(1000, 100), rank(3000, 0)],
+            parts: 2,
+            pilot: None,
+            tasks_stolen: 0,
+        };
+        let cluster = model.frame_time(&frame, Placement::Cluster);
+        assert!((cluster.cast - 3e-3).abs() < 1e-12);
+        assert!((cluster.exchange - (1e-6 + 3200.0 / 1e9)).abs() < 1e-15);
+        assert!((cluster.composite - 1e-6).abs() < 1e-15);
+        let shared = model.frame_time(&frame, Placement::SharedNode);
+        assert!((shared.cast - 4e-3).abs() < 1e-12);
+        let sum = cluster.pilot + cluster.fetch + cluster.cast + cluster.exchange + cluster.composite;
+        assert!((cluster.total - sum).abs() < 1e-15);
+    }
+}
