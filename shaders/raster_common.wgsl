@@ -151,6 +151,64 @@ fn raster_range(v: vec3<f32>, n: u32) -> vec2<i32> {
     return vec2<i32>(i32(lo), i32(hi));
 }
 
+/// The loop's box (columns x..y, rows z..w, inclusive; empty when x > y or z > w) for a
+/// set-up face that reaches behind the eye: the image rectangle, one pixel larger each
+/// way, clipped (Sutherland–Hodgman) by the three edge half-planes F ≥ −K, each relaxed
+/// by one pixel's change of F more, so that rounding in the clip cannot lose a pixel
+/// centre that `raster_covers` passes (twin: `clipped_box`). Without it such a face,
+/// often one far to the side of an eye inside the mesh, tested every pixel.
+fn raster_clipped_box(cam: Camera) -> vec4<i32> {
+    let wf = f32(cam.width);
+    let hf = f32(cam.height);
+    var poly: array<vec2<f32>, 8>;
+    poly[0] = vec2<f32>(-0.5, -0.5);
+    poly[1] = vec2<f32>(wf + 0.5, -0.5);
+    poly[2] = vec2<f32>(wf + 0.5, hf + 0.5);
+    poly[3] = vec2<f32>(-0.5, hf + 0.5);
+    var n = 4u;
+    for (var k = 0u; k < 3u; k++) {
+        let e = raster_edges[k];
+        let relax = raster_margin[k] + abs(e.x) + abs(e.y);
+        var out: array<vec2<f32>, 8>;
+        var m = 0u;
+        for (var i = 0u; i < n; i++) {
+            let p = poly[i];
+            let q = poly[(i + 1u) % n];
+            let fp = e.x * p.x + e.y * p.y + e.z + relax;
+            let fq = e.x * q.x + e.y * q.y + e.z + relax;
+            if fp >= 0.0 {
+                out[m] = p;
+                m++;
+            }
+            if (fp >= 0.0) != (fq >= 0.0) {
+                let s = fp / (fp - fq);
+                out[m] = vec2<f32>(p.x + (q.x - p.x) * s, p.y + (q.y - p.y) * s);
+                m++;
+            }
+        }
+        poly = out;
+        n = m;
+        if n == 0u {
+            return vec4<i32>(1, 0, 1, 0);
+        }
+    }
+    var lo = poly[0];
+    var hi = poly[0];
+    for (var i = 1u; i < n; i++) {
+        lo = min(lo, poly[i]);
+        hi = max(hi, poly[i]);
+    }
+    // As `raster_range`: one pixel of margin, clamped to the image.
+    let x0 = max(ceil(lo.x - 1.5), 0.0);
+    let x1 = min(floor(hi.x + 0.5), wf - 1.0);
+    let y0 = max(ceil(lo.y - 1.5), 0.0);
+    let y1 = min(floor(hi.y + 0.5), hf - 1.0);
+    if x0 > x1 || y0 > y1 {
+        return vec4<i32>(1, 0, 1, 0);
+    }
+    return vec4<i32>(i32(x0), i32(x1), i32(y0), i32(y1));
+}
+
 /// Sets up the face with vertex ids `ids` at mesh-local positions p0, p1, p2; false if it
 /// covers no pixel range (twin: `setup`).
 fn raster_setup(cam: Camera, ids: vec3<u32>, p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>) -> bool {
@@ -187,8 +245,13 @@ fn raster_setup(cam: Camera, ids: vec3<u32>, p0: vec3<f32>, p1: vec3<f32>, p2: v
         }
         raster_box = vec4<u32>(u32(cols.x), u32(cols.y), u32(rows.x), u32(rows.y));
     } else {
-        // Reaches behind the eye: the whole image, the edge functions clip.
-        raster_box = vec4<u32>(0u, cam.width - 1u, 0u, cam.height - 1u);
+        // Reaches behind the eye: its projection is unbounded, so the box is where the
+        // image meets the edges' half-planes.
+        let clipped = raster_clipped_box(cam);
+        if clipped.x > clipped.y || clipped.z > clipped.w {
+            return false;
+        }
+        raster_box = vec4<u32>(clipped);
     }
     // Only the rows cast (a rank's share of a part's rows).
     raster_box.z = max(raster_box.z, cam.row_begin);

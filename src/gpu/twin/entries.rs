@@ -285,7 +285,6 @@ fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster>
     if w == 0 || hgt == 0 {
         return None;
     }
-    let full = ((0, w - 1), (0, hgt - 1));
     let (cols, rows) = if h.iter().all(|p| p[2] > 0.0) {
         let xs = h.map(|p| p[0] / p[2]);
         let ys = h.map(|p| p[1] / p[2]);
@@ -298,7 +297,9 @@ fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster>
         };
         (range(xs, w)?, range(ys, hgt)?)
     } else {
-        full
+        // Reaches behind the eye: its projection is unbounded, so the box is where the
+        // image meets the edges' half-planes.
+        clipped_box(&edges, w, hgt)?
     };
     // Only the rows cast (a rank's share of a part's rows).
     let rows = (
@@ -317,6 +318,59 @@ fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster>
         cols,
         rows,
     })
+}
+
+/// The loop's box for a face that reaches behind the eye (raster_common.wgsl
+/// `raster_clipped_box`): the image rectangle, one pixel larger each way, clipped
+/// (Sutherland–Hodgman) by the three edge half-planes `F ≥ −K`, each relaxed by one
+/// pixel's change of F more, so that rounding in the clip cannot lose a pixel centre
+/// that [`covers`] passes; inclusive (columns, rows), `None` when nothing is left.
+/// Without it such a face, often one far to the side of an eye inside the mesh, tested
+/// every pixel of the image.
+fn clipped_box(edges: &[([f32; 3], f32); 3], w: u32, h: u32) -> Option<((u32, u32), (u32, u32))> {
+    let (wf, hf) = (w as f32, h as f32);
+    let mut poly = [[0.0f32; 2]; 8];
+    poly[..4].copy_from_slice(&[[-0.5, -0.5], [wf + 0.5, -0.5], [wf + 0.5, hf + 0.5], [-0.5, hf + 0.5]]);
+    let mut n = 4;
+    for &([a, b, c], k) in edges {
+        let relax = k + a.abs() + b.abs();
+        let f = |v: [f32; 2]| a * v[0] + b * v[1] + c + relax;
+        let mut out = [[0.0f32; 2]; 8];
+        let mut m = 0;
+        for i in 0..n {
+            let (p, q) = (poly[i], poly[(i + 1) % n]);
+            let (fp, fq) = (f(p), f(q));
+            if fp >= 0.0 {
+                out[m] = p;
+                m += 1;
+            }
+            if (fp >= 0.0) != (fq >= 0.0) {
+                let s = fp / (fp - fq);
+                out[m] = [p[0] + (q[0] - p[0]) * s, p[1] + (q[1] - p[1]) * s];
+                m += 1;
+            }
+        }
+        poly = out;
+        n = m;
+        if n == 0 {
+            return None;
+        }
+    }
+    let mut lo = [f32::MAX; 2];
+    let mut hi = [f32::MIN; 2];
+    for v in &poly[..n] {
+        for axis in 0..2 {
+            lo[axis] = lo[axis].min(v[axis]);
+            hi[axis] = hi[axis].max(v[axis]);
+        }
+    }
+    // As `setup`'s `range`: one pixel of margin, clamped to the image.
+    let range = |lo: f32, hi: f32, n: f32| -> Option<(u32, u32)> {
+        let lo = (lo - 1.5).ceil().max(0.0);
+        let hi = (hi + 0.5).floor().min(n - 1.0);
+        (lo <= hi).then_some((lo as u32, hi as u32))
+    };
+    Some((range(lo[0], hi[0], wf)?, range(lo[1], hi[1], hf)?))
 }
 
 /// Whether the pixel centre (x, y) is a candidate of the face: `F ≥ −K` on all three edges.
@@ -639,5 +693,57 @@ impl EyeLocator {
             }
         }
         (eye_start(mesh, best), tested)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every pixel centre that all three half-planes pass lies in the clipped box, and
+    /// an empty box means none passes: for random half-planes (faces reaching behind
+    /// the eye give any), some nearly parallel to an image side, some slivers.
+    #[test]
+    fn the_clipped_box_holds_every_pixel_the_edges_pass() {
+        let (w, h) = (37u32, 23u32);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f32 / (1u64 << 53) as f32 * 2.0 - 1.0
+        };
+        let (mut empty, mut tight) = (0, 0);
+        for trial in 0..4000 {
+            let edges: [([f32; 3], f32); 3] = std::array::from_fn(|k| {
+                let (a, b) = (uniform(), uniform() * if trial % 7 == k { 1e-4 } else { 1.0 });
+                // Lines through the image or near it, some margins zero.
+                let (x, y) = (uniform() * w as f32, uniform() * h as f32);
+                let margin = if trial % 3 == 0 { 0.0 } else { uniform().abs() * 0.1 };
+                ([a, b, -(a * x + b * y)], margin)
+            });
+            let boxed = clipped_box(&edges, w, h);
+            let mut passed = 0;
+            for j in 0..h {
+                for i in 0..w {
+                    let (x, y) = (i as f32 + 0.5, j as f32 + 0.5);
+                    if edges.iter().all(|&([a, b, c], k)| a * x + b * y + c >= -k) {
+                        passed += 1;
+                        let ((c0, c1), (r0, r1)) = boxed.unwrap_or_else(|| {
+                            panic!("trial {trial}: ({i}, {j}) passes, the box is empty")
+                        });
+                        assert!((c0..=c1).contains(&i) && (r0..=r1).contains(&j), "trial {trial}");
+                    }
+                }
+            }
+            match boxed {
+                None => empty += 1,
+                Some(((c0, c1), (r0, r1))) => {
+                    tight += usize::from(((c1 - c0 + 1) * (r1 - r0 + 1)) < w * h && passed > 0)
+                }
+            }
+        }
+        // The clip does cut: boxes come out empty or smaller than the image.
+        assert!(empty > 100 && tight > 100, "empty {empty}, tight {tight}");
     }
 }
