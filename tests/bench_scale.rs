@@ -14,10 +14,26 @@ fn bench_scale_validates_and_predicts() {
     let (json, plot) = (dir.join("scale.json"), dir.join("scale"));
     let out = support::stdout_of_success(
         std::process::Command::new(env!("CARGO_BIN_EXE_tetcast"))
-            .args(["bench", "scale", "--scene", &support::cube_scene(), "--refine"])
+            .args([
+                "bench",
+                "scale",
+                "--scene",
+                &support::cube_scene(),
+                "--refine",
+            ])
             .args(["--size", "32", "--frames", "orbit:2,zoom:1"])
-            .args(["--ranks", "1,2,4,64", "--deals", "none,static:2,dynamic,dynamic-dealt"])
-            .args(["--calibrate-ranks", "2", "--calibrate-deals", "none,dynamic"])
+            .args([
+                "--ranks",
+                "1,2,4,64",
+                "--deals",
+                "none,static:2,dynamic,dynamic-dealt",
+            ])
+            .args([
+                "--calibrate-ranks",
+                "2",
+                "--calibrate-deals",
+                "none,dynamic",
+            ])
             .args(["--mpi-ranks", "2", "--mpi-frames", "0,2"])
             .arg("--json")
             .arg(&json)
@@ -32,8 +48,14 @@ fn bench_scale_validates_and_predicts() {
     assert_eq!(checks.len(), 3, "P = 1 none, P = 2 none and dynamic");
     for c in checks {
         let f = |k: &str| c[k].as_f64().unwrap();
-        assert!((f("simulated_steps") / f("measured_steps") - 1.0).abs() < 1e-3, "{c}");
-        assert!((f("simulated_imbalance") - f("measured_imbalance")).abs() <= 0.02, "{c}");
+        assert!(
+            (f("simulated_steps") / f("measured_steps") - 1.0).abs() < 1e-3,
+            "{c}"
+        );
+        assert!(
+            (f("simulated_imbalance") - f("measured_imbalance")).abs() <= 0.02,
+            "{c}"
+        );
         assert!(f("predicted_cast_seconds") > 0.0, "{c}");
     }
     let mpi = all["mpi_checks"].as_array().unwrap();
@@ -42,8 +64,14 @@ fn bench_scale_validates_and_predicts() {
         assert_eq!(mpi.len(), 2, "frames 0 and 2 under mpiexec -n 2");
         for c in mpi {
             let f = |k: &str| c[k].as_f64().unwrap();
-            assert!((f("simulated_imbalance") - f("measured_imbalance")).abs() <= 0.02, "{c}");
-            assert!(f("predicted_seconds") > 0.0 && f("measured_seconds") > 0.0, "{c}");
+            assert!(
+                (f("simulated_imbalance") - f("measured_imbalance")).abs() <= 0.02,
+                "{c}"
+            );
+            assert!(
+                f("predicted_seconds") > 0.0 && f("measured_seconds") > 0.0,
+                "{c}"
+            );
         }
         let nets = all["networks"].as_array().unwrap();
         assert_eq!(nets.len(), 2, "cited and measured here");
@@ -55,7 +83,9 @@ fn bench_scale_validates_and_predicts() {
         for deal in ["none", "static:2", "dynamic", "dynamic-dealt"] {
             let rows: Vec<&Value> = predictions
                 .iter()
-                .filter(|p| p["mesh"] == mesh && p["deal"] == deal && p["network"] == "EDR InfiniBand")
+                .filter(|p| {
+                    p["mesh"] == mesh && p["deal"] == deal && p["network"] == "EDR InfiniBand"
+                })
                 .collect();
             let ranks: Vec<u64> = rows.iter().map(|p| p["ranks"].as_u64().unwrap()).collect();
             assert_eq!(ranks, [1, 2, 4, 64], "{mesh} {deal}");
@@ -86,7 +116,10 @@ fn bench_scale_validates_and_predicts() {
             .unwrap()
     };
     let ratio = steps("cube ×8") / steps("cube");
-    assert!((1.5..2.5).contains(&ratio), "refined / original steps {ratio}");
+    assert!(
+        (1.5..2.5).contains(&ratio),
+        "refined / original steps {ratio}"
+    );
     for suffix in ["speedup", "imbalance"] {
         let svg = std::fs::read_to_string(dir.join(format!("scale-{suffix}.svg"))).unwrap();
         assert!(svg.contains("<svg") && svg.contains("dynamic"), "{suffix}");

@@ -30,20 +30,33 @@ fn a_whole_mesh_trace_gives_every_parts_gpu_counters() {
             .expect("partitioned renderer");
     let scene = TraceScene::new(&s.mesh, &s.topology, &s.field, &s.tf, true);
     let (width, height) = (64, 48);
-    for (view, camera) in [("demo", s.camera.clone()), ("eye inside", forebody_eye_inside())] {
-        let (_, stats) = renderer.render(&camera, width, height, &OFF).expect("frame");
+    for (view, camera) in [
+        ("demo", s.camera.clone()),
+        ("eye inside", forebody_eye_inside()),
+    ] {
+        let (_, stats) = renderer
+            .render(&camera, width, height, &OFF)
+            .expect("frame");
         let trace = scene.trace(&camera, width, height);
         let work = PartWork::of(&trace, &p.part_of, parts);
         let mut total = 0;
         for (k, gpu) in stats.parts.iter().enumerate() {
             assert_eq!(work.part_steps(k), gpu.tet_steps, "{view} part {k}: steps");
-            assert_eq!(work.band_steps(k), gpu.band_steps, "{view} part {k}: band steps");
+            assert_eq!(
+                work.band_steps(k),
+                gpu.band_steps,
+                "{view} part {k}: band steps"
+            );
             let starts: u64 = work.row_starts(k).iter().map(|&v| v as u64).sum();
             assert_eq!(starts, gpu.starts, "{view} part {k}: starts");
             total += gpu.tet_steps;
         }
         assert!(total > 1000, "{view}: only {total} steps");
-        assert_eq!(trace.steps(), total, "{view}: the trace's steps are the parts' sum");
+        assert_eq!(
+            trace.steps(),
+            total,
+            "{view}: the trace's steps are the parts' sum"
+        );
         println!("{view}: {total} steps in {parts} parts, every counter equal");
     }
 }

@@ -95,12 +95,7 @@ pub fn sequence(camera: &Camera, legs: &[Leg], inside: DVec3) -> Vec<Camera> {
 pub fn inside_near(mesh: &crate::mesh::TetMesh, point: DVec3) -> DVec3 {
     mesh.tets
         .iter()
-        .map(|t| {
-            t.iter()
-                .map(|&v| mesh.points[v as usize])
-                .sum::<DVec3>()
-                / 4.0
-        })
+        .map(|t| t.iter().map(|&v| mesh.points[v as usize]).sum::<DVec3>() / 4.0)
         .min_by(|a, b| {
             a.distance_squared(point)
                 .total_cmp(&b.distance_squared(point))

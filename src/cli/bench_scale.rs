@@ -54,8 +54,11 @@ pub struct ScaleArgs {
     #[arg(long)]
     pub refine: bool,
     /// Rank counts to predict.
-    #[arg(long, value_delimiter = ',',
-          default_value = "1,2,4,8,16,32,64,128,256,512,1024,2048,4096")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1,2,4,8,16,32,64,128,256,512,1024,2048,4096"
+    )]
     pub ranks: Vec<usize>,
     /// Deals to predict: none, static:N, dynamic (the in-frame pool, as in one process)
     /// and dynamic-dealt (cast as dealt, as under mpirun).
@@ -80,12 +83,18 @@ pub struct ScaleArgs {
     #[arg(long, value_delimiter = ',', default_value = "none,static:4,dynamic",
           value_parser = |s: &str| s.parse::<Balance>())]
     pub calibrate_deals: Vec<Balance>,
-    /// mpirun runs that validate the shared-node model: rank counts (empty: none).
-    #[arg(long, value_delimiter = ',', default_value = "2,4")]
+    /// mpirun runs that validate the shared-node model: rank counts (`--mpi-ranks`
+    /// alone: none).
+    #[arg(long, value_delimiter = ',', default_value = "2,4", num_args = 0..)]
     pub mpi_ranks: Vec<usize>,
     /// Frames of the sequence each mpirun validation renders (indices).
     #[arg(long, value_delimiter = ',', default_value = "0,10,19")]
     pub mpi_frames: Vec<usize>,
+    /// Take the model's constants from an earlier run's --json instead of calibrating
+    /// (no in-process runs, no in-process validation): to predict other sizes or meshes
+    /// with this device's constants.
+    #[arg(long, value_name = "FILE", conflicts_with = "measured")]
+    pub model: Option<PathBuf>,
     /// Keep the calibration runs' measured frames here: read them back when the file
     /// holds the same scene, size, sequence and runs, else measure and write them.
     #[arg(long, value_name = "FILE")]
@@ -235,10 +244,12 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
     }
 
     // 1. Calibration runs in one process, measured.
-    let scratch =
-        std::env::temp_dir().join(format!("tetcast-bench-scale-{}", std::process::id()));
-    std::fs::create_dir_all(&scratch)
-        .with_context(|| format!("creating {}", scratch.display()))?;
+    let scratch = std::env::temp_dir().join(format!("tetcast-bench-scale-{}", std::process::id()));
+    std::fs::create_dir_all(&scratch).with_context(|| format!("creating {}", scratch.display()))?;
+    let model_file = match &args.model {
+        Some(path) => Some(read_model(path)?),
+        None => None,
+    };
     let mut calibration_runs = vec![(1, Balance::None)];
     for &p in &args.calibrate_ranks {
         for &b in &args.calibrate_deals {
@@ -246,6 +257,9 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                 calibration_runs.push((p, b));
             }
         }
+    }
+    if model_file.is_some() {
+        calibration_runs.clear();
     }
     let key = serde_json::json!({
         "scene": args.scene,
@@ -257,7 +271,9 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
     let kept = args.measured.as_ref().and_then(|path| {
         let text = std::fs::read_to_string(path).ok()?;
         let kept: serde_json::Value = serde_json::from_str(&text).ok()?;
-        (kept["key"] == key).then(|| kept["runs"].as_array().cloned()).flatten()
+        (kept["key"] == key)
+            .then(|| kept["runs"].as_array().cloned())
+            .flatten()
     });
     let mut measured: Vec<(usize, Balance, Vec<serde_json::Value>)> = Vec::new();
     for (i, &(p, balance)) in calibration_runs.iter().enumerate() {
@@ -268,7 +284,10 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
         measured.push((p, balance, frames));
     }
     if kept.is_some() {
-        eprintln!("calibration runs read back from {}", args.measured.as_ref().unwrap().display());
+        eprintln!(
+            "calibration runs read back from {}",
+            args.measured.as_ref().unwrap().display()
+        );
     } else if let Some(path) = &args.measured {
         let runs: Vec<&Vec<serde_json::Value>> = measured.iter().map(|(_, _, f)| f).collect();
         let json = serde_json::json!({ "key": key, "runs": runs });
@@ -303,7 +322,14 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                 }
             }
         }
-        results.push(simulate_mesh(sim_mesh, &scene.tf, &cameras, size, &plays, cache.as_ref())?);
+        results.push(simulate_mesh(
+            sim_mesh,
+            &scene.tf,
+            &cameras,
+            size,
+            &plays,
+            cache.as_ref(),
+        )?);
     }
     eprintln!("simulated in {:.1} s", sim_start.elapsed().as_secs_f64());
 
@@ -313,7 +339,13 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
     let mut fit_samples: Vec<CastSample> = Vec::new();
     for (p, balance, frames) in &measured {
         let played = results[0]
-            .find(Deal { balance: *balance, casting: Casting::Pool }, *p)
+            .find(
+                Deal {
+                    balance: *balance,
+                    casting: Casting::Pool,
+                },
+                *p,
+            )
             .context("the calibration's deal was not played")?;
         for (f, frame) in frames.iter().enumerate().step_by(2) {
             let mut x = [0.0; tetcast::simulate::cost::TERMS];
@@ -325,10 +357,15 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
             fit_samples.push((x, frame["cast_seconds_total"].as_f64().unwrap_or(0.0)));
         }
     }
-    let cast = CastCost::fit(&fit_samples).context("no calibration frames to fit")?;
-    let per_segment = composite_cost_per_segment();
+    let (cast, per_segment) = match model_file {
+        Some(model) => model,
+        None => (
+            CastCost::fit(&fit_samples).context("no calibration frames to fit")?,
+            composite_cost_per_segment(),
+        ),
+    };
     println!(
-        "cast model (fitted to {} frames): {:.3} ns/step, {:.3} ns/lane step, {:.3} µs/start, \
+        "cast model ({} frames fitted): {:.3} ns/step, {:.3} ns/lane step, {:.3} µs/start, \
          {:.3} µs/face, {:.3} ms/task; composite {:.1} ns/segment",
         fit_samples.len(),
         1e9 * cast.per_step,
@@ -369,13 +406,24 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                 .sum::<f64>()
                 / played.frames.len() as f64,
             measured_steps: mean(&|f| {
-                f["tet_steps_total"].as_f64().unwrap_or(0.0) - f["pilot_tet_steps"].as_f64().unwrap_or(0.0)
+                f["tet_steps_total"].as_f64().unwrap_or(0.0)
+                    - f["pilot_tet_steps"].as_f64().unwrap_or(0.0)
             }),
-            simulated_steps: played.frames.iter().map(|f| f.total_steps() as f64).sum::<f64>()
+            simulated_steps: played
+                .frames
+                .iter()
+                .map(|f| f.total_steps() as f64)
+                .sum::<f64>()
                 / played.frames.len() as f64,
-            measured_cast_seconds: held_out(&|k| frames[k]["cast_seconds_total"].as_f64().unwrap_or(0.0)),
+            measured_cast_seconds: held_out(&|k| {
+                frames[k]["cast_seconds_total"].as_f64().unwrap_or(0.0)
+            }),
             predicted_cast_seconds: held_out(&|k| {
-                played.frames[k].ranks.iter().map(|r| model.cast.seconds(r)).sum()
+                played.frames[k]
+                    .ranks
+                    .iter()
+                    .map(|r| model.cast.seconds(r))
+                    .sum()
             }),
         });
     }
@@ -387,7 +435,9 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
     match (super::bench_mpi::launcher(), args.mpi_ranks.is_empty()) {
         (_, true) => {}
         _ if !cfg!(feature = "mpi") => {
-            println!("mpirun validation: this tetcast is built without MPI (--features mpi), skipped")
+            println!(
+                "mpirun validation: this tetcast is built without MPI (--features mpi), skipped"
+            )
         }
         (None, false) => println!("mpirun validation: no mpiexec on the PATH, skipped"),
         (Some(mpiexec), false) => {
@@ -421,7 +471,9 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                     continue;
                 };
                 for &k in &args.mpi_frames {
-                    let Some(camera) = cameras.get(k) else { continue };
+                    let Some(camera) = cameras.get(k) else {
+                        continue;
+                    };
                     let frame = super::bench_mpi::mpi_frame(
                         &mpiexec,
                         r,
@@ -479,7 +531,10 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
         let network = &networks[0].name;
         for (suffix, svg) in [
             ("speedup", plot(&predictions, network, Plotted::Speedup)?),
-            ("imbalance", plot(&predictions, network, Plotted::Imbalance)?),
+            (
+                "imbalance",
+                plot(&predictions, network, Plotted::Imbalance)?,
+            ),
         ] {
             let p = PathBuf::from(format!("{}-{suffix}.svg", prefix.display()));
             std::fs::write(&p, svg).with_context(|| format!("writing {}", p.display()))?;
@@ -527,8 +582,22 @@ fn render_in_process(
     let size = format!("{0}x{0}", args.size);
     let (ranks_text, balance_text) = (ranks.to_string(), balance.to_string());
     let argv = [
-        "render", mesh, "--camera", camera, "--tf", tf, "--size", &size, "--partitions",
-        &ranks_text, "--balance", &balance_text, "--frames", &args.frames, "--termination", "1",
+        "render",
+        mesh,
+        "--camera",
+        camera,
+        "--tf",
+        tf,
+        "--size",
+        &size,
+        "--partitions",
+        &ranks_text,
+        "--balance",
+        &balance_text,
+        "--frames",
+        &args.frames,
+        "--termination",
+        "1",
     ];
     let mut render = RenderCommand::try_parse_from(argv)
         .map_err(|e| anyhow::anyhow!("{e}"))?
@@ -622,11 +691,18 @@ impl MeshResult {
                 speedup: base.map_or(f64::NAN, |b| b / time.total),
                 time,
                 exchange_bytes: mean(&|f| {
-                    f.ranks.iter().map(|r| (r.segments_sent * tetcast::simulate::cost::SEGMENT_BYTES) as f64).sum()
+                    f.ranks
+                        .iter()
+                        .map(|r| (r.segments_sent * tetcast::simulate::cost::SEGMENT_BYTES) as f64)
+                        .sum()
                 }),
                 exchange_messages: mean(&|f| f.ranks.iter().map(|r| r.messages_sent as f64).sum()),
                 bytes_fetched: mean(&|f| f.ranks.iter().map(|r| r.bytes_fetched as f64).sum()),
-                frame_imbalance_steps: played.frames.iter().map(FrameWork::imbalance_steps).collect(),
+                frame_imbalance_steps: played
+                    .frames
+                    .iter()
+                    .map(FrameWork::imbalance_steps)
+                    .collect(),
             });
         }
         out
@@ -667,7 +743,13 @@ fn simulate_mesh(
     let mut plays: Vec<(Deal, usize, DealPlay, Played)> = specs
         .iter()
         .map(|s| {
-            let play = DealPlay::new(s.deal.balance, s.deal.casting, s.parts(), s.ranks, Ownership::Interleaved);
+            let play = DealPlay::new(
+                s.deal.balance,
+                s.deal.casting,
+                s.parts(),
+                s.ranks,
+                Ownership::Interleaved,
+            );
             (s.deal, s.ranks, play, Played { frames: Vec::new() })
         })
         .collect();
@@ -702,8 +784,29 @@ fn simulate_mesh(
     }
     Ok(MeshResult {
         mesh: sim.name.clone(),
-        plays: plays.into_iter().map(|(d, p, _, played)| (d, p, played)).collect(),
+        plays: plays
+            .into_iter()
+            .map(|(d, p, _, played)| (d, p, played))
+            .collect(),
     })
+}
+
+/// The cast constants and composite cost of an earlier run's --json.
+fn read_model(path: &Path) -> Result<(CastCost, f64)> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let json: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let cast: CastCost = serde_json::from_value(json["cast_model"].clone()).with_context(|| {
+        format!(
+            "{}: no \"cast_model\" with the five constants",
+            path.display()
+        )
+    })?;
+    let per_segment = json["composite_seconds_per_segment"]
+        .as_f64()
+        .with_context(|| format!("{}: no \"composite_seconds_per_segment\"", path.display()))?;
+    Ok((cast, per_segment))
 }
 
 /// α and β measured here: `mpiexec -n 2 tetcast bench pingpong`.
@@ -722,8 +825,8 @@ fn ping_pong(mpiexec: &Path) -> Result<Network> {
             String::from_utf8_lossy(&output.stderr)
         );
     }
-    let json: serde_json::Value = serde_json::from_slice(&output.stdout)
-        .context("tetcast bench pingpong: not JSON")?;
+    let json: serde_json::Value =
+        serde_json::from_slice(&output.stdout).context("tetcast bench pingpong: not JSON")?;
     Ok(Network {
         name: "this machine (MPICH, shared memory)".into(),
         alpha: json["alpha"].as_f64().context("no alpha")?,
@@ -878,9 +981,15 @@ fn plot(predictions: &[Prediction], network: &str, what: Plotted) -> Result<Stri
         match what {
             Plotted::Speedup => {
                 let lines = series(&|p| p.speedup.max(0.1));
-                let top = lines.iter().flat_map(|(_, v)| v.iter().map(|q| q.1)).fold(1.0, f64::max);
+                let top = lines
+                    .iter()
+                    .flat_map(|(_, v)| v.iter().map(|q| q.1))
+                    .fold(1.0, f64::max);
                 let mut chart = ChartBuilder::on(area)
-                    .caption(format!("{mesh}: predicted speed-up ({network})"), ("sans-serif", 16))
+                    .caption(
+                        format!("{mesh}: predicted speed-up ({network})"),
+                        ("sans-serif", 16),
+                    )
                     .margin(10)
                     .x_label_area_size(40)
                     .y_label_area_size(60)
@@ -900,7 +1009,10 @@ fn plot(predictions: &[Prediction], network: &str, what: Plotted) -> Result<Stri
             Plotted::Imbalance => {
                 let lines = series(&|p| 100.0 * p.imbalance_steps);
                 let mut chart = ChartBuilder::on(area)
-                    .caption(format!("{mesh}: imbalance 1 − avg/max of tet steps"), ("sans-serif", 16))
+                    .caption(
+                        format!("{mesh}: imbalance 1 − avg/max of tet steps"),
+                        ("sans-serif", 16),
+                    )
                     .margin(10)
                     .x_label_area_size(40)
                     .y_label_area_size(60)

@@ -3,8 +3,8 @@
 pub mod bench;
 mod bench_accuracy;
 mod bench_balance;
-mod bench_scale;
 mod bench_mpi;
+mod bench_scale;
 mod bench_skip;
 pub mod partition;
 mod plot;

@@ -73,7 +73,10 @@ pub fn fit(points: Vec<PingPongPoint>) -> PingPong {
         .iter()
         .map(|p| (p.bytes as f64 - mean_x) * (p.seconds - mean_y))
         .sum();
-    let sxx: f64 = large.iter().map(|p| (p.bytes as f64 - mean_x).powi(2)).sum();
+    let sxx: f64 = large
+        .iter()
+        .map(|p| (p.bytes as f64 - mean_x).powi(2))
+        .sum();
     let slope = if sxx > 0.0 { sxy / sxx } else { f64::NAN };
     PingPong {
         points,

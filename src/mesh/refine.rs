@@ -65,10 +65,10 @@ pub fn refine(mesh: &TetMesh) -> TetMesh {
     for (field, values) in refined.fields.iter_mut().zip(fields) {
         field.values = values;
     }
-    refined
-        .report
-        .notes
-        .push(format!("refined uniformly: {} tets split into 8 each", mesh.tets.len()));
+    refined.report.notes.push(format!(
+        "refined uniformly: {} tets split into 8 each",
+        mesh.tets.len()
+    ));
     refined
 }
 
@@ -91,7 +91,10 @@ mod tests {
         };
         assert!((volume(&refined) - volume(&mesh)).abs() < 1e-12 * volume(&mesh).abs());
         for t in 0..refined.tets.len() {
-            assert!(signed_volume(refined.tet_points(t)) > 0.0, "child {t} inverted");
+            assert!(
+                signed_volume(refined.tet_points(t)) > 0.0,
+                "child {t} inverted"
+            );
         }
         // The corner children are exactly an eighth of their parent.
         for t in 0..mesh.tets.len() {
@@ -110,7 +113,11 @@ mod tests {
         // refined point count is V + E).
         let topology = crate::topology::Topology::build(&refined);
         let boundary = |t: &crate::topology::Topology| {
-            t.neighbors.iter().flatten().filter(|&&n| n == crate::topology::NO_NEIGHBOR).count()
+            t.neighbors
+                .iter()
+                .flatten()
+                .filter(|&&n| n == crate::topology::NO_NEIGHBOR)
+                .count()
         };
         let before = boundary(&crate::topology::Topology::build(&mesh));
         assert_eq!(boundary(&topology), 4 * before);

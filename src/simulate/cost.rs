@@ -30,7 +30,7 @@ use serde::Serialize;
 pub const SEGMENT_BYTES: u64 = 32;
 
 /// Seconds per unit of cast work.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
 pub struct CastCost {
     pub per_step: f64,
     pub per_lane_step: f64,
@@ -58,7 +58,13 @@ impl CastCost {
     }
 
     fn constants(&self) -> [f64; TERMS] {
-        [self.per_step, self.per_lane_step, self.per_start, self.per_face, self.per_task]
+        [
+            self.per_step,
+            self.per_lane_step,
+            self.per_start,
+            self.per_face,
+            self.per_task,
+        ]
     }
 
     fn of(c: [f64; TERMS]) -> Self {
@@ -114,9 +120,17 @@ fn least_squares(samples: &[CastSample], used: &[bool; TERMS]) -> Option<[f64; T
     let mut a = vec![vec![0.0; n + 1]; n];
     for (x, y) in samples {
         for i in 0..n {
-            let xi = if norm[i] > 0.0 { x[cols[i]] / norm[i] } else { 0.0 };
+            let xi = if norm[i] > 0.0 {
+                x[cols[i]] / norm[i]
+            } else {
+                0.0
+            };
             for j in 0..n {
-                let xj = if norm[j] > 0.0 { x[cols[j]] / norm[j] } else { 0.0 };
+                let xj = if norm[j] > 0.0 {
+                    x[cols[j]] / norm[j]
+                } else {
+                    0.0
+                };
                 a[i][j] += xi * xj;
             }
             a[i][n] += xi * y;
@@ -135,18 +149,23 @@ fn least_squares(samples: &[CastSample], used: &[bool; TERMS]) -> Option<[f64; T
             return None;
         }
         a.swap(col, pivot);
-        for row in 0..n {
-            if row != col {
-                let f = a[row][col] / a[col][col];
-                for k in col..=n {
-                    a[row][k] -= f * a[col][k];
+        let pivot_row = a[col].clone();
+        for (r, row) in a.iter_mut().enumerate() {
+            if r != col {
+                let f = row[col] / pivot_row[col];
+                for (x, p) in row.iter_mut().zip(&pivot_row).skip(col) {
+                    *x -= f * p;
                 }
             }
         }
     }
     let mut c = [0.0; TERMS];
     for (i, &col) in cols.iter().enumerate() {
-        c[col] = if norm[i] > 0.0 { a[i][n] / a[i][i] / norm[i] } else { 0.0 };
+        c[col] = if norm[i] > 0.0 {
+            a[i][n] / a[i][i] / norm[i]
+        } else {
+            0.0
+        };
     }
     Some(c)
 }
@@ -216,8 +235,7 @@ impl CostModel {
             let bytes = (frame.parts * crate::gpu::march::STEP_BANDS * 4) as u64;
             cast_phase(p) + rounds * net.message(1, bytes)
         });
-        let slowest =
-            |f: &dyn Fn(&RankWork) -> f64| frame.ranks.iter().map(f).fold(0.0, f64::max);
+        let slowest = |f: &dyn Fn(&RankWork) -> f64| frame.ranks.iter().map(f).fold(0.0, f64::max);
         let fetch = slowest(&|r| net.message(r.parts_fetched, r.bytes_fetched));
         let cast = cast_phase(&frame.ranks);
         let exchange = slowest(&|r| {
@@ -262,10 +280,7 @@ mod tests {
             assert!((got - want).abs() < 1e-6 * want, "{got} vs {want}");
         }
         // A cost that falls with faces cannot be: the faces term goes, the rest stays ≥ 0.
-        let falling: Vec<CastSample> = samples
-            .iter()
-            .map(|(x, y)| (*x, y - 6e-7 * x[3]))
-            .collect();
+        let falling: Vec<CastSample> = samples.iter().map(|(x, y)| (*x, y - 6e-7 * x[3])).collect();
         let fit = CastCost::fit(&falling).unwrap();
         assert_eq!(fit.per_face, 0.0);
         assert!(fit.constants().iter().all(|&c| c >= 0.0));
@@ -309,7 +324,8 @@ mod tests {
         assert!((cluster.composite - 1e-6).abs() < 1e-15);
         let shared = model.frame_time(&frame, Placement::SharedNode);
         assert!((shared.cast - 4e-3).abs() < 1e-12);
-        let sum = cluster.pilot + cluster.fetch + cluster.cast + cluster.exchange + cluster.composite;
+        let sum =
+            cluster.pilot + cluster.fetch + cluster.cast + cluster.exchange + cluster.composite;
         assert!((cluster.total - sum).abs() < 1e-15);
     }
 }

@@ -79,7 +79,13 @@ impl DealPlay {
     /// # Panics
     /// With tile ownership: segments are counted per row, and a tile's owner depends on
     /// the column too.
-    pub fn new(balance: Balance, casting: Casting, parts: usize, ranks: usize, ownership: Ownership) -> Self {
+    pub fn new(
+        balance: Balance,
+        casting: Casting,
+        parts: usize,
+        ranks: usize,
+        ownership: Ownership,
+    ) -> Self {
         assert!(ownership != Ownership::Tiles, "rows, not tiles");
         let dealer = Dealer::new(balance, parts, ranks);
         Self {
@@ -101,7 +107,12 @@ impl DealPlay {
     }
 
     /// Plays one frame of counters `work` (and `pilot`'s, when [`Self::needs_pilot`]).
-    pub fn frame(&mut self, work: &PartWork, pilot: Option<&PartWork>, shape: &PartShape) -> FrameWork {
+    pub fn frame(
+        &mut self,
+        work: &PartWork,
+        pilot: Option<&PartWork>,
+        shape: &PartShape,
+    ) -> FrameWork {
         let pilot_bands: Option<Vec<_>> =
             pilot.map(|p| (0..p.parts).map(|k| p.band_steps(k)).collect());
         let plan = self
@@ -178,8 +189,8 @@ impl DealPlay {
                 r.lane_steps += lanes[j] as u64;
                 r.starts += starts[j] as u64;
             }
-            for j in b as usize..e as usize {
-                let segments = starts[j] as u64;
+            for (j, &segments) in starts.iter().enumerate().take(e as usize).skip(b as usize) {
+                let segments = segments as u64;
                 if segments == 0 {
                     continue;
                 }
@@ -242,7 +253,13 @@ mod tests {
     #[test]
     fn whole_parts_go_round_robin_and_segments_reach_their_owners() {
         let w = work();
-        let mut play = DealPlay::new(Balance::None, Casting::AsDealt, 4, 2, Ownership::Interleaved);
+        let mut play = DealPlay::new(
+            Balance::None,
+            Casting::AsDealt,
+            4,
+            2,
+            Ownership::Interleaved,
+        );
         assert!(!play.needs_pilot());
         let frame = play.frame(&w, None, &shape());
         // Ranks 0 and 2 on rank 0, 1 and 3 on rank 1.
@@ -266,9 +283,15 @@ mod tests {
     #[test]
     fn dynamic_evens_the_steps_from_its_pilot_then_its_history() {
         let w = work();
-        let none = DealPlay::new(Balance::None, Casting::AsDealt, 4, 4, Ownership::Interleaved)
-            .frame(&w, None, &shape())
-            .imbalance_steps();
+        let none = DealPlay::new(
+            Balance::None,
+            Casting::AsDealt,
+            4,
+            4,
+            Ownership::Interleaved,
+        )
+        .frame(&w, None, &shape())
+        .imbalance_steps();
         for casting in [Casting::AsDealt, Casting::Pool] {
             let mut play = DealPlay::new(Balance::Dynamic, casting, 4, 4, Ownership::Interleaved);
             assert!(play.needs_pilot());
@@ -279,8 +302,15 @@ mod tests {
             let second = play.frame(&w, None, &shape());
             assert!(second.pilot.is_none());
             for f in [&first, &second] {
-                assert_eq!(f.total_steps(), (0..4).map(|k| w.part_steps(k)).sum::<u64>());
-                assert!(f.imbalance_steps() < none, "{casting:?}: {} vs {none}", f.imbalance_steps());
+                assert_eq!(
+                    f.total_steps(),
+                    (0..4).map(|k| w.part_steps(k)).sum::<u64>()
+                );
+                assert!(
+                    f.imbalance_steps() < none,
+                    "{casting:?}: {} vs {none}",
+                    f.imbalance_steps()
+                );
             }
             // Rank 3's home part holds over half the steps: others must fetch it.
             let fetched: u64 = first.ranks.iter().map(|r| r.parts_fetched).sum();

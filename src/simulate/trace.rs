@@ -72,7 +72,13 @@ impl TraceScene {
                 let mut path = Vec::new();
                 for i in 0..width {
                     let ray = pixel_ray(&frame.camera, i, j);
-                    march_pixel_path(&inputs, &ray, frame.entries.pixel(i, j), frame.eye, &mut path);
+                    march_pixel_path(
+                        &inputs,
+                        &ray,
+                        frame.entries.pixel(i, j),
+                        frame.eye,
+                        &mut path,
+                    );
                     ends.push(path.len());
                 }
                 (ends, path)

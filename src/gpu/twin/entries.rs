@@ -330,7 +330,12 @@ fn setup(camera: &CameraUniform, mesh: &MeshArrays, face: u32) -> Option<Raster>
 fn clipped_box(edges: &[([f32; 3], f32); 3], w: u32, h: u32) -> Option<((u32, u32), (u32, u32))> {
     let (wf, hf) = (w as f32, h as f32);
     let mut poly = [[0.0f32; 2]; 8];
-    poly[..4].copy_from_slice(&[[-0.5, -0.5], [wf + 0.5, -0.5], [wf + 0.5, hf + 0.5], [-0.5, hf + 0.5]]);
+    poly[..4].copy_from_slice(&[
+        [-0.5, -0.5],
+        [wf + 0.5, -0.5],
+        [wf + 0.5, hf + 0.5],
+        [-0.5, hf + 0.5],
+    ]);
     let mut n = 4;
     for &([a, b, c], k) in edges {
         let relax = k + a.abs() + b.abs();
@@ -716,10 +721,17 @@ mod tests {
         let (mut empty, mut tight) = (0, 0);
         for trial in 0..4000 {
             let edges: [([f32; 3], f32); 3] = std::array::from_fn(|k| {
-                let (a, b) = (uniform(), uniform() * if trial % 7 == k { 1e-4 } else { 1.0 });
+                let (a, b) = (
+                    uniform(),
+                    uniform() * if trial % 7 == k { 1e-4 } else { 1.0 },
+                );
                 // Lines through the image or near it, some margins zero.
                 let (x, y) = (uniform() * w as f32, uniform() * h as f32);
-                let margin = if trial % 3 == 0 { 0.0 } else { uniform().abs() * 0.1 };
+                let margin = if trial % 3 == 0 {
+                    0.0
+                } else {
+                    uniform().abs() * 0.1
+                };
                 ([a, b, -(a * x + b * y)], margin)
             });
             let boxed = clipped_box(&edges, w, h);
@@ -732,7 +744,10 @@ mod tests {
                         let ((c0, c1), (r0, r1)) = boxed.unwrap_or_else(|| {
                             panic!("trial {trial}: ({i}, {j}) passes, the box is empty")
                         });
-                        assert!((c0..=c1).contains(&i) && (r0..=r1).contains(&j), "trial {trial}");
+                        assert!(
+                            (c0..=c1).contains(&i) && (r0..=r1).contains(&j),
+                            "trial {trial}"
+                        );
                     }
                 }
             }
