@@ -101,9 +101,53 @@ struct Fit {
 
 /// Parses `render` arguments (the bench runs the CLI's own in-process path).
 #[derive(Parser)]
-pub(super) struct RenderCommand {
+struct RenderCommand {
     #[command(flatten)]
-    pub(super) render: RenderArgs,
+    render: RenderArgs,
+}
+
+/// Renders the sequence `frames` of scene `[mesh, camera, tf]` in one process at
+/// `size`² with `ranks` ranks dealt by `balance` and termination off (`tetcast render
+/// … --frames …`, the CLI's own path), and returns its stats; `dir` holds the scratch
+/// files. `bench balance` and `bench scale` measure with it.
+pub(super) fn render_sequence(
+    [mesh, camera, tf]: [&str; 3],
+    size: u32,
+    ranks: usize,
+    balance: Balance,
+    frames: &str,
+    dir: &std::path::Path,
+) -> Result<serde_json::Value> {
+    let stats_path = dir.join("stats.json");
+    let size = format!("{size}x{size}");
+    let (ranks, balance) = (ranks.to_string(), balance.to_string());
+    let argv = [
+        "render",
+        mesh,
+        "--camera",
+        camera,
+        "--tf",
+        tf,
+        "--size",
+        &size,
+        "--partitions",
+        &ranks,
+        "--balance",
+        &balance,
+        "--frames",
+        frames,
+        "--termination",
+        "1",
+    ];
+    let mut render = RenderCommand::try_parse_from(argv)
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .render;
+    render.stats = Some(stats_path.clone());
+    render.output = dir.join("last.exr");
+    super::render::run(&render)?;
+    let text = std::fs::read_to_string(&stats_path)
+        .with_context(|| format!("reading {}", stats_path.display()))?;
+    Ok(serde_json::from_str(&text)?)
 }
 
 pub fn run(args: &BalanceArgs) -> Result<()> {
@@ -133,37 +177,16 @@ pub fn run(args: &BalanceArgs) -> Result<()> {
         runs.dedup();
         let mut work_p1 = None;
         for (p, balance) in runs {
-            let stats_path = dir.join("stats.json");
-            let size = format!("{0}x{0}", args.size);
-            let ranks = p.to_string();
             let balance_text = balance.to_string();
-            let argv = [
-                "render",
-                mesh,
-                "--camera",
-                camera,
-                "--tf",
-                tf,
-                "--size",
-                &size,
-                "--partitions",
-                &ranks,
-                "--balance",
-                &balance_text,
-                "--frames",
+            let stats = render_sequence(
+                [mesh, camera, tf],
+                args.size,
+                p,
+                balance,
                 &args.frames,
-                "--termination",
-                "1",
-            ];
-            let mut render = RenderCommand::try_parse_from(argv)
-                .map_err(|e| anyhow::anyhow!("{e}"))?
-                .render;
-            render.stats = Some(stats_path.clone());
-            render.output = dir.join("last.exr");
-            super::render::run(&render)
-                .with_context(|| format!("{name}: P = {p}, --balance {balance}"))?;
-            let stats: serde_json::Value =
-                serde_json::from_str(&std::fs::read_to_string(&stats_path)?)?;
+                &dir,
+            )
+            .with_context(|| format!("{name}: P = {p}, --balance {balance}"))?;
             let summary = &stats["summary"];
             let value = |v: &serde_json::Value, key: &str| v[key].as_f64().unwrap_or(f64::NAN);
             let frames = stats["frames"].as_array().cloned().unwrap_or_default();

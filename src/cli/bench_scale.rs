@@ -17,10 +17,10 @@
 //!    JSON and SVG plots.
 
 use super::bench::load_scene;
-use super::bench_balance::RenderCommand;
+use super::bench_balance::render_sequence;
 use super::plot::{draw_error, draw_legend, line_with_points, svg_panels};
 use anyhow::{bail, Context, Result};
-use clap::{Args, Parser};
+use clap::Args;
 use plotters::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -564,48 +564,22 @@ fn cpu_model() -> String {
         .unwrap_or_else(|| "unknown".into())
 }
 
-/// Renders the sequence in one process (`tetcast render`, as `bench balance` does) and
-/// returns its per-frame load stats.
+/// Renders the sequence in one process (`bench balance`'s way) and returns its
+/// per-frame load stats.
 fn render_in_process(
     args: &ScaleArgs,
     scratch: &Path,
     ranks: usize,
     balance: Balance,
 ) -> Result<Vec<serde_json::Value>> {
-    let [mesh, camera, tf]: [&str; 3] = args
+    let scene: [&str; 3] = args
         .scene
         .split(':')
         .collect::<Vec<_>>()
         .try_into()
         .map_err(|_| anyhow::anyhow!("--scene: expected MESH:CAMERA:TF"))?;
-    let stats_path = scratch.join("stats.json");
-    let size = format!("{0}x{0}", args.size);
-    let (ranks_text, balance_text) = (ranks.to_string(), balance.to_string());
-    let argv = [
-        "render",
-        mesh,
-        "--camera",
-        camera,
-        "--tf",
-        tf,
-        "--size",
-        &size,
-        "--partitions",
-        &ranks_text,
-        "--balance",
-        &balance_text,
-        "--frames",
-        &args.frames,
-        "--termination",
-        "1",
-    ];
-    let mut render = RenderCommand::try_parse_from(argv)
-        .map_err(|e| anyhow::anyhow!("{e}"))?
-        .render;
-    render.stats = Some(stats_path.clone());
-    render.output = scratch.join("last.exr");
-    super::render::run(&render).with_context(|| format!("P = {ranks}, --balance {balance}"))?;
-    let stats: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats_path)?)?;
+    let stats = render_sequence(scene, args.size, ranks, balance, &args.frames, scratch)
+        .with_context(|| format!("P = {ranks}, --balance {balance}"))?;
     let frames = stats["frames"].as_array().cloned().unwrap_or_default();
     eprintln!(
         "measured P={ranks} {balance}: {} frames, imbalance {:.1} %",
@@ -950,8 +924,7 @@ enum Plotted {
     Imbalance,
 }
 
-/// Speed-up (log-log) or imbalance (log-lin) against P, a panel per mesh, a line per
-/// deal.
+/// Speed-up or imbalance against P, log-log, a panel per mesh, a line per deal.
 fn plot(predictions: &[Prediction], network: &str, what: Plotted) -> Result<String> {
     let mut meshes: Vec<String> = predictions.iter().map(|p| p.mesh.clone()).collect();
     meshes.dedup();
@@ -978,57 +951,42 @@ fn plot(predictions: &[Prediction], network: &str, what: Plotted) -> Result<Stri
                 })
                 .collect()
         };
-        match what {
-            Plotted::Speedup => {
-                let lines = series(&|p| p.speedup.max(0.1));
-                let top = lines
-                    .iter()
-                    .flat_map(|(_, v)| v.iter().map(|q| q.1))
-                    .fold(1.0, f64::max);
-                let mut chart = ChartBuilder::on(area)
-                    .caption(
-                        format!("{mesh}: predicted speed-up ({network})"),
-                        ("sans-serif", 16),
-                    )
-                    .margin(10)
-                    .x_label_area_size(40)
-                    .y_label_area_size(60)
-                    .build_cartesian_2d(x_range.clone(), (0.5f64..top * 2.0).log_scale())
-                    .map_err(draw_error)?;
-                chart
-                    .configure_mesh()
-                    .x_desc("ranks P")
-                    .y_desc("T(1) / T(P)")
-                    .draw()
-                    .map_err(draw_error)?;
-                for (i, (deal, points)) in lines.iter().enumerate() {
-                    line_with_points(&mut chart, points, Palette99::pick(i).to_rgba(), deal)?;
-                }
-                draw_legend(&mut chart)
-            }
-            Plotted::Imbalance => {
-                let lines = series(&|p| 100.0 * p.imbalance_steps);
-                let mut chart = ChartBuilder::on(area)
-                    .caption(
-                        format!("{mesh}: imbalance 1 − avg/max of tet steps"),
-                        ("sans-serif", 16),
-                    )
-                    .margin(10)
-                    .x_label_area_size(40)
-                    .y_label_area_size(60)
-                    .build_cartesian_2d(x_range.clone(), 0f64..100.0)
-                    .map_err(draw_error)?;
-                chart
-                    .configure_mesh()
-                    .x_desc("ranks P")
-                    .y_desc("imbalance, %")
-                    .draw()
-                    .map_err(draw_error)?;
-                for (i, (deal, points)) in lines.iter().enumerate() {
-                    line_with_points(&mut chart, points, Palette99::pick(i).to_rgba(), deal)?;
-                }
-                draw_legend(&mut chart)
-            }
+        // Both log scales: speed-ups span 1 to thousands, and dynamic's imbalance sits
+        // at about 1 % beside one part per rank's 90 %.
+        let (caption, y_desc, lines, floor) = match what {
+            Plotted::Speedup => (
+                format!("{mesh}: predicted speed-up ({network})"),
+                "T(1) / T(P)",
+                series(&|p| p.speedup.max(0.1)),
+                0.5,
+            ),
+            Plotted::Imbalance => (
+                format!("{mesh}: imbalance 1 − avg/max of tet steps"),
+                "imbalance, %",
+                series(&|p| (100.0 * p.imbalance_steps).max(0.1)),
+                0.1,
+            ),
+        };
+        let top = lines
+            .iter()
+            .flat_map(|(_, v)| v.iter().map(|q| q.1))
+            .fold(1.0, f64::max);
+        let mut chart = ChartBuilder::on(area)
+            .caption(caption, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x_range.clone(), (floor..top * 2.0).log_scale())
+            .map_err(draw_error)?;
+        chart
+            .configure_mesh()
+            .x_desc("ranks P")
+            .y_desc(y_desc)
+            .draw()
+            .map_err(draw_error)?;
+        for (i, (deal, points)) in lines.iter().enumerate() {
+            line_with_points(&mut chart, points, Palette99::pick(i).to_rgba(), deal)?;
         }
+        draw_legend(&mut chart)
     })
 }
