@@ -74,9 +74,9 @@ fn bench_scale_validates_and_predicts() {
             );
         }
         let nets = all["networks"].as_array().unwrap();
-        assert_eq!(nets.len(), 2, "cited and measured here");
-        assert!(nets[1]["alpha"].as_f64().unwrap() > 0.0);
-        assert!(nets[1]["beta"].as_f64().unwrap() > 0.0);
+        assert_eq!(nets.len(), 3, "two cited and one measured here");
+        assert!(nets[2]["alpha"].as_f64().unwrap() > 0.0);
+        assert!(nets[2]["beta"].as_f64().unwrap() > 0.0);
     }
     let predictions = all["predictions"].as_array().unwrap();
     for mesh in ["cube", "cube ×8"] {

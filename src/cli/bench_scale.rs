@@ -137,16 +137,27 @@ fn parse_deal(s: &str) -> Result<Deal, String> {
     })
 }
 
-/// The networks predicted with: cited, and measured here when MPI runs.
+/// The networks predicted with: cited (the first is the plots'), and measured here when
+/// MPI runs.
 fn cited_networks() -> Vec<Network> {
-    vec![Network {
-        name: "EDR InfiniBand".into(),
-        alpha: 1.0e-6,
-        beta: 12.0e9,
-        source: "100 Gb/s EDR: ~1 µs MPI half round trip and ~12 GB/s, the usual \
+    vec![
+        Network {
+            name: "EDR InfiniBand".into(),
+            alpha: 1.0e-6,
+            beta: 12.0e9,
+            source: "100 Gb/s EDR: ~1 µs MPI half round trip and ~12 GB/s, the usual \
                  osu_latency / osu_bw figures for ConnectX-4/5 (link data rate 12.5 GB/s)"
-            .into(),
-    }]
+                .into(),
+        },
+        Network {
+            name: "40 GbE, OS bypass".into(),
+            alpha: 1.93e-6,
+            beta: 37.23e9 / 8.0,
+            source: "NetPIPE 3.7.1 with Open MPI 1.8.1 over Cisco usNIC, 2×40 Gb/s VIC: 1.93 µs \
+                 half round trip, 37.23 Gb/s (blogs.cisco.com/performance/mpi-over-40gb-ethernet)"
+                .into(),
+        },
+    ]
 }
 
 /// One mesh the simulation runs on.
