@@ -50,7 +50,8 @@ fn main(
     @builtin(workgroup_id) workgroup_id: vec3<u32>,
     @builtin(local_invocation_index) local: u32,
 ) {
-    let pixel = block_index(workgroup_id, params.workgroups_x) * WORKGROUP_SIZE + local;
+    // The dispatch covers the window only: its blocks count from its first pixel.
+    let pixel = window.pixel_begin + block_index(workgroup_id, params.workgroups_x) * WORKGROUP_SIZE + local;
     if pixel >= params.item_count || pixel < window.pixel_begin || pixel >= window.pixel_end {
         return;
     }

@@ -835,7 +835,8 @@ fn write_segment(px: ptr<function, Pixel>, slot: u32) {
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    let pixel = block_index(wg, params.workgroups_x) * WORKGROUP_SIZE + lid;
+    // The dispatch covers the window only: its blocks count from its first pixel.
+    let pixel = window.pixel_begin + block_index(wg, params.workgroups_x) * WORKGROUP_SIZE + lid;
     let count = camera.width * camera.height;
     if pixel >= count || pixel < window.pixel_begin || pixel >= window.pixel_end {
         return;

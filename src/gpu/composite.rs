@@ -204,7 +204,7 @@ impl SegmentCompositor {
         &self,
         encoder: &mut wgpu::CommandEncoder,
         part: u32,
-        window: &wgpu::Buffer,
+        (window, window_pixels): (&wgpu::Buffer, u32),
         offsets: &wgpu::Buffer,
         slots: &wgpu::Buffer,
         eye_base: Option<u32>,
@@ -238,7 +238,9 @@ impl SegmentCompositor {
         });
         pass.set_pipeline(&self.pipelines.gather);
         pass.set_bind_group(0, &group, &[]);
-        pass.dispatch_workgroups(self.pixel_grid[0], self.pixel_grid[1], 1);
+        // The window's pixels only (segments_gather.wgsl counts from its first).
+        let [x, y] = crate::gpu::entries::window_grid(self.pixel_grid[0], window_pixels);
+        pass.dispatch_workgroups(x, y, 1);
     }
 
     /// After the last part's gather: the scan, then (when no pixel is too deep) the fill

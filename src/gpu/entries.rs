@@ -168,8 +168,16 @@ pub struct Entries {
     last_total: u32,
     /// Uniform [`EntryWindowGpu`] of the fill, the sort and the march.
     window: wgpu::Buffer,
-    /// The windows of the last total: one (the image) unless its lists exceed a binding.
+    /// The windows of the last total: one (the image) unless its lists exceed a binding,
+    /// each clipped to the pixels of the rows cast ([`Entries::set_rows`]).
     windows: Vec<EntryWindowGpu>,
+    /// The pixels `[begin, end)` of the rows cast: the whole image unless a task casts
+    /// a run of rows (src/balance/dynamic.rs). The fill's sort and the march run over
+    /// them only (the count and scan still run over the image, so every offset stays
+    /// current).
+    cast_pixels: (u32, u32),
+    /// The window [`Entries::set_window`] made current.
+    current: std::cell::Cell<usize>,
     /// Bytes the entry buffer may take: the device's binding limit, or less for tests.
     entry_limit: u64,
 }
@@ -300,6 +308,8 @@ impl Entries {
                 bytemuck::bytes_of(&EntryWindowGpu::whole(pixels as u32)),
             ),
             windows: vec![EntryWindowGpu::whole(pixels as u32)],
+            cast_pixels: (0, pixels as u32),
+            current: std::cell::Cell::new(0),
             entry_limit: ctx
                 .limits
                 .max_storage_buffer_binding_size
@@ -407,14 +417,16 @@ impl Entries {
             label: Some("entry fill"),
             timestamp_writes: None,
         });
-        let [px, py] = self.pixel_grid;
+        let px = self.pixel_grid[0];
         pass.set_pipeline(&self.pipelines.fill);
         pass.set_bind_group(0, &fill.fill_group, &[]);
         // The grid pass 1 computed for this camera: the same bands as the count.
         pass.dispatch_workgroups_indirect(&self.draw_grid, 0);
         pass.set_pipeline(&self.pipelines.sort);
         pass.set_bind_group(0, &fill.sort_group, &[]);
-        pass.dispatch_workgroups(px, py, 1);
+        // The current window's pixels only (entries_sort.wgsl counts from its start).
+        let [wx, wy] = window_grid(px, self.windows[self.current.get()].pixels());
+        pass.dispatch_workgroups(wx, wy, 1);
     }
 
     /// Builds the entry lists for `camera`, after the visible-face selection for the same
@@ -459,10 +471,32 @@ impl Entries {
             });
         }
         self.grow(ctx, total as u64)?;
-        self.windows = if total as u64 <= self.capacity() {
+        let windows = if total as u64 <= self.capacity() {
             vec![EntryWindowGpu::whole(self.width * self.height)]
         } else {
             self.plan_windows(ctx)?
+        };
+        // Only the rows cast: no pixel outside them has an entry (the raster clips its
+        // boxes to them), so a clipped window keeps its entry base.
+        let (begin, end) = self.cast_pixels;
+        let clipped: Vec<EntryWindowGpu> = windows
+            .iter()
+            .map(|w| EntryWindowGpu {
+                pixel_begin: w.pixel_begin.max(begin),
+                pixel_end: w.pixel_end.min(end),
+                ..*w
+            })
+            .filter(|w| w.pixel_begin < w.pixel_end)
+            .collect();
+        // At least one window, empty if need be: the first resets the counters.
+        self.windows = if clipped.is_empty() {
+            vec![EntryWindowGpu {
+                pixel_begin: begin,
+                pixel_end: begin,
+                ..windows[0]
+            }]
+        } else {
+            clipped
         };
         self.set_window(ctx, 0);
         self.last_total = total;
@@ -552,6 +586,22 @@ impl Entries {
     pub fn set_window(&self, ctx: &GpuContext, index: usize) {
         ctx.queue
             .write_buffer(&self.window, 0, bytemuck::bytes_of(&self.windows[index]));
+        self.current.set(index);
+    }
+
+    /// Casts only rows `begin..end` (`None`: all) from the next [`Entries::read_total`]
+    /// on: its windows hold their pixels only.
+    pub fn set_rows(&mut self, rows: Option<(u32, u32)>) {
+        let pixels = self.width * self.height;
+        self.cast_pixels = match rows {
+            Some((begin, end)) => (
+                (begin * self.width).min(pixels),
+                (end * self.width)
+                    .min(pixels)
+                    .max((begin * self.width).min(pixels)),
+            ),
+            None => (0, pixels),
+        };
     }
 
     /// The uniform [`EntryWindowGpu`] buffer (for the march's bind group).
@@ -667,4 +717,16 @@ impl Entries {
             .div_ceil(WORKGROUP_SIZE as u64)
             .max(1)
     }
+}
+
+/// The dispatch over `pixels` pixels of a pass whose shader takes blocks as
+/// `block_index(wg, workgroups_x)`: at most `workgroups_x` along x, so that the index
+/// means the same as in the whole grid.
+pub fn window_grid(workgroups_x: u32, pixels: u32) -> [u32; 2] {
+    let blocks = pixels.div_ceil(WORKGROUP_SIZE);
+    let x = blocks.min(workgroups_x);
+    if x == 0 {
+        return [0, 0];
+    }
+    [x, blocks.div_ceil(x)]
 }

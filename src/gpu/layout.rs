@@ -407,6 +407,11 @@ impl EntryWindowGpu {
             _pad: 0,
         }
     }
+
+    /// The window's pixel count.
+    pub fn pixels(&self) -> u32 {
+        self.pixel_end.saturating_sub(self.pixel_begin)
+    }
 }
 
 /// One entry of a pixel's list. Keep in sync with shaders/raster_common.wgsl

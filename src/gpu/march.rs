@@ -403,7 +403,8 @@ impl MarchPass {
         tf: &GpuTf,
         lists: &GpuEntryLists,
     ) {
-        self.encode_window(ctx, encoder, mesh, tf, lists, true);
+        let pixels = self.width * self.height;
+        self.encode_window(ctx, encoder, mesh, tf, lists, true, pixels);
     }
 
     /// Records the march of the lists' window into `encoder`, after resetting the
@@ -416,6 +417,7 @@ impl MarchPass {
         tf: &GpuTf,
         lists: &GpuEntryLists,
         clear_counters: bool,
+        window_pixels: u32,
     ) {
         assert_eq!(
             (lists.width, lists.height),
@@ -457,8 +459,8 @@ impl MarchPass {
         if self.segment_mode {
             // Only the slots a window can use: its entries', then the eye slots.
             let eye_base = self.segment_eye_base.load(Ordering::Relaxed) as u64;
-            let pixels = self.width as u64 * self.height as u64;
-            let bytes = ((eye_base + pixels) * SEGMENT_BYTES).min(self.segments.size());
+            let bytes =
+                ((eye_base + window_pixels as u64) * SEGMENT_BYTES).min(self.segments.size());
             encoder.clear_buffer(&self.segments, 0, Some(bytes));
         }
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
@@ -467,7 +469,9 @@ impl MarchPass {
         });
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &bind_group, &[]);
-        pass.dispatch_workgroups(self.grid[0], self.grid[1], 1);
+        // The window's pixels only (march.wgsl counts from its first).
+        let [x, y] = crate::gpu::entries::window_grid(self.grid[0], window_pixels);
+        pass.dispatch_workgroups(x, y, 1);
     }
 
     /// Encodes, submits and waits for one march.

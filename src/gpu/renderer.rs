@@ -770,6 +770,7 @@ impl GpuRenderer {
         ctx.queue.submit([enc.finish()]);
         // The one 12-byte readback besides the image (the total and the overflow flags):
         // the entry buffer must fit the total.
+        frame.entries.set_rows(None);
         let total = frame.entries.read_total(ctx)?;
 
         // Fill, sort, march and the copy into the staging buffer; per window of the lists
@@ -794,9 +795,16 @@ impl GpuRenderer {
                 lap_add(&mut seconds.raster, &mut stage_start);
                 enc = encoder("march");
             }
-            frame
-                .march
-                .encode_window(ctx, &mut enc, march_mesh, &self.tf, &lists, tile == 0);
+            let window_pixels = frame.entries.windows()[tile].pixels();
+            frame.march.encode_window(
+                ctx,
+                &mut enc,
+                march_mesh,
+                &self.tf,
+                &lists,
+                tile == 0,
+                window_pixels,
+            );
             if instrument {
                 ctx.submit_and_wait(enc)?;
                 lap_add(&mut seconds.march, &mut stage_start);

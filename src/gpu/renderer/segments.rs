@@ -144,6 +144,7 @@ impl GpuRenderer {
         self.visible.encode(&mut enc);
         frame.entries.encode_count(&mut enc);
         ctx.queue.submit([enc.finish()]);
+        frame.entries.set_rows(rows);
         let total = frame.entries.read_total(ctx)?;
         // View-dependent prep (visible faces, the raster's count and offsets) and ray
         // casting (the lists' fill, the march and the segments' readback).
@@ -161,7 +162,11 @@ impl GpuRenderer {
             .map(|w| (offsets[w.pixel_end as usize] - w.entry_base) as u64)
             .max()
             .unwrap_or(0);
-        frame.march.set_segment_slots(ctx, eye_base, pixels)?;
+        // Eye slots for the longest window (a task's windows hold its rows only).
+        let window_pixels = windows.iter().map(|w| w.pixels()).max().unwrap_or(0);
+        frame
+            .march
+            .set_segment_slots(ctx, eye_base, window_pixels as u64)?;
         frame
             .march
             .set_frame(ctx, &uniform, &self.tf, eye, &settings);
@@ -185,9 +190,15 @@ impl GpuRenderer {
             } else {
                 used
             };
-            frame
-                .march
-                .encode_window(ctx, &mut enc, march_mesh, &self.tf, &lists, tile == 0);
+            frame.march.encode_window(
+                ctx,
+                &mut enc,
+                march_mesh,
+                &self.tf,
+                &lists,
+                tile == 0,
+                window.pixels(),
+            );
             if let SegmentSink::Device(compositor) = &mut sink {
                 // At most one live segment per entry and per eye slot.
                 let eye_slots = if eye.is_some() { end - begin } else { 0 };
@@ -195,7 +206,7 @@ impl GpuRenderer {
                 compositor.encode_gather(
                     &mut enc,
                     part,
-                    frame.entries.window(),
+                    (frame.entries.window(), window.pixels()),
                     frame.entries.offsets(),
                     frame.march.segments(),
                     eye.map(|_| eye_base as u32),
