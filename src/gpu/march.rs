@@ -408,7 +408,9 @@ impl MarchPass {
     }
 
     /// Records the march of the lists' window into `encoder`, after resetting the
-    /// counters when `clear_counters` (the first window of a frame; later ones add up).
+    /// counters when `clear_counters` (the first window of a frame; later ones add up);
+    /// the dispatch covers the window's `window_pixels` pixels.
+    #[allow(clippy::too_many_arguments)]
     pub fn encode_window(
         &self,
         ctx: &GpuContext,
