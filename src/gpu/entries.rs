@@ -435,6 +435,8 @@ impl Entries {
     /// tiles ([`Entries::windows`]) only the first window's lists are filled; the
     /// renderer fills and marches the others in turn.
     pub fn run(&mut self, ctx: &GpuContext, camera: &CameraUniform) -> Result<u32, EntriesError> {
+        // The whole image's lists (a part's tasks set their rows themselves).
+        self.set_rows(None);
         self.write_camera(ctx, camera);
         let mut encoder = ctx
             .device
