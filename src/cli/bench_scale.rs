@@ -18,27 +18,19 @@
 
 use super::bench::load_scene;
 use super::bench_balance::render_sequence;
-use super::plot::{draw_error, draw_legend, line_with_points, svg_panels};
+use super::bench_scale_report::{in_process_table, mpi_table, plot, prediction_table, Plotted};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use plotters::prelude::*;
-use rayon::prelude::*;
 use serde::Serialize;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use tetcast::balance::Balance;
-use tetcast::cache::{cached_partition, Cache};
+use tetcast::cache::Cache;
 use tetcast::camera::sequence::{inside_near, parse_frames, sequence};
-use tetcast::camera::Camera;
-use tetcast::composite::ownership::Ownership;
 use tetcast::mesh::refine::refine;
-use tetcast::mesh::TetMesh;
-use tetcast::partition::{partition, Partitioner};
 use tetcast::simulate::cost::{CastCost, CastSample, CostModel, FrameTime, Network, Placement};
-use tetcast::simulate::deal::{Casting, DealPlay, FrameWork};
-use tetcast::simulate::trace::{FrameTrace, TraceScene};
-use tetcast::simulate::work::{PartShape, PartWork};
+use tetcast::simulate::deal::{Casting, FrameWork};
+use tetcast::simulate::sequence::{play_sequence, Deal, MeshPlays, PlaySpec, SimMesh};
 use tetcast::topology::Topology;
 
 #[derive(Debug, Args)]
@@ -64,7 +56,7 @@ pub struct ScaleArgs {
     /// and dynamic-dealt (cast as dealt, as under mpirun).
     #[arg(long, value_delimiter = ',',
           default_value = "none,static:2,static:4,static:8,dynamic,dynamic-dealt",
-          value_parser = parse_deal)]
+          value_parser = |s: &str| s.parse::<Deal>())]
     pub deals: Vec<Deal>,
     /// The pool is played only up to this P (its bookkeeping grows with the tasks).
     #[arg(long, default_value = "256")]
@@ -107,36 +99,6 @@ pub struct ScaleArgs {
     pub plot: Option<PathBuf>,
 }
 
-/// A deal the simulation plays.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Deal {
-    pub balance: Balance,
-    pub casting: Casting,
-}
-
-impl Deal {
-    fn name(&self) -> String {
-        match (self.balance, self.casting) {
-            (Balance::Dynamic, Casting::AsDealt) => "dynamic-dealt".into(),
-            (b, _) => b.to_string(),
-        }
-    }
-}
-
-fn parse_deal(s: &str) -> Result<Deal, String> {
-    if s == "dynamic-dealt" {
-        return Ok(Deal {
-            balance: Balance::Dynamic,
-            casting: Casting::AsDealt,
-        });
-    }
-    let balance: Balance = s.parse()?;
-    Ok(Deal {
-        balance,
-        casting: Casting::Pool,
-    })
-}
-
 /// The networks predicted with: cited (the first is the plots'), and measured here when
 /// MPI runs.
 fn cited_networks() -> Vec<Network> {
@@ -160,57 +122,49 @@ fn cited_networks() -> Vec<Network> {
     ]
 }
 
-/// One mesh the simulation runs on.
-struct SimMesh {
-    name: String,
-    mesh: TetMesh,
-    topology: Topology,
-    field: Vec<f64>,
-}
-
 /// One predicted (mesh, deal, P), averaged over the frames.
 #[derive(Debug, Clone, Serialize)]
-struct Prediction {
-    mesh: String,
-    deal: String,
-    ranks: usize,
-    parts: usize,
-    network: String,
-    imbalance_steps: f64,
-    tet_steps_total: f64,
-    starts_total: f64,
-    time: FrameTime,
-    speedup: f64,
+pub(super) struct Prediction {
+    pub(super) mesh: String,
+    pub(super) deal: String,
+    pub(super) ranks: usize,
+    pub(super) parts: usize,
+    pub(super) network: String,
+    pub(super) imbalance_steps: f64,
+    pub(super) tet_steps_total: f64,
+    pub(super) starts_total: f64,
+    pub(super) time: FrameTime,
+    pub(super) speedup: f64,
     /// Bytes of segments sent between ranks, and messages, per frame.
-    exchange_bytes: f64,
-    exchange_messages: f64,
-    bytes_fetched: f64,
-    frame_imbalance_steps: Vec<f64>,
+    pub(super) exchange_bytes: f64,
+    pub(super) exchange_messages: f64,
+    pub(super) bytes_fetched: f64,
+    pub(super) frame_imbalance_steps: Vec<f64>,
 }
 
 /// One in-process validation run (measured against simulated).
 #[derive(Debug, Clone, Serialize)]
-struct InProcessCheck {
-    ranks: usize,
-    deal: String,
-    measured_imbalance: f64,
-    simulated_imbalance: f64,
-    measured_steps: f64,
-    simulated_steps: f64,
+pub(super) struct InProcessCheck {
+    pub(super) ranks: usize,
+    pub(super) deal: String,
+    pub(super) measured_imbalance: f64,
+    pub(super) simulated_imbalance: f64,
+    pub(super) measured_steps: f64,
+    pub(super) simulated_steps: f64,
     /// Held-out (odd) frames: measured and predicted cast seconds, summed.
-    measured_cast_seconds: f64,
-    predicted_cast_seconds: f64,
+    pub(super) measured_cast_seconds: f64,
+    pub(super) predicted_cast_seconds: f64,
 }
 
 /// One mpirun validation frame.
 #[derive(Debug, Clone, Serialize)]
-struct MpiCheck {
-    ranks: usize,
-    frame: usize,
-    measured_imbalance: f64,
-    simulated_imbalance: f64,
-    measured_seconds: f64,
-    predicted_seconds: f64,
+pub(super) struct MpiCheck {
+    pub(super) ranks: usize,
+    pub(super) frame: usize,
+    pub(super) measured_imbalance: f64,
+    pub(super) simulated_imbalance: f64,
+    pub(super) measured_seconds: f64,
+    pub(super) predicted_seconds: f64,
 }
 
 pub fn run(args: &ScaleArgs) -> Result<()> {
@@ -308,7 +262,7 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
 
     // The deals every mesh plays: the predictions', and (first mesh) the calibration's.
     let sim_start = Instant::now();
-    let mut results: Vec<MeshResult> = Vec::new();
+    let mut results: Vec<MeshPlays> = Vec::new();
     for (m, sim_mesh) in meshes.iter().enumerate() {
         let mut plays: Vec<PlaySpec> = Vec::new();
         for deal in &args.deals {
@@ -318,7 +272,10 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                     && p > args.pool_max_ranks;
                 let parts = p * deal.balance.parts_per_rank();
                 if !pool_too_big && parts <= sim_mesh.mesh.tets.len() {
-                    plays.push(PlaySpec::new(*deal, p));
+                    plays.push(PlaySpec {
+                        deal: *deal,
+                        ranks: p,
+                    });
                 }
             }
         }
@@ -328,39 +285,50 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                     balance,
                     casting: Casting::Pool,
                 };
-                if !plays.iter().any(|s| s.deal == deal && s.ranks == p) {
-                    plays.push(PlaySpec::new(deal, p));
+                let spec = PlaySpec { deal, ranks: p };
+                if !plays.contains(&spec) {
+                    plays.push(spec);
                 }
             }
         }
-        results.push(simulate_mesh(
+        let progress = |line: String| {
+            eprintln!("{line} ({:.1} s)", sim_start.elapsed().as_secs_f64());
+        };
+        let plays = play_sequence(
             sim_mesh,
             &scene.tf,
             &cameras,
             size,
             &plays,
             cache.as_ref(),
-        )?);
+            &progress,
+        )
+        .with_context(|| format!("{}: partitioning", sim_mesh.name))?;
+        results.push(plays);
     }
     eprintln!("simulated in {:.1} s", sim_start.elapsed().as_secs_f64());
 
     // 2. The cast constants: fitted to the even frames' measured times against the
     // same frames' simulated counts (steps and starts are the GPU's own: the checks
     // below; lane steps the GPU does not count).
+    let calibrated: Vec<(usize, Balance, &[serde_json::Value], &[FrameWork])> = measured
+        .iter()
+        .map(|(p, balance, frames)| {
+            let deal = Deal {
+                balance: *balance,
+                casting: Casting::Pool,
+            };
+            let played = results[0]
+                .find(PlaySpec { deal, ranks: *p })
+                .context("the calibration's deal was not played")?;
+            Ok((*p, *balance, frames.as_slice(), played))
+        })
+        .collect::<Result<_>>()?;
     let mut fit_samples: Vec<CastSample> = Vec::new();
-    for (p, balance, frames) in &measured {
-        let played = results[0]
-            .find(
-                Deal {
-                    balance: *balance,
-                    casting: Casting::Pool,
-                },
-                *p,
-            )
-            .context("the calibration's deal was not played")?;
+    for (_, _, frames, played) in &calibrated {
         for (f, frame) in frames.iter().enumerate().step_by(2) {
             let mut x = [0.0; tetcast::simulate::cost::TERMS];
-            for r in &played.frames[f].ranks {
+            for r in &played[f].ranks {
                 for (sum, n) in x.iter_mut().zip(CastCost::counts(r)) {
                     *sum += n;
                 }
@@ -389,52 +357,27 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
 
     // In-process validation: imbalance on every frame, time on the odd ones.
     let mut checks = Vec::new();
-    for (p, balance, frames) in &measured {
-        let deal = Deal {
-            balance: *balance,
-            casting: Casting::Pool,
-        };
-        let played = results[0]
-            .find(deal, *p)
-            .context("the calibration's deal was not played")?;
+    for &(p, balance, frames, played) in &calibrated {
         let mean = |f: &dyn Fn(&serde_json::Value) -> f64| {
             frames.iter().map(f).sum::<f64>() / frames.len().max(1) as f64
         };
+        let played_mean =
+            |f: &dyn Fn(&FrameWork) -> f64| played.iter().map(f).sum::<f64>() / played.len() as f64;
         let held_out = |f: &dyn Fn(usize) -> f64| (1..frames.len()).step_by(2).map(f).sum::<f64>();
-        let model = CostModel {
-            cast,
-            per_segment,
-            network: cited_networks().remove(0),
-        };
+        let value = |k: usize, key: &str| frames[k][key].as_f64().unwrap_or(0.0);
         checks.push(InProcessCheck {
-            ranks: *p,
+            ranks: p,
             deal: balance.to_string(),
             measured_imbalance: mean(&|f| f["imbalance_steps"].as_f64().unwrap_or(f64::NAN)),
-            simulated_imbalance: played
-                .frames
-                .iter()
-                .map(FrameWork::imbalance_steps)
-                .sum::<f64>()
-                / played.frames.len() as f64,
+            simulated_imbalance: played_mean(&FrameWork::imbalance_steps),
             measured_steps: mean(&|f| {
                 f["tet_steps_total"].as_f64().unwrap_or(0.0)
                     - f["pilot_tet_steps"].as_f64().unwrap_or(0.0)
             }),
-            simulated_steps: played
-                .frames
-                .iter()
-                .map(|f| f.total_steps() as f64)
-                .sum::<f64>()
-                / played.frames.len() as f64,
-            measured_cast_seconds: held_out(&|k| {
-                frames[k]["cast_seconds_total"].as_f64().unwrap_or(0.0)
-            }),
+            simulated_steps: played_mean(&|f| f.total_steps() as f64),
+            measured_cast_seconds: held_out(&|k| value(k, "cast_seconds_total")),
             predicted_cast_seconds: held_out(&|k| {
-                played.frames[k]
-                    .ranks
-                    .iter()
-                    .map(|r| model.cast.seconds(r))
-                    .sum()
+                played[k].ranks.iter().map(|r| cast.seconds(r)).sum()
             }),
         });
     }
@@ -464,19 +407,17 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                 network: here.clone(),
             };
             for &r in &args.mpi_ranks {
-                let deal = Deal {
-                    balance: Balance::None,
-                    casting: Casting::AsDealt,
+                // One part per rank: both castings deal it alike.
+                let whole = |casting| PlaySpec {
+                    deal: Deal {
+                        balance: Balance::None,
+                        casting,
+                    },
+                    ranks: r,
                 };
-                let played = results[0].find(deal, r).or_else(|| {
-                    results[0].find(
-                        Deal {
-                            casting: Casting::Pool,
-                            ..deal
-                        },
-                        r,
-                    )
-                });
+                let played = results[0]
+                    .find(whole(Casting::AsDealt))
+                    .or_else(|| results[0].find(whole(Casting::Pool)));
                 let Some(played) = played else {
                     println!("mpirun -n {r}: not simulated (add {r} to --ranks)");
                     continue;
@@ -494,12 +435,12 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                         size,
                         &scratch,
                     )?;
-                    let predicted = model.frame_time(&played.frames[k], Placement::SharedNode);
+                    let predicted = model.frame_time(&played[k], Placement::SharedNode);
                     mpi_checks.push(MpiCheck {
                         ranks: r,
                         frame: k,
                         measured_imbalance: frame.imbalance_steps,
-                        simulated_imbalance: played.frames[k].imbalance_steps(),
+                        simulated_imbalance: played[k].imbalance_steps(),
                         measured_seconds: frame.frame,
                         predicted_seconds: predicted.total,
                     });
@@ -519,7 +460,7 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                 per_segment,
                 network: network.clone(),
             };
-            predictions.extend(result.predictions(&model, &args.deals));
+            predictions.extend(predictions_of(result, &model, &args.deals));
         }
     }
     print!("{}", prediction_table(&predictions));
@@ -598,182 +539,6 @@ fn render_in_process(
         100.0 * stats["imbalance_steps"].as_f64().unwrap_or(f64::NAN)
     );
     Ok(frames)
-}
-
-/// A deal at one P, and its state and frames as it is played.
-struct PlaySpec {
-    deal: Deal,
-    ranks: usize,
-}
-
-impl PlaySpec {
-    fn new(deal: Deal, ranks: usize) -> Self {
-        Self { deal, ranks }
-    }
-
-    fn parts(&self) -> usize {
-        self.ranks * self.deal.balance.parts_per_rank()
-    }
-}
-
-/// What a mesh's plays gave, frame by frame.
-struct MeshResult {
-    mesh: String,
-    plays: Vec<(Deal, usize, Played)>,
-}
-
-struct Played {
-    frames: Vec<FrameWork>,
-}
-
-impl MeshResult {
-    fn find(&self, deal: Deal, ranks: usize) -> Option<&Played> {
-        self.plays
-            .iter()
-            .find(|(d, p, _)| *d == deal && *p == ranks)
-            .map(|(_, _, played)| played)
-    }
-
-    /// Each of `deals` at each P, on `model`'s network, speed-up against P = 1 `none`.
-    fn predictions(&self, model: &CostModel, deals: &[Deal]) -> Vec<Prediction> {
-        let mean_time = |played: &Played| -> FrameTime {
-            let n = played.frames.len() as f64;
-            let mut sum = FrameTime::default();
-            for f in &played.frames {
-                let t = model.frame_time(f, Placement::Cluster);
-                sum.pilot += t.pilot / n;
-                sum.fetch += t.fetch / n;
-                sum.cast += t.cast / n;
-                sum.exchange += t.exchange / n;
-                sum.composite += t.composite / n;
-                sum.total += t.total / n;
-            }
-            sum
-        };
-        // One part on one rank.
-        let base = self
-            .plays
-            .iter()
-            .find(|(d, p, _)| *p == 1 && d.balance == Balance::None)
-            .map(|(_, _, played)| mean_time(played).total);
-        let mut out = Vec::new();
-        for (deal, ranks, played) in &self.plays {
-            if !deals.contains(deal) {
-                continue;
-            }
-            let n = played.frames.len() as f64;
-            let mean = |f: &dyn Fn(&FrameWork) -> f64| played.frames.iter().map(f).sum::<f64>() / n;
-            let time = mean_time(played);
-            out.push(Prediction {
-                mesh: self.mesh.clone(),
-                deal: deal.name(),
-                ranks: *ranks,
-                parts: played.frames.first().map_or(0, |f| f.parts),
-                network: model.network.name.clone(),
-                imbalance_steps: mean(&FrameWork::imbalance_steps),
-                tet_steps_total: mean(&|f| f.total_steps() as f64),
-                starts_total: mean(&|f| f.ranks.iter().map(|r| r.starts as f64).sum()),
-                speedup: base.map_or(f64::NAN, |b| b / time.total),
-                time,
-                exchange_bytes: mean(&|f| {
-                    f.ranks
-                        .iter()
-                        .map(|r| (r.segments_sent * tetcast::simulate::cost::SEGMENT_BYTES) as f64)
-                        .sum()
-                }),
-                exchange_messages: mean(&|f| f.ranks.iter().map(|r| r.messages_sent as f64).sum()),
-                bytes_fetched: mean(&|f| f.ranks.iter().map(|r| r.bytes_fetched as f64).sum()),
-                frame_imbalance_steps: played
-                    .frames
-                    .iter()
-                    .map(FrameWork::imbalance_steps)
-                    .collect(),
-            });
-        }
-        out
-    }
-}
-
-/// Traces `cameras` on `sim`'s mesh and plays every spec on each frame.
-fn simulate_mesh(
-    sim: &SimMesh,
-    tf: &tetcast::transfer::TransferFunction,
-    cameras: &[Camera],
-    size: u32,
-    specs: &[PlaySpec],
-    cache: Option<&Cache>,
-) -> Result<MeshResult> {
-    let start = Instant::now();
-    let scene = TraceScene::new(&sim.mesh, &sim.topology, &sim.field, tf, true);
-    // Every partition the specs need, by part count, with its shape.
-    let mut partitions: BTreeMap<usize, (Vec<u32>, PartShape)> = BTreeMap::new();
-    for spec in specs {
-        let k = spec.parts();
-        if partitions.contains_key(&k) {
-            continue;
-        }
-        let (p, _) = cached_partition(cache, &sim.mesh, k, Partitioner::Metis, || {
-            partition(&sim.mesh, &sim.topology, k, Partitioner::Metis, None)
-        })
-        .with_context(|| format!("{}: {k} parts", sim.name))?;
-        let shape = PartShape::of(&sim.mesh.tets, &sim.topology, &p.part_of, k);
-        partitions.insert(k, (p.part_of, shape));
-    }
-    eprintln!(
-        "{}: {} partitions in {:.1} s",
-        sim.name,
-        partitions.len(),
-        start.elapsed().as_secs_f64()
-    );
-    let mut plays: Vec<(Deal, usize, DealPlay, Played)> = specs
-        .iter()
-        .map(|s| {
-            let play = DealPlay::new(
-                s.deal.balance,
-                s.deal.casting,
-                s.parts(),
-                s.ranks,
-                Ownership::Interleaved,
-            );
-            (s.deal, s.ranks, play, Played { frames: Vec::new() })
-        })
-        .collect();
-    let (pw, ph) = tetcast::balance::pilot_size(size, size);
-    for (f, camera) in cameras.iter().enumerate() {
-        let t0 = Instant::now();
-        let trace = scene.trace(camera, size, size);
-        let pilot_trace: Option<FrameTrace> = plays
-            .iter()
-            .any(|(_, _, play, _)| play.needs_pilot())
-            .then(|| scene.trace(camera, pw, ph));
-        let works: BTreeMap<usize, (PartWork, Option<PartWork>)> = partitions
-            .par_iter()
-            .map(|(&k, (part_of, _))| {
-                let pilot = pilot_trace.as_ref().map(|t| PartWork::of(t, part_of, k));
-                (k, (PartWork::of(&trace, part_of, k), pilot))
-            })
-            .collect();
-        plays.par_iter_mut().for_each(|(_, _, play, played)| {
-            let k = play.parts();
-            let (work, pilot) = &works[&k];
-            let shape = &partitions[&k].1;
-            let pilot = pilot.as_ref().filter(|_| play.needs_pilot());
-            played.frames.push(play.frame(work, pilot, shape));
-        });
-        eprintln!(
-            "{} frame {f}: {:.1} M steps, {:.1} s",
-            sim.name,
-            trace.steps() as f64 / 1e6,
-            t0.elapsed().as_secs_f64()
-        );
-    }
-    Ok(MeshResult {
-        mesh: sim.name.clone(),
-        plays: plays
-            .into_iter()
-            .map(|(d, p, _, played)| (d, p, played))
-            .collect(),
-    })
 }
 
 /// The cast constants and composite cost of an earlier run's --json.
@@ -859,145 +624,50 @@ fn composite_cost_per_segment() -> f64 {
     times[1] / count as f64
 }
 
-fn in_process_table(checks: &[InProcessCheck]) -> String {
-    let mut out = String::from(
-        "\nin-process validation (imbalance on every frame; cast time on the held-out odd frames)\n\
-         P   deal       imbalance measured  simulated  Δ points   steps sim/measured   cast s measured  predicted  Δ %\n",
-    );
-    for c in checks {
-        out += &format!(
-            "{:<3} {:<10} {:>17.1} % {:>8.1} % {:>9.2} {:>20.4} {:>16.3} {:>10.3} {:>5.1}\n",
-            c.ranks,
-            c.deal,
-            100.0 * c.measured_imbalance,
-            100.0 * c.simulated_imbalance,
-            100.0 * (c.simulated_imbalance - c.measured_imbalance),
-            c.simulated_steps / c.measured_steps,
-            c.measured_cast_seconds,
-            c.predicted_cast_seconds,
-            100.0 * (c.predicted_cast_seconds / c.measured_cast_seconds - 1.0),
-        );
-    }
-    out
-}
-
-fn mpi_table(checks: &[MpiCheck]) -> String {
-    let mut out = String::from(
-        "\nmpirun validation (one part per rank; shared node: casting is the ranks' sum)\n\
-         R   frame  imbalance measured  simulated  Δ points   frame s measured  predicted  Δ %\n",
-    );
-    for c in checks {
-        out += &format!(
-            "{:<3} {:<6} {:>17.1} % {:>8.1} % {:>9.2} {:>18.3} {:>10.3} {:>5.1}\n",
-            c.ranks,
-            c.frame,
-            100.0 * c.measured_imbalance,
-            100.0 * c.simulated_imbalance,
-            100.0 * (c.simulated_imbalance - c.measured_imbalance),
-            c.measured_seconds,
-            c.predicted_seconds,
-            100.0 * (c.predicted_seconds / c.measured_seconds - 1.0),
-        );
-    }
-    out
-}
-
-fn prediction_table(predictions: &[Prediction]) -> String {
-    let mut out = String::from(
-        "\npredicted on a cluster (each rank this machine's device; phases in ms per frame, means over the frames)\n\
-         mesh            network              deal           P      parts  imbalance  cast      exchange  composite  fetch+pilot  frame     speed-up  MB sent  MB fetched\n",
-    );
-    for p in predictions {
-        out += &format!(
-            "{:<15} {:<20} {:<14} {:<6} {:<6} {:>8.1} % {:>9.2} {:>9.3} {:>10.3} {:>12.3} {:>9.2} {:>9.1} {:>8.2} {:>10.2}\n",
-            p.mesh,
-            p.network.chars().take(20).collect::<String>(),
-            p.deal,
-            p.ranks,
-            p.parts,
-            100.0 * p.imbalance_steps,
-            1e3 * p.time.cast,
-            1e3 * p.time.exchange,
-            1e3 * p.time.composite,
-            1e3 * (p.time.fetch + p.time.pilot),
-            1e3 * p.time.total,
-            p.speedup,
-            p.exchange_bytes / 1e6,
-            p.bytes_fetched / 1e6,
-        );
-    }
-    out
-}
-
-#[derive(Clone, Copy, PartialEq)]
-enum Plotted {
-    Speedup,
-    Imbalance,
-}
-
-/// Speed-up or imbalance against P, log-log, a panel per mesh, a line per deal.
-fn plot(predictions: &[Prediction], network: &str, what: Plotted) -> Result<String> {
-    let mut meshes: Vec<String> = predictions.iter().map(|p| p.mesh.clone()).collect();
-    meshes.dedup();
-    let mut deals: Vec<String> = predictions.iter().map(|p| p.deal.clone()).collect();
-    deals.sort();
-    deals.dedup();
-    let max_p = predictions.iter().map(|p| p.ranks).max().unwrap_or(1) as f64;
-    let x_range = (0.8f64..max_p * 1.5).log_scale();
-    svg_panels(&meshes, |area, mesh| {
-        let rows: Vec<&Prediction> = predictions
-            .iter()
-            .filter(|p| &p.mesh == mesh && p.network == network)
-            .collect();
-        let series = |value: &dyn Fn(&Prediction) -> f64| -> Vec<(String, Vec<(f64, f64)>)> {
-            deals
+/// Each of `deals` at each P, on `model`'s network, speed-up against P = 1 `none`.
+fn predictions_of(result: &MeshPlays, model: &CostModel, deals: &[Deal]) -> Vec<Prediction> {
+    let mean_time = |frames: &[FrameWork]| {
+        FrameTime::mean(
+            frames
                 .iter()
-                .map(|deal| {
-                    let points = rows
-                        .iter()
-                        .filter(|p| &p.deal == deal)
-                        .map(|p| (p.ranks as f64, value(p)))
-                        .collect();
-                    (deal.clone(), points)
-                })
-                .collect()
-        };
-        // Both log scales: speed-ups span 1 to thousands, and dynamic's imbalance sits
-        // at about 1 % beside one part per rank's 90 %.
-        let (caption, y_desc, lines, floor) = match what {
-            Plotted::Speedup => (
-                format!("{mesh}: predicted speed-up ({network})"),
-                "T(1) / T(P)",
-                series(&|p| p.speedup.max(0.1)),
-                0.5,
-            ),
-            Plotted::Imbalance => (
-                format!("{mesh}: imbalance 1 − avg/max of tet steps"),
-                "imbalance, %",
-                series(&|p| (100.0 * p.imbalance_steps).max(0.1)),
-                0.1,
-            ),
-        };
-        let top = lines
-            .iter()
-            .flat_map(|(_, v)| v.iter().map(|q| q.1))
-            .fold(1.0, f64::max);
-        let mut chart = ChartBuilder::on(area)
-            .caption(caption, ("sans-serif", 16))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x_range.clone(), (floor..top * 2.0).log_scale())
-            .map_err(draw_error)?;
-        chart
-            .configure_mesh()
-            .x_desc("ranks P")
-            .y_desc(y_desc)
-            .draw()
-            .map_err(draw_error)?;
-        for (i, (deal, points)) in lines.iter().enumerate() {
-            line_with_points(&mut chart, points, Palette99::pick(i).to_rgba(), deal)?;
+                .map(|f| model.frame_time(f, Placement::Cluster)),
+        )
+    };
+    // One part on one rank.
+    let base = result
+        .plays
+        .iter()
+        .find(|(s, _)| s.ranks == 1 && s.deal.balance == Balance::None)
+        .map(|(_, frames)| mean_time(frames).total);
+    let mut out = Vec::new();
+    for (spec, frames) in &result.plays {
+        if !deals.contains(&spec.deal) {
+            continue;
         }
-        draw_legend(&mut chart)
-    })
+        let n = frames.len() as f64;
+        let mean = |f: &dyn Fn(&FrameWork) -> f64| frames.iter().map(f).sum::<f64>() / n;
+        let time = mean_time(frames);
+        out.push(Prediction {
+            mesh: result.mesh.clone(),
+            deal: spec.deal.name(),
+            ranks: spec.ranks,
+            parts: frames.first().map_or(0, |f| f.parts),
+            network: model.network.name.clone(),
+            imbalance_steps: mean(&FrameWork::imbalance_steps),
+            tet_steps_total: mean(&|f| f.total_steps() as f64),
+            starts_total: mean(&|f| f.ranks.iter().map(|r| r.starts as f64).sum()),
+            speedup: base.map_or(f64::NAN, |b| b / time.total),
+            time,
+            exchange_bytes: mean(&|f| {
+                f.ranks
+                    .iter()
+                    .map(|r| (r.segments_sent * tetcast::simulate::cost::SEGMENT_BYTES) as f64)
+                    .sum()
+            }),
+            exchange_messages: mean(&|f| f.ranks.iter().map(|r| r.messages_sent as f64).sum()),
+            bytes_fetched: mean(&|f| f.ranks.iter().map(|r| r.bytes_fetched as f64).sum()),
+            frame_imbalance_steps: frames.iter().map(FrameWork::imbalance_steps).collect(),
+        });
+    }
+    out
 }

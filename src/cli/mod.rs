@@ -5,6 +5,7 @@ mod bench_accuracy;
 mod bench_balance;
 mod bench_mpi;
 mod bench_scale;
+mod bench_scale_report;
 mod bench_skip;
 pub mod partition;
 mod plot;

@@ -199,6 +199,35 @@ pub struct FrameTime {
     pub total: f64,
 }
 
+impl FrameTime {
+    /// The phases' means over `times` (zero for none).
+    pub fn mean(times: impl Iterator<Item = FrameTime>) -> FrameTime {
+        let (mut sum, mut n) = (FrameTime::default(), 0.0);
+        for t in times {
+            sum.pilot += t.pilot;
+            sum.fetch += t.fetch;
+            sum.cast += t.cast;
+            sum.exchange += t.exchange;
+            sum.composite += t.composite;
+            sum.total += t.total;
+            n += 1.0;
+        }
+        if n > 0.0 {
+            for v in [
+                &mut sum.pilot,
+                &mut sum.fetch,
+                &mut sum.cast,
+                &mut sum.exchange,
+                &mut sum.composite,
+                &mut sum.total,
+            ] {
+                *v /= n;
+            }
+        }
+        sum
+    }
+}
+
 /// How ranks share devices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Placement {

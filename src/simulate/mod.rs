@@ -8,10 +8,12 @@
 //! counts them); a **deal** (`deal`: the renderer's own dealer and pool, src/balance)
 //! turns them into each rank's work, its segments to the pixels' owners and the parts
 //! it fetches; the **cost model** (`cost`: cast constants fitted to this device's
-//! measured frames, α–β messages, a per-segment composite cost) turns that into time.
+//! measured frames, α–β messages, a per-segment composite cost) turns that into time;
+//! `sequence` plays a camera sequence through all of it.
 //! Work counters and imbalance need no model: they are what the renderer would count.
 
 pub mod cost;
 pub mod deal;
+pub mod sequence;
 pub mod trace;
 pub mod work;
