@@ -129,9 +129,13 @@ pub struct FrameLoadStats {
     /// Entries marched and eye starts (segments) of every rank: the work of leaving and
     /// re-entering parts.
     pub starts_total: f64,
-    /// Exterior faces the visible-face passes tested, every task's part's: what a part
-    /// cast as several tasks repeats.
+    /// Exterior faces the visible-face passes test when each rank builds its own lists
+    /// of each part it casts, once per rank and part in a frame (as MPI ranks do): what
+    /// splitting a part among ranks repeats.
     pub faces_tested: f64,
+    /// Entry-list builds (visible faces, the raster's count and scan) this process ran:
+    /// in one process a part's tasks of a frame share one (src/gpu/renderer/segments.rs).
+    pub list_builds: f64,
     /// Every task's cast seconds added up (in one process, the whole frame's casting).
     pub cast_seconds_total: f64,
     /// Parts that changed rank before this frame (0: static deals never move one); with
@@ -139,8 +143,8 @@ pub struct FrameLoadStats {
     pub parts_moved: f64,
     /// The bytes of those parts (as the MPI scatter sends a part).
     pub bytes_moved: f64,
-    /// Tasks cast (one per part, or with `dynamic` one per rank's run of a part's rows):
-    /// each past one per part repeats that part's visible-face pass and raster set-up.
+    /// Tasks cast (one per part, or with `dynamic` a rank's run of a part's rows, cut
+    /// into pieces that a rank casts in turn or another steals).
     pub tasks: f64,
     /// Tasks a rank stole from another's queue within the frame (`dynamic`).
     pub tasks_stolen: f64,
@@ -163,6 +167,7 @@ impl FrameLoadStats {
             tet_steps_total: mean(|f| f.tet_steps_total),
             starts_total: mean(|f| f.starts_total),
             faces_tested: mean(|f| f.faces_tested),
+            list_builds: mean(|f| f.list_builds),
             cast_seconds_total: mean(|f| f.cast_seconds_total),
             parts_moved: mean(|f| f.parts_moved),
             bytes_moved: mean(|f| f.bytes_moved),

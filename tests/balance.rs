@@ -68,6 +68,10 @@ fn runs_of_rows_cast_the_part_frame_exactly() {
             let bands: u64 = a.band_steps.0.iter().map(|&v| v as u64).sum();
             assert_eq!(bands, a.tet_steps, "{view} part {k}: bands add up");
         }
+        // One list build per part cast: its later tasks march the first one's lists.
+        for (k, p) in stats.parts.iter().enumerate() {
+            assert_eq!(p.list_builds, u64::from(!p.culled), "{view} part {k}");
+        }
         for (t, st) in runs.iter().zip(&stats.tasks) {
             let predicted: u64 = whole_stats.parts[t.part].band_steps.0[t.bands.clone()]
                 .iter()
@@ -81,6 +85,47 @@ fn runs_of_rows_cast_the_part_frame_exactly() {
             whole_stats.tet_steps()
         );
     }
+    // Lists in tiles (an entry buffer too small for one window) are built per task and
+    // still give the same bits.
+    let camera = s.camera.clone();
+    let (whole, _) = renderer
+        .render(&camera, width, height, &OFF)
+        .expect("frame");
+    renderer
+        .set_entry_limit(width, height, 4096)
+        .expect("entry limit");
+    let tasks: Vec<PartRows> = (0..4)
+        .flat_map(|part| {
+            cuts.windows(2).map(move |w| {
+                Task {
+                    rank: 0,
+                    part,
+                    bands: w[0]..w[1],
+                }
+                .part_rows(height)
+            })
+        })
+        .collect();
+    let (tiled, stats) = renderer
+        .render_tasks(&camera, width, height, &OFF, &tasks)
+        .expect("tiled frame in runs");
+    assert!(
+        stats.parts.iter().any(|p| p.entry_tiles > p.list_builds),
+        "no part needed tiles: {:?}",
+        stats
+            .parts
+            .iter()
+            .map(|p| p.entry_tiles)
+            .collect::<Vec<_>>()
+    );
+    let bits = |i: &tetcast::film::Image| -> Vec<u32> {
+        let rgba = i.rgba.iter().flatten().map(|v| v.to_bits());
+        rgba.chain(i.depth.iter().map(|d| d.to_bits())).collect()
+    };
+    assert!(bits(&tiled) == bits(&whole), "tiled runs: images differ");
+    renderer
+        .set_entry_limit(width, height, u64::MAX)
+        .expect("entry limit");
     // A run of rows in no band's rows casts nothing.
     let empty = PartRows {
         part: 0,

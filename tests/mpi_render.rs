@@ -291,9 +291,11 @@ fn the_error_estimate_works_under_mpirun() {
 
 /// `--balance dynamic` under `mpiexec -n 4` (src/dist/balance.rs): each frame's bands
 /// dealt from the all-reduced steps of the frame before (a pilot's for the first), parts
-/// fetched from their home ranks. The image is `--balance none`'s bit for bit and the
-/// one-process image within 1e-4, on the demo view and with the eye inside; the deal
-/// lowers the work-counter imbalance, and the first frame's fetches are reported.
+/// fetched from their home ranks; with `--mpi-steal` taken from rank 0's pool, stolen
+/// when a rank runs out. The image is `--balance none`'s bit for bit and the
+/// one-process image within 1e-4, on the demo view and with the eye inside, both ways;
+/// the steal casts the deal's steps; the deal lowers the work-counter imbalance, and the
+/// first frame's fetches are reported.
 #[test]
 fn dynamic_balancing_under_mpi_keeps_the_image() {
     for (name, view) in views() {
@@ -310,44 +312,76 @@ fn dynamic_balancing_under_mpi_keeps_the_image() {
             &none,
             &["--repeat", "2", "--stats", none_stats.to_str().unwrap()],
         );
-        let (dynamic, stats) = (scratch(&format!("{tag}-dyn.npy")), scratch("dyn.json"));
-        let extra = [
-            "--balance",
-            "dynamic",
-            "--repeat",
-            "2",
-            "--stats",
-            stats.to_str().unwrap(),
-        ];
-        render(4, &view, &dynamic, &extra);
-        assert_eq!(
-            std::fs::read(&dynamic).unwrap(),
-            std::fs::read(&none).unwrap(),
-            "{name}: dynamic changed the image"
-        );
-        let d = max_abs(&dynamic, &one);
-        assert!(d <= 1e-4, "{name}: max abs {d:.2e} against one process");
         let json = |p: &Path| -> serde_json::Value {
             serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
         };
-        let (none_json, dyn_json) = (json(&none_stats), json(&stats));
-        assert_eq!(dyn_json["balance"], "dynamic");
-        let frames = dyn_json["frames"].as_array().unwrap();
-        assert!(
-            frames[0]["pilot_tet_steps"].as_f64().unwrap() > 0.0,
-            "{frames:?}"
+        let mut frame_steps = Vec::new();
+        for steal in [false, true] {
+            let mode = if steal { "steal" } else { "deal" };
+            let (dynamic, stats) = (
+                scratch(&format!("{tag}-{mode}.npy")),
+                scratch(&format!("{mode}.json")),
+            );
+            let mut extra = vec![
+                "--balance",
+                "dynamic",
+                "--repeat",
+                "2",
+                "--stats",
+                stats.to_str().unwrap(),
+            ];
+            if steal {
+                extra.push("--mpi-steal");
+            }
+            render(4, &view, &dynamic, &extra);
+            assert_eq!(
+                std::fs::read(&dynamic).unwrap(),
+                std::fs::read(&none).unwrap(),
+                "{name} {mode}: dynamic changed the image"
+            );
+            let d = max_abs(&dynamic, &one);
+            assert!(
+                d <= 1e-4,
+                "{name} {mode}: max abs {d:.2e} against one process"
+            );
+            let (none_json, dyn_json) = (json(&none_stats), json(&stats));
+            assert_eq!(dyn_json["balance"], "dynamic");
+            let frames = dyn_json["frames"].as_array().unwrap();
+            assert!(
+                frames[0]["pilot_tet_steps"].as_f64().unwrap() > 0.0,
+                "{frames:?}"
+            );
+            assert!(
+                frames[0]["bytes_moved"].as_f64().unwrap() > 0.0,
+                "{frames:?}"
+            );
+            let last = frames.last().unwrap();
+            assert_eq!(last["pilot_tet_steps"], 0.0);
+            // Every band cast once, whoever took it: the same steps as the deal alone.
+            frame_steps.push(last["tet_steps_total"].as_f64().unwrap());
+            let tasks = last["tasks"].as_f64().unwrap();
+            if steal {
+                assert!(
+                    tasks > 4.0,
+                    "{name}: the pool hands out pieces ({tasks} tasks)"
+                );
+            }
+            let (i_none, i_dyn) = (
+                none_json["imbalance_steps"].as_f64().unwrap(),
+                dyn_json["imbalance_steps"].as_f64().unwrap(),
+            );
+            println!(
+                "{name} {mode}: imbalance none {i_none:.3}, dynamic {i_dyn:.3}, max abs {d:.2e}, \
+                 {tasks} tasks, {} stolen",
+                last["tasks_stolen"]
+            );
+            if !steal {
+                assert!(i_dyn < i_none, "{name}: none {i_none}, dynamic {i_dyn}");
+            }
+        }
+        assert_eq!(
+            frame_steps[0], frame_steps[1],
+            "{name}: steps deal vs steal"
         );
-        assert!(
-            frames[0]["bytes_moved"].as_f64().unwrap() > 0.0,
-            "{frames:?}"
-        );
-        let last = frames.last().unwrap();
-        assert_eq!(last["pilot_tet_steps"], 0.0);
-        let (i_none, i_dyn) = (
-            none_json["imbalance_steps"].as_f64().unwrap(),
-            dyn_json["imbalance_steps"].as_f64().unwrap(),
-        );
-        println!("{name}: imbalance none {i_none:.3}, dynamic {i_dyn:.3}, max abs {d:.2e}");
-        assert!(i_dyn < i_none, "{name}: none {i_none}, dynamic {i_dyn}");
     }
 }

@@ -380,6 +380,10 @@ fn a_static_deal_over_a_sequence_reports_each_frame_and_keeps_the_image() {
         (vec!["--frames", "orbit:2"], "--partitions P"),
         (vec!["--balance", "dynamic"], "--partitions P"),
         (
+            vec!["--partitions", "2", "--balance", "dynamic", "--mpi-steal"],
+            "under mpirun",
+        ),
+        (
             vec!["--partitions", "2", "--frames", "orbit:2", "--repeat", "2"],
             "--repeat",
         ),

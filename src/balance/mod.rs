@@ -9,6 +9,7 @@
 //! part per rank and deals the parts' bands of rows anew each frame ([`dynamic`]).
 
 pub mod dynamic;
+pub mod pool;
 
 use crate::gpu::march::{BandSteps, STEP_BANDS};
 use crate::gpu::partitioned::imbalance;

@@ -81,6 +81,8 @@ struct BalanceRow {
     /// Median frame seconds (every rank's casting in turn, and the composite).
     frame_seconds: f64,
     tasks: f64,
+    /// Entry-list builds this process ran (a part's tasks of a frame share one).
+    list_builds: f64,
     tasks_stolen: f64,
     parts_moved: f64,
     bytes_moved: f64,
@@ -214,6 +216,7 @@ pub fn run(args: &BalanceArgs) -> Result<()> {
                 work_vs_none: f64::NAN,
                 frame_seconds: value(&stats["seconds"], "frame"),
                 tasks: value(summary, "tasks"),
+                list_builds: value(summary, "list_builds"),
                 tasks_stolen: value(summary, "tasks_stolen"),
                 parts_moved: value(summary, "parts_moved"),
                 bytes_moved: value(summary, "bytes_moved"),
@@ -298,12 +301,12 @@ fn fit(rows: &[BalanceRow]) -> Vec<Fit> {
 
 fn table(rows: &[BalanceRow], fits: &[Fit]) -> String {
     let mut out = String::from(
-        "| mesh | P | balance | parts | imbalance (steps) | imbalance (time) | steps vs P = 1 | segments | faces tested | cast time | work vs none | tasks | stolen | parts moved | MB moved |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| mesh | P | balance | parts | imbalance (steps) | imbalance (time) | steps vs P = 1 | segments | faces tested | cast time | work vs none | tasks | list builds | stolen | parts moved | MB moved |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
         out += &format!(
-            "| {} | {} | {} | {} | {:.1} % | {:.1} % | {:.4} | ×{:.2} | ×{:.2} | ×{:.2} | ×{:.3} | {:.1} | {:.1} | {:.1} | {:.2} |\n",
+            "| {} | {} | {} | {} | {:.1} % | {:.1} % | {:.4} | ×{:.2} | ×{:.2} | ×{:.2} | ×{:.3} | {:.1} | {:.1} | {:.1} | {:.1} | {:.2} |\n",
             r.mesh,
             r.ranks,
             r.balance,
@@ -316,6 +319,7 @@ fn table(rows: &[BalanceRow], fits: &[Fit]) -> String {
             r.cast_time_vs_p1,
             r.work_vs_none,
             r.tasks,
+            r.list_builds,
             r.tasks_stolen,
             r.parts_moved,
             r.bytes_moved / 1e6

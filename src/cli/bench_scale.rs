@@ -327,12 +327,7 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
     let mut fit_samples: Vec<CastSample> = Vec::new();
     for (_, _, frames, played) in &calibrated {
         for (f, frame) in frames.iter().enumerate().step_by(2) {
-            let mut x = [0.0; tetcast::simulate::cost::TERMS];
-            for r in &played[f].ranks {
-                for (sum, n) in x.iter_mut().zip(CastCost::counts(r)) {
-                    *sum += n;
-                }
-            }
+            let x = played[f].one_device_counts();
             fit_samples.push((x, frame["cast_seconds_total"].as_f64().unwrap_or(0.0)));
         }
     }
@@ -345,13 +340,14 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
     };
     println!(
         "cast model ({} frames fitted): {:.3} ns/step, {:.3} ns/lane step, {:.3} µs/start, \
-         {:.3} µs/face, {:.3} ms/task; composite {:.1} ns/segment",
+         {:.3} µs/face, {:.3} ms/task, {:.3} ms/list build; composite {:.1} ns/segment",
         fit_samples.len(),
         1e9 * cast.per_step,
         1e9 * cast.per_lane_step,
         1e6 * cast.per_start,
         1e6 * cast.per_face,
         1e3 * cast.per_task,
+        1e3 * cast.per_list,
         1e9 * per_segment
     );
 
@@ -376,9 +372,7 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
             }),
             simulated_steps: played_mean(&|f| f.total_steps() as f64),
             measured_cast_seconds: held_out(&|k| value(k, "cast_seconds_total")),
-            predicted_cast_seconds: held_out(&|k| {
-                played[k].ranks.iter().map(|r| cast.seconds(r)).sum()
-            }),
+            predicted_cast_seconds: held_out(&|k| cast.seconds_of(&played[k].one_device_counts())),
         });
     }
     print!("{}", in_process_table(&checks));

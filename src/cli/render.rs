@@ -177,14 +177,20 @@ pub struct RenderArgs {
     /// dynamic (one part each; every frame the parts' bands of rows are dealt by the last
     /// frame's measured steps, the first frame's by a pilot at 1/8 of the size, and a
     /// rank that runs out steals from the rank expected to finish last; src/balance).
-    /// --stats then gives each rank's load per frame.
+    /// --stats then gives each rank's load per frame. Under mpirun, dynamic deals the
+    /// same way from all-reduced steps; the steal only with --mpi-steal.
     #[arg(long, default_value = "none", value_parser = |s: &str| s.parse::<Balance>())]
     pub balance: Balance,
+    /// Under mpirun with --balance dynamic: ranks take their tasks from rank 0's pool
+    /// and steal when they run out (src/dist/steal.rs). Off by default: on one node
+    /// whose ranks share its cores it made frames 1.3–1.7× slower (README).
+    #[arg(long)]
+    pub mpi_steal: bool,
     /// With --partitions P in one process: render a camera sequence from --camera —
     /// orbit:N (the paper's orbit, 36° apart) and zoom:N (the eye in N steps to a point
     /// inside the mesh near the focal point), e.g. orbit:10,zoom:10; --stats gets
     /// "frames" (per frame: imbalance_steps, imbalance_time, tet_steps_total,
-    /// parts_moved, bytes_moved, tasks, tasks_stolen, pilot_tet_steps) and their
+    /// parts_moved, bytes_moved, tasks, list_builds, tasks_stolen, pilot_tet_steps) and their
     /// "summary"; -o writes the last frame.
     #[arg(long, value_name = "LEGS", value_parser = |s: &str| s.parse::<Legs>())]
     pub frames: Option<Legs>,
@@ -303,6 +309,12 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     let sequence = args.frames.is_some() || args.balance != Balance::None;
     // Under mpirun the ranks are the parts (render_mpi.rs checks its own).
     let under_mpi = super::render_mpi::launcher_ranks() > 1;
+    if args.mpi_steal && (!under_mpi || args.balance != Balance::Dynamic) {
+        bail!(
+            "--mpi-steal applies under mpirun with --balance dynamic (in one process the \
+             ranks of --balance dynamic always steal)"
+        );
+    }
     if sequence && !under_mpi && !matches!(args.partitions, Some(Partitions::Count(_))) {
         bail!("--frames and --balance apply to --partitions P (in one process, for now)");
     }

@@ -525,8 +525,15 @@ mod with_mpi {
             termination: settings.termination as f32,
         };
         let setup_seconds = frame_start.elapsed().as_secs_f64();
-        let mut balancer =
-            dynamic.then(|| DynamicRank::new(&world, &local, &summary.field_name, &loaded_tf.tf));
+        let mut balancer = dynamic.then(|| {
+            DynamicRank::new(
+                &world,
+                &local,
+                &summary.field_name,
+                &loaded_tf.tf,
+                args.mpi_steal,
+            )
+        });
         let mut loads = Vec::new();
 
         let mut frame_seconds = Vec::new();
@@ -576,7 +583,7 @@ mod with_mpi {
                         let frame =
                             b.cast(&world, &mut renderer, &camera, args.size, &options, eye);
                         frame.map(|f| {
-                            dynamic_frame = Some((f.moved, f.pilot_steps, f.tasks));
+                            dynamic_frame = Some((f.moved, f.pilot_steps, f.tasks, f.stolen));
                             (f.segments, f.stats)
                         })
                     }
@@ -633,13 +640,14 @@ mod with_mpi {
             report[R_SEGMENTS] = produced as f64;
             report[R_CULLED] = f64::from(u8::from(stats.culled));
             // Each dynamic frame's loads, as the in-process sequence reports them.
-            if let Some((moved, pilot, tasks)) = dynamic_frame {
+            if let Some((moved, pilot, tasks, stolen)) = dynamic_frame {
                 let load = [
                     stats.tet_steps as f64,
                     report[R_CAST],
                     pilot as f64,
                     tasks as f64,
                     stats.starts as f64,
+                    stats.list_builds as f64,
                 ];
                 if let Some(all) = gather_reports(&world, ROOT, load) {
                     let steps = all.iter().map(|r| r[0]);
@@ -649,11 +657,12 @@ mod with_mpi {
                         tet_steps_total: steps.sum::<f64>() + all.iter().map(|r| r[2]).sum::<f64>(),
                         starts_total: all.iter().map(|r| r[4]).sum(),
                         faces_tested: f64::NAN,
+                        list_builds: all.iter().map(|r| r[5]).sum(),
                         cast_seconds_total: all.iter().map(|r| r[1]).sum(),
                         parts_moved: moved.parts as f64,
                         bytes_moved: moved.bytes as f64,
                         tasks: all.iter().map(|r| r[3]).sum(),
-                        tasks_stolen: 0.0,
+                        tasks_stolen: stolen as f64,
                         pilot_tet_steps: all.iter().map(|r| r[2]).sum(),
                     });
                 }

@@ -1,18 +1,21 @@
 //! One rank's frames under `mpirun … render --balance dynamic` (src/dist/balance.rs):
 //! the deal every rank computes alike from the all-reduced band steps, the parts it
-//! fetched and keeps, and its tasks cast into one list of segments for the delivery.
+//! fetched and keeps, and its tasks, taken from rank 0's pool (its share, then steals:
+//! src/dist/steal.rs), cast into one list of segments for the delivery.
 
 use anyhow::{anyhow, Result};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use tetcast::balance::dynamic::{band_costs, deal_bands, Holdings, Moved};
 use tetcast::balance::pilot_size;
+use tetcast::balance::pool::Pool;
 use tetcast::camera::Camera;
 use tetcast::dist::balance::{all_part_bytes, fetch_parts, mesh_of, summed_band_steps, PartData};
 use tetcast::dist::render::LocalPart;
+use tetcast::dist::steal::PoolLink;
 use tetcast::gpu::march::BandSteps;
 use tetcast::gpu::renderer::{
-    GpuFrameStats, GpuRenderOptions, GpuRenderer, PartGlobals, RaySegment,
+    GpuFrameStats, GpuRenderOptions, GpuRenderer, PartGlobals, RaySegment, SegmentStream,
 };
 use tetcast::gpu::twin::entries::EyeStart;
 use tetcast::topology::Topology;
@@ -31,6 +34,10 @@ pub(crate) struct DynamicRank {
     field_name: String,
     tf: TransferFunction,
     globals: PartGlobals,
+    /// Frames cast: numbers each frame's shared entry lists.
+    frames: u64,
+    /// Take tasks from rank 0's pool and steal (`--mpi-steal`), or cast the deal.
+    steal: bool,
 }
 
 /// One rank's dynamic frame.
@@ -43,6 +50,28 @@ pub(crate) struct DynamicFrame {
     /// This rank's pilot steps (the first frame).
     pub pilot_steps: u64,
     pub tasks: usize,
+    /// Tasks cast by a rank other than the one dealt them (rank 0's count; 0 elsewhere).
+    pub stolen: usize,
+}
+
+/// Collects a task's segments and, while the device marches, answers the pool's
+/// requests (rank 0; nothing elsewhere).
+struct Serving<'a, 'w> {
+    segments: &'a mut Vec<RaySegment>,
+    link: Option<&'a mut PoolLink<'w>>,
+}
+
+impl SegmentStream for Serving<'_, '_> {
+    fn window(&mut self, mut segments: Vec<RaySegment>, _pixels_done: u32) {
+        self.segments.append(&mut segments);
+        self.idle();
+    }
+
+    fn idle(&mut self) {
+        if let Some(link) = &mut self.link {
+            link.serve();
+        }
+    }
 }
 
 impl DynamicRank {
@@ -52,6 +81,7 @@ impl DynamicRank {
         local: &LocalPart,
         field_name: &str,
         tf: &TransferFunction,
+        steal: bool,
     ) -> Self {
         let ranks = world.size() as usize;
         let own = PartData::of(local);
@@ -67,6 +97,8 @@ impl DynamicRank {
             field_name: field_name.to_string(),
             tf: tf.clone(),
             globals: local.globals,
+            frames: 0,
+            steal,
         }
     }
 
@@ -133,13 +165,33 @@ impl DynamicRank {
                 Err(e) => failure = failure.or(Some(e.into())),
             }
         }
+        // This frame's tasks of a part march one set of its lists (src/gpu/renderer).
+        self.frames += 1;
+        home.share_lists(Some(self.frames));
+        for (_, r) in &mut self.others {
+            r.share_lists(Some(self.frames));
+        }
         let mut segments = Vec::new();
         let mut cast = Vec::new();
         let mut mine = vec![BandSteps::default(); self.ranks];
-        let my_tasks: Vec<_> = tasks.iter().filter(|t| t.rank == me).collect();
-        for t in &my_tasks {
+        // Each rank casts its share and then steals, a task at a time from rank 0's pool
+        // (--mpi-steal), or casts what it was dealt.
+        let mut link = self.steal.then(|| {
+            let pool = (me == 0)
+                .then(|| Pool::new(&tasks, &costs, self.ranks).steal_held_only(&self.holdings));
+            PoolLink::new(world, pool)
+        });
+        let mut dealt = tasks.iter().filter(|t| t.rank == me).cloned();
+        let mut last = None;
+        let mut next = |link: &mut Option<PoolLink>, last| match link {
+            Some(link) => link.next(last),
+            None => dealt.next(),
+        };
+        while let Some(t) = next(&mut link, last) {
+            // A rank that failed keeps asking, so that the frame ends on every rank.
+            last = Some(0);
             if failure.is_some() {
-                break;
+                continue;
             }
             let renderer = if t.part == me {
                 Some(&mut *home)
@@ -151,11 +203,15 @@ impl DynamicRank {
             };
             let Some(renderer) = renderer else {
                 failure = Some(anyhow!("rank {me}: part {} was never fetched", t.part));
-                break;
+                continue;
             };
             let rows = t.rows(height);
             let part = t.part as u32;
-            match renderer.render_segments(
+            let mut serving = Serving {
+                segments: &mut segments,
+                link: link.as_mut(),
+            };
+            match renderer.render_segments_streamed(
                 camera,
                 width,
                 height,
@@ -163,9 +219,10 @@ impl DynamicRank {
                 eye_of(t.part),
                 part,
                 rows,
+                &mut serving,
             ) {
-                Ok((mut s, st)) => {
-                    segments.append(&mut s);
+                Ok(st) => {
+                    last = Some(st.tet_steps);
                     for (to, v) in mine[t.part].0.iter_mut().zip(st.band_steps.0) {
                         *to += v;
                     }
@@ -174,6 +231,9 @@ impl DynamicRank {
                 Err(e) => failure = Some(e.into()),
             }
         }
+        let stolen = link
+            .and_then(PoolLink::finish)
+            .map_or(0, |pool| pool.stolen);
         self.last = Some(summed_band_steps(world, &mine));
         if let Some(e) = failure {
             return Err(e);
@@ -183,7 +243,8 @@ impl DynamicRank {
             stats: GpuFrameStats::sum(cast.iter()),
             moved,
             pilot_steps,
-            tasks: my_tasks.len(),
+            tasks: cast.len(),
+            stolen,
         })
     }
 }

@@ -5,7 +5,8 @@
 use super::render::{FrameCounts, Partitions, RenderArgs, Rendered};
 use anyhow::Result;
 use std::time::Instant;
-use tetcast::balance::dynamic::{Pool, Task};
+use tetcast::balance::dynamic::Task;
+use tetcast::balance::pool::Pool;
 use tetcast::balance::{pilot_size, Balance, Dealer, FrameLoad};
 use tetcast::cache::cached_partition;
 use tetcast::camera::sequence::{inside_near, sequence as camera_sequence};
@@ -24,6 +25,14 @@ use tetcast::topology::Topology;
 pub(crate) enum Parts {
     Count(usize),
     Pieces(Partition),
+}
+
+/// The exterior faces tested when each rank builds the lists of each part it casts
+/// once a frame: `part_faces` of every distinct (rank, part) among `tasks`.
+pub(crate) fn faces_tested(tasks: &[Task], part_faces: &[u64]) -> u64 {
+    let pairs: std::collections::BTreeSet<(usize, usize)> =
+        tasks.iter().map(|t| (t.rank, t.part)).collect();
+    pairs.iter().map(|&(_, k)| part_faces[k]).sum()
 }
 
 /// What `render_gpu` hands the partitioned path.
@@ -157,7 +166,8 @@ pub(crate) fn render_partitioned(
             imbalance_time: load.imbalance_time(),
             tet_steps_total: (load.total_steps() + pilot_steps) as f64,
             starts_total: stats.tasks.iter().map(|t| t.starts).sum::<u64>() as f64,
-            faces_tested: tasks.iter().map(|t| part_faces[t.part]).sum::<u64>() as f64,
+            faces_tested: faces_tested(&tasks, &part_faces) as f64,
+            list_builds: stats.tasks.iter().map(|t| t.list_builds).sum::<u64>() as f64,
             cast_seconds_total: load.rank_seconds.iter().sum(),
             parts_moved: moved.parts as f64,
             bytes_moved: moved.bytes as f64,

@@ -2,13 +2,14 @@
 //! (`render`: scatter of the parts, segment delivery, compositing by owner, the image
 //! gathered on rank 0), delivery that overlaps casting (`stream`), what ranks that read
 //! their own pieces agree on (`pieces`), dynamic balancing's deal and part fetches
-//! (`balance`) and,
-//! for the MPI self-check, a broadcast of a whole mesh.
+//! (`balance`) and its in-frame steal (`steal`), and, for the MPI self-check, a
+//! broadcast of a whole mesh.
 
 pub mod balance;
 pub mod pieces;
 pub mod pingpong;
 pub mod render;
+pub mod steal;
 pub mod stream;
 
 use crate::mesh::{Field, FieldKind, FieldSource, TetMesh};

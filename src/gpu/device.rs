@@ -475,6 +475,17 @@ impl GpuContext {
         buffer: &wgpu::Buffer,
         bytes: u64,
     ) -> Result<Vec<u8>, GpuError> {
+        self.read_buffer_range(label, buffer, 0, bytes)
+    }
+
+    /// [`GpuContext::read_buffer`] of the `bytes` bytes from `offset` (a multiple of 4).
+    pub fn read_buffer_range(
+        &self,
+        label: &str,
+        buffer: &wgpu::Buffer,
+        offset: u64,
+        bytes: u64,
+    ) -> Result<Vec<u8>, GpuError> {
         let copy_bytes = bytes.next_multiple_of(4).max(4);
         let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback staging"),
@@ -487,7 +498,7 @@ impl GpuContext {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("readback"),
             });
-        encoder.copy_buffer_to_buffer(buffer, 0, &staging, 0, copy_bytes);
+        encoder.copy_buffer_to_buffer(buffer, offset, &staging, 0, copy_bytes);
         let (sender, receiver) = mpsc::channel();
         encoder.map_buffer_on_submit(&staging, wgpu::MapMode::Read, .., move |result| {
             // The receiver outlives the poll below; a failed send cannot happen.

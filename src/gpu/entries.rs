@@ -176,8 +176,8 @@ pub struct Entries {
     /// them only (the count and scan still run over the image, so every offset stays
     /// current).
     cast_pixels: (u32, u32),
-    /// The window [`Entries::set_window`] made current.
-    current: std::cell::Cell<usize>,
+    /// The window [`Entries::set_window`] or [`Entries::write_window`] made current.
+    current: std::cell::Cell<EntryWindowGpu>,
     /// Bytes the entry buffer may take: the device's binding limit, or less for tests.
     entry_limit: u64,
 }
@@ -309,7 +309,7 @@ impl Entries {
             ),
             windows: vec![EntryWindowGpu::whole(pixels as u32)],
             cast_pixels: (0, pixels as u32),
-            current: std::cell::Cell::new(0),
+            current: std::cell::Cell::new(EntryWindowGpu::whole(0)),
             entry_limit: ctx
                 .limits
                 .max_storage_buffer_binding_size
@@ -425,7 +425,7 @@ impl Entries {
         pass.set_pipeline(&self.pipelines.sort);
         pass.set_bind_group(0, &fill.sort_group, &[]);
         // The current window's pixels only (entries_sort.wgsl counts from its start).
-        let [wx, wy] = window_grid(px, self.windows[self.current.get()].pixels());
+        let [wx, wy] = window_grid(px, self.current.get().pixels());
         pass.dispatch_workgroups(wx, wy, 1);
     }
 
@@ -479,27 +479,8 @@ impl Entries {
             self.plan_windows(ctx)?
         };
         // Only the rows cast: no pixel outside them has an entry (the raster clips its
-        // boxes to them), so a clipped window keeps its entry base.
-        let (begin, end) = self.cast_pixels;
-        let clipped: Vec<EntryWindowGpu> = windows
-            .iter()
-            .map(|w| EntryWindowGpu {
-                pixel_begin: w.pixel_begin.max(begin),
-                pixel_end: w.pixel_end.min(end),
-                ..*w
-            })
-            .filter(|w| w.pixel_begin < w.pixel_end)
-            .collect();
-        // At least one window, empty if need be: the first resets the counters.
-        self.windows = if clipped.is_empty() {
-            vec![EntryWindowGpu {
-                pixel_begin: begin,
-                pixel_end: begin,
-                ..windows[0]
-            }]
-        } else {
-            clipped
-        };
+        // boxes to them).
+        self.windows = clip_windows(&windows, self.cast_pixels);
         self.set_window(ctx, 0);
         self.last_total = total;
         Ok(total)
@@ -586,24 +567,21 @@ impl Entries {
 
     /// Makes window `index` the one the next fill, sort and march use.
     pub fn set_window(&self, ctx: &GpuContext, index: usize) {
+        self.write_window(ctx, &self.windows[index]);
+    }
+
+    /// Makes `window` (one of [`Entries::windows`], or part of one: the same entry base)
+    /// the one the next fill, sort and march use.
+    pub fn write_window(&self, ctx: &GpuContext, window: &EntryWindowGpu) {
         ctx.queue
-            .write_buffer(&self.window, 0, bytemuck::bytes_of(&self.windows[index]));
-        self.current.set(index);
+            .write_buffer(&self.window, 0, bytemuck::bytes_of(window));
+        self.current.set(*window);
     }
 
     /// Casts only rows `begin..end` (`None`: all) from the next [`Entries::read_total`]
     /// on: its windows hold their pixels only.
     pub fn set_rows(&mut self, rows: Option<(u32, u32)>) {
-        let pixels = self.width * self.height;
-        self.cast_pixels = match rows {
-            Some((begin, end)) => (
-                (begin * self.width).min(pixels),
-                (end * self.width)
-                    .min(pixels)
-                    .max((begin * self.width).min(pixels)),
-            ),
-            None => (0, pixels),
-        };
+        self.cast_pixels = rows_pixels(rows, self.width, self.height);
     }
 
     /// The uniform [`EntryWindowGpu`] buffer (for the march's bind group).
@@ -718,6 +696,42 @@ impl Entries {
         (self.width as u64 * self.height as u64)
             .div_ceil(WORKGROUP_SIZE as u64)
             .max(1)
+    }
+}
+
+/// The pixels `[begin, end)` of rows `begin..end` (`None`: all) of a `width` × `height`
+/// image.
+pub fn rows_pixels(rows: Option<(u32, u32)>, width: u32, height: u32) -> (u32, u32) {
+    let pixels = width * height;
+    match rows {
+        Some((begin, end)) => {
+            let b = (begin * width).min(pixels);
+            (b, (end * width).min(pixels).max(b))
+        }
+        None => (0, pixels),
+    }
+}
+
+/// `windows` clipped to the pixels `[begin, end)`; a clipped window keeps its entry
+/// base. At least one window, empty if need be: the first resets the march's counters.
+pub fn clip_windows(windows: &[EntryWindowGpu], (begin, end): (u32, u32)) -> Vec<EntryWindowGpu> {
+    let clipped: Vec<EntryWindowGpu> = windows
+        .iter()
+        .map(|w| EntryWindowGpu {
+            pixel_begin: w.pixel_begin.max(begin),
+            pixel_end: w.pixel_end.min(end),
+            ..*w
+        })
+        .filter(|w| w.pixel_begin < w.pixel_end)
+        .collect();
+    if clipped.is_empty() {
+        vec![EntryWindowGpu {
+            pixel_begin: begin,
+            pixel_end: begin,
+            ..windows[0]
+        }]
+    } else {
+        clipped
     }
 }
 

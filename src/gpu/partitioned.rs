@@ -208,6 +208,9 @@ pub struct PartitionedRenderer {
     /// The device compositor of the last image size, and whether to use it.
     compositor: Option<SegmentCompositor>,
     gpu_composite: bool,
+    /// Frames cast so far: numbers each frame's shared entry lists
+    /// ([`GpuRenderer::share_lists`]).
+    frames_cast: u64,
 }
 
 impl PartitionedRenderer {
@@ -258,6 +261,7 @@ impl PartitionedRenderer {
             ctx,
             globals,
             compositor: None,
+            frames_cast: 0,
         })
     }
 
@@ -306,6 +310,20 @@ impl PartitionedRenderer {
         for part in &mut self.parts {
             part.set_transfer_function(tf);
         }
+    }
+
+    /// Caps every part's entry buffer of `width` × `height` frames at `bytes`
+    /// ([`GpuRenderer::set_entry_limit`]), so that tests can make part frames need tiles.
+    pub fn set_entry_limit(
+        &mut self,
+        width: u32,
+        height: u32,
+        bytes: u64,
+    ) -> Result<(), GpuRenderError> {
+        for part in &mut self.parts {
+            part.set_entry_limit(width, height, bytes)?;
+        }
+        Ok(())
     }
 
     /// Per part, the seconds of its view-independent set-up (arrays, upload, pipelines).
@@ -383,6 +401,10 @@ impl PartitionedRenderer {
         next: &mut dyn FnMut(Option<&GpuFrameStats>) -> Option<PartRows>,
     ) -> Result<(Image, PartitionedStats), GpuRenderError> {
         let start = Instant::now();
+        // The tasks of one part in this frame march the lists its first task builds:
+        // every virtual rank casts on this one device.
+        self.frames_cast += 1;
+        let serial = self.frames_cast;
         let mut tasks = Vec::new();
         let eye = self.eye.locate(camera, width, height);
         let mut stats = PartitionedStats {
@@ -403,6 +425,7 @@ impl PartitionedRenderer {
             while let Some(task) = next(stats.tasks.last()) {
                 tasks.push(task);
                 let k = task.part;
+                self.parts[k].share_lists(Some(serial));
                 let st = self.parts[k].render_segments_on_device(
                     camera,
                     width,
@@ -440,6 +463,7 @@ impl PartitionedRenderer {
             while let Some(task) = next(stats.tasks.last()) {
                 tasks.push(task);
                 let k = task.part;
+                self.parts[k].share_lists(Some(serial));
                 let (mut s, st) = self.parts[k].render_segments(
                     camera,
                     width,

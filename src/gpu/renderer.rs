@@ -11,7 +11,7 @@ use crate::camera::Camera;
 use crate::film::Image;
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::entries::{Entries, EntriesError, EntriesPipelines};
-use crate::gpu::layout::CameraUniform;
+use crate::gpu::layout::{CameraUniform, EntryWindowGpu};
 use crate::gpu::march::{
     BandSteps, GpuEntryLists, GpuTf, MarchCounters, MarchMesh, MarchPass, MarchSettings, COUNTERS,
     SEGMENT_BYTES,
@@ -107,6 +107,10 @@ pub struct GpuFrameStats {
     pub culled: bool,
     /// `tet_steps` by band of rows (src/gpu/march.rs `STEP_BANDS`).
     pub band_steps: BandSteps,
+    /// Times this frame ran the view-dependent preparation (visible faces, the raster's
+    /// count and scan): 1, or 0 for a task that marched lists an earlier task of the
+    /// same frame built ([`GpuRenderer::share_lists`]) and for a culled part.
+    pub list_builds: u64,
     pub seconds: GpuStageSeconds,
 }
 
@@ -134,6 +138,7 @@ impl GpuFrameStats {
             total.fallback_steps += f.fallback_steps;
             total.entry_retries += f.entry_retries;
             total.entry_tiles += f.entry_tiles;
+            total.list_builds += f.list_builds;
             total.eye_inside |= f.eye_inside;
             for (t, b) in total.band_steps.0.iter_mut().zip(f.band_steps.0) {
                 *t += b;
@@ -170,6 +175,7 @@ impl GpuFrameStats {
             eye_inside,
             culled: false,
             band_steps: counters.band_steps,
+            list_builds: 1,
             seconds,
         }
     }
@@ -284,6 +290,22 @@ pub struct GpuRenderer {
     /// Wait for each window of a tiled frame before submitting the next
     /// ([`GpuRenderer::set_wait_between_windows`]).
     wait_between_windows: bool,
+    /// Part frames: the frame whose tasks march one set of entry lists
+    /// ([`GpuRenderer::share_lists`]), and those lists once its first task built them.
+    share_frame: Option<u64>,
+    shared_lists: Option<SharedLists>,
+}
+
+/// Entry lists built for every row of a part frame and kept on the device, so that the
+/// frame's other tasks (other rows of the same part) only march
+/// (src/gpu/renderer/segments.rs).
+struct SharedLists {
+    frame: u64,
+    size: (u32, u32),
+    /// Every pixel's list offset, and the total last.
+    offsets: Vec<u32>,
+    /// The one window the lists fill (frames that need tiles are not shared).
+    window: EntryWindowGpu,
 }
 
 impl GpuRenderer {
@@ -360,6 +382,8 @@ impl GpuRenderer {
             segment_mode,
             radius: globals.radius,
             wait_between_windows: false,
+            share_frame: None,
+            shared_lists: None,
         };
         renderer.set_skipping(true)?;
         Ok(renderer)

@@ -1,12 +1,15 @@
 //! The time model: what a frame's work ([`super::deal::FrameWork`]) costs.
 //!
 //! - **Casting**, per rank: `per_step · steps + per_lane_step · lane steps + per_start ·
-//!   starts + per_face · faces + per_task · tasks`, seconds. Lane steps are what SIMD
-//!   lanes pay (src/simulate/work.rs `LANES`): a part of long and short rays side by
-//!   side costs more per step than one of even rays. The five constants are fitted
-//!   (least squares of the relative error, none negative) to the cast times that
-//!   in-process frames measured on this machine's device against the same frames'
-//!   counters, so a predicted rank is a rank of this device.
+//!   starts + per_face · faces + per_task · tasks + per_list · lists`, seconds. Lane
+//!   steps are what SIMD lanes pay (src/simulate/work.rs `LANES`): a part of long and
+//!   short rays side by side costs more per step than one of even rays. A rank builds
+//!   the entry lists of each part it casts once a frame (`lists`, testing the part's
+//!   exterior faces), and every task then marches its rows of them. The six constants
+//!   are fitted (least squares of the relative error, none negative) to the cast times
+//!   that in-process frames measured on this machine's device against the same frames'
+//!   counters ([`FrameWork::one_device_counts`]: in one process a part's lists serve
+//!   every virtual rank), so a predicted rank is a rank of this device.
 //! - **Segment exchange**, per rank: the postal model of the radix-k and binary-swap
 //!   papers, α per message plus bytes / β, for what it sends and for what it receives;
 //!   the phase takes the slowest rank's larger of the two. A segment is
@@ -37,10 +40,13 @@ pub struct CastCost {
     pub per_start: f64,
     pub per_face: f64,
     pub per_task: f64,
+    /// Per entry-list build (a model file from before this term reads it as 0).
+    #[serde(default)]
+    pub per_list: f64,
 }
 
 /// The terms of the cast model, in [`CastCost`]'s order.
-pub const TERMS: usize = 5;
+pub const TERMS: usize = 6;
 
 /// One measured sample: the terms' counts ([`CastCost::counts`]) and the seconds they
 /// took.
@@ -49,12 +55,20 @@ pub type CastSample = ([f64; TERMS], f64);
 impl CastCost {
     /// `r`'s counts of each term.
     pub fn counts(r: &RankWork) -> [f64; TERMS] {
-        [r.steps, r.lane_steps, r.starts, r.faces, r.tasks].map(|v| v as f64)
+        [r.steps, r.lane_steps, r.starts, r.faces, r.tasks, r.lists].map(|v| v as f64)
     }
 
     pub fn seconds(&self, r: &RankWork) -> f64 {
-        let c = self.constants();
-        Self::counts(r).iter().zip(c).map(|(n, k)| n * k).sum()
+        self.seconds_of(&Self::counts(r))
+    }
+
+    /// The seconds of the terms' `counts`.
+    pub fn seconds_of(&self, counts: &[f64; TERMS]) -> f64 {
+        counts
+            .iter()
+            .zip(self.constants())
+            .map(|(n, k)| n * k)
+            .sum()
     }
 
     fn constants(&self) -> [f64; TERMS] {
@@ -64,6 +78,7 @@ impl CastCost {
             self.per_start,
             self.per_face,
             self.per_task,
+            self.per_list,
         ]
     }
 
@@ -74,6 +89,7 @@ impl CastCost {
             per_start: c[2],
             per_face: c[3],
             per_task: c[4],
+            per_list: c[5],
         }
     }
 
@@ -106,6 +122,9 @@ impl CastCost {
         }
     }
 }
+
+/// The ridge added to the scaled normal equations' diagonal ([`least_squares`]).
+const RIDGE: f64 = 1e-9;
 
 /// Least squares over the columns `used` (columns scaled to unit norm so that steps,
 /// in millions, and tasks, in tens, condition alike); unused constants are 0.
@@ -140,6 +159,11 @@ fn least_squares(samples: &[CastSample], used: &[bool; TERMS]) -> Option<[f64; T
         if nrm == 0.0 {
             a[i][i] = 1.0;
             a[i][n] = 0.0;
+        } else {
+            // A touch of ridge (the columns have unit norm): with fewer frames than
+            // terms, or two terms that move together, the system stays solvable and
+            // shares the weight between them instead of failing.
+            a[i][i] += RIDGE;
         }
     }
     // Gaussian elimination with partial pivoting.
@@ -290,7 +314,7 @@ mod tests {
 
     #[test]
     fn the_fit_recovers_constants_and_drops_negative_ones() {
-        let truth = [2e-8, 5e-9, 1e-7, 3e-7, 4e-3];
+        let truth = [2e-8, 5e-9, 1e-7, 3e-7, 4e-3, 9e-3];
         let samples: Vec<CastSample> = (0..40)
             .map(|i| {
                 let x = [
@@ -299,6 +323,7 @@ mod tests {
                     1e4 * (1.0 + (i % 3) as f64),
                     5e3 * (1.0 + (i % 5) as f64),
                     (1 + i % 4) as f64,
+                    (1 + i % 13) as f64,
                 ];
                 let y = (0..TERMS).map(|k| truth[k] * x[k]).sum();
                 (x, y)
@@ -325,6 +350,7 @@ mod tests {
                 per_start: 0.0,
                 per_face: 0.0,
                 per_task: 0.0,
+                per_list: 0.0,
             },
             per_segment: 1e-7,
             network: Network {
@@ -346,6 +372,8 @@ mod tests {
             parts: 2,
             pilot: None,
             tasks_stolen: 0,
+            shared_lists: 0,
+            shared_faces: 0,
         };
         let cluster = model.frame_time(&frame, Placement::Cluster);
         assert!((cluster.cast - 3e-3).abs() < 1e-12);

@@ -7,7 +7,8 @@
 //! the schedule played here is the one the renderer plays on the same counters.
 
 use super::work::{PartShape, PartWork};
-use crate::balance::dynamic::{Holdings, Pool, Task};
+use crate::balance::dynamic::{Holdings, Task};
+use crate::balance::pool::Pool;
 use crate::balance::{Balance, Dealer};
 use crate::composite::ownership::Ownership;
 
@@ -27,9 +28,12 @@ pub struct RankWork {
     /// Steps as the device's lanes pay for them (src/simulate/work.rs).
     pub lane_steps: u64,
     pub starts: u64,
-    /// Exterior faces of the parts it cast, once per task.
+    /// Exterior faces of the parts it cast, once per part: a rank builds each part's
+    /// entry lists once a frame (src/gpu/renderer/segments.rs), whatever its tasks.
     pub faces: u64,
     pub tasks: u64,
+    /// The parts it cast: its entry-list builds.
+    pub lists: u64,
     /// Segments to other ranks, and to how many of them.
     pub segments_sent: u64,
     pub messages_sent: u64,
@@ -51,9 +55,28 @@ pub struct FrameWork {
     /// The pilot frame's work per rank (its home parts), on the first dynamic frame.
     pub pilot: Option<Vec<RankWork>>,
     pub tasks_stolen: usize,
+    /// The parts cast by any rank, and their exterior faces: the list builds of one
+    /// device that casts every rank's tasks in turn (one process).
+    pub shared_lists: u64,
+    pub shared_faces: u64,
 }
 
 impl FrameWork {
+    /// The cast model's counts ([`super::cost::CastCost::counts`]) of the whole frame
+    /// cast on one device, as one process casts its virtual ranks' tasks: the ranks'
+    /// work added up, but each part's lists built once.
+    pub fn one_device_counts(&self) -> [f64; super::cost::TERMS] {
+        let mut x = [0.0; super::cost::TERMS];
+        for r in &self.ranks {
+            for (sum, n) in x.iter_mut().zip(super::cost::CastCost::counts(r)) {
+                *sum += n;
+            }
+        }
+        x[3] = self.shared_faces as f64;
+        x[5] = self.shared_lists as f64;
+        x
+    }
+
     pub fn total_steps(&self) -> u64 {
         self.ranks.iter().map(|r| r.steps).sum()
     }
@@ -138,6 +161,9 @@ impl DealPlay {
             _ => (plan.tasks, 0),
         };
         let mut ranks = self.rank_work(&cast, work, shape);
+        let mut parts_cast: Vec<usize> = cast.iter().map(|t| t.part).collect();
+        parts_cast.sort_unstable();
+        parts_cast.dedup();
         // Fetches: parts a rank casts but did not hold.
         let mut fetched: Vec<(usize, usize)> = cast
             .iter()
@@ -168,6 +194,8 @@ impl DealPlay {
             parts: work.parts,
             pilot,
             tasks_stolen: stolen,
+            shared_lists: parts_cast.len() as u64,
+            shared_faces: parts_cast.iter().map(|&k| shape.faces[k]).sum(),
         }
     }
 
@@ -177,13 +205,17 @@ impl DealPlay {
         let mut ranks = vec![RankWork::default(); self.ranks];
         // (sender, owner) pairs with segments, for the message counts.
         let mut pairs = Vec::new();
+        let mut built = std::collections::BTreeSet::new();
         for t in cast {
             let (b, e) = t.rows(h).unwrap_or((0, h));
             let (steps, starts) = (work.row_steps(t.part), work.row_starts(t.part));
             let lanes = work.row_lane_steps(t.part);
             let r = &mut ranks[t.rank];
             r.tasks += 1;
-            r.faces += shape.faces[t.part];
+            if built.insert((t.rank, t.part)) {
+                r.lists += 1;
+                r.faces += shape.faces[t.part];
+            }
             for j in b as usize..e as usize {
                 r.steps += steps[j] as u64;
                 r.lane_steps += lanes[j] as u64;
@@ -268,6 +300,8 @@ mod tests {
         assert_eq!(frame.ranks[1].steps, part(1) + part(3));
         assert_eq!(frame.ranks[0].faces, 100 + 300);
         assert_eq!(frame.ranks[1].tasks, 2);
+        assert_eq!(frame.ranks[1].lists, 2);
+        assert_eq!((frame.shared_lists, frame.shared_faces), (4, 1000));
         let starts: u64 = frame.ranks.iter().map(|r| r.starts).sum();
         let received: u64 = frame.ranks.iter().map(|r| r.segments_received).sum();
         assert_eq!(received, starts, "every segment reaches one owner");
@@ -311,6 +345,22 @@ mod tests {
                     "{casting:?}: {} vs {none}",
                     f.imbalance_steps()
                 );
+                // A rank builds each part's lists once, whatever its tasks; one device
+                // builds each part's once for every rank.
+                for r in &f.ranks {
+                    assert!(r.lists <= r.tasks, "{casting:?}: {r:?}");
+                }
+                let lists: u64 = f.ranks.iter().map(|r| r.lists).sum();
+                let faces: u64 = f.ranks.iter().map(|r| r.faces).sum();
+                assert!(f.shared_lists <= lists.min(4), "{casting:?}");
+                assert!(
+                    lists > f.shared_lists,
+                    "{casting:?}: a part split among ranks"
+                );
+                let x = f.one_device_counts();
+                assert_eq!(x[5], f.shared_lists as f64);
+                assert_eq!(x[3], f.shared_faces as f64);
+                assert!(f.shared_faces < faces, "{casting:?}");
             }
             // Rank 3's home part holds over half the steps: others must fetch it.
             let fetched: u64 = first.ranks.iter().map(|r| r.parts_fetched).sum();

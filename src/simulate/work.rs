@@ -117,9 +117,9 @@ impl PartWork {
 }
 
 /// What each part is, whatever the view: its exterior faces (faces with no neighbour in
-/// the part: the count `faces_tested` adds per task, as src/cli/render_parts.rs does)
-/// and its size on the wire when a rank fetches it (32 B per point, 16 B per tet, as the
-/// MPI scatter sends it).
+/// the part: the count `faces_tested` adds per rank and part cast, as
+/// src/cli/render_parts.rs does) and its size on the wire when a rank fetches it (32 B
+/// per point, 16 B per tet, as the MPI scatter sends it).
 #[derive(Debug, Clone)]
 pub struct PartShape {
     pub faces: Vec<u64>,

@@ -2,11 +2,14 @@
 //! start (entry or eye), read back window by window to the host (optionally streamed to
 //! a caller while the next window marches) or gathered on the device for compositing.
 
-use super::{GpuFrameStats, GpuRenderError, GpuRenderOptions, GpuRenderer, GpuStageSeconds};
+use super::{
+    GpuFrameStats, GpuRenderError, GpuRenderOptions, GpuRenderer, GpuStageSeconds, SharedLists,
+};
 use crate::camera::Camera;
 use crate::gpu::composite::SegmentCompositor;
 use crate::gpu::device::{GpuContext, GpuError};
-use crate::gpu::layout::CameraUniform;
+use crate::gpu::entries::{clip_windows, rows_pixels};
+use crate::gpu::layout::{CameraUniform, EntryWindowGpu};
 use crate::gpu::march::{MarchMesh, SEGMENT_BYTES};
 use crate::gpu::twin::entries::EyeStart;
 use std::time::Instant;
@@ -103,6 +106,19 @@ impl GpuRenderer {
         self.segments_to(camera, width, height, options, eye, (part, rows), sink)
     }
 
+    /// Part frames numbered `frame` (`None`: none) share one set of entry lists: the
+    /// first builds them for every row (visible faces, count, scan, fill and sort) and
+    /// keeps them on the device, and the frame's later tasks (other rows of this part,
+    /// src/balance) only march their rows of them. A partitioned frame in one process
+    /// numbers its frames so (src/gpu/partitioned.rs), since all its ranks' tasks of a
+    /// part run on the one device; a frame whose lists need tiles is not shared.
+    pub fn share_lists(&mut self, frame: Option<u64>) {
+        self.share_frame = frame;
+        if frame.is_none() {
+            self.shared_lists = None;
+        }
+    }
+
     #[allow(clippy::too_many_arguments)]
     fn segments_to(
         &mut self,
@@ -124,71 +140,139 @@ impl GpuRenderer {
         }
         self.prepare(width, height)?;
         let start = Instant::now();
-        let uniform = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius)
-            .with_rows(rows);
+        let whole = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
+        let uniform = whole.with_rows(rows);
         let settings = self.march_settings(options);
+        let pixels = width as u64 * height as u64;
+        let cast_pixels = rows_pixels(rows, width, height);
+        let reused = match self.share_frame {
+            Some(f) => self
+                .shared_lists
+                .take()
+                .filter(|s| s.frame == f && s.size == (width, height)),
+            None => None,
+        };
+        let list_builds = u64::from(reused.is_none());
+        // The lists this task marches: every pixel's offsets, its windows (clipped to its
+        // rows), whether each window must still be filled, and the frame's longest
+        // window's entries and pixels (where the eye slots begin, and how many).
+        let (offsets, windows, fill, (eye_base, window_pixels)) = match reused {
+            Some(shared) => {
+                let windows = clip_windows(&[shared.window], cast_pixels);
+                let slots = slot_extent(&shared.offsets, &[shared.window]);
+                self.shared_lists = Some(shared);
+                (None, windows, false, slots)
+            }
+            None => {
+                // Shared lists cover every row; a task's own only its rows.
+                let built_rows = if self.share_frame.is_some() {
+                    None
+                } else {
+                    rows
+                };
+                let built = whole.with_rows(built_rows);
+                let ctx = &self.ctx;
+                let frame = self.frame.as_mut().expect("prepared above");
+                self.visible.write_camera(ctx, &built);
+                frame.entries.write_camera(ctx, &built);
+                let mut enc = ctx
+                    .device
+                    .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                        label: Some("part count"),
+                    });
+                self.visible.encode(&mut enc);
+                frame.entries.encode_count(&mut enc);
+                ctx.queue.submit([enc.finish()]);
+                frame.entries.set_rows(built_rows);
+                frame.entries.read_total(ctx)?;
+                let offsets = ctx.read_u32s(
+                    "entry offsets",
+                    frame.entries.offsets(),
+                    pixels as usize + 1,
+                )?;
+                let built_windows = frame.entries.windows().to_vec();
+                let slots = slot_extent(&offsets, &built_windows);
+                match (self.share_frame, built_windows.as_slice()) {
+                    (Some(f), &[window]) => {
+                        // Fill and sort every row (no wait: the march follows in order;
+                        // in the march's submission when this task casts every row),
+                        // then keep the lists for the frame's other tasks.
+                        let clipped = clip_windows(&[window], cast_pixels);
+                        let fill_apart = clipped != [window];
+                        if fill_apart {
+                            let mut enc = ctx.device.create_command_encoder(
+                                &wgpu::CommandEncoderDescriptor {
+                                    label: Some("part fill"),
+                                },
+                            );
+                            frame.entries.encode_fill(&mut enc);
+                            ctx.queue.submit([enc.finish()]);
+                        }
+                        self.shared_lists = Some(SharedLists {
+                            frame: f,
+                            size: (width, height),
+                            offsets,
+                            window,
+                        });
+                        (None, clipped, !fill_apart, slots)
+                    }
+                    _ => (
+                        Some(offsets),
+                        clip_windows(&built_windows, cast_pixels),
+                        true,
+                        slots,
+                    ),
+                }
+            }
+        };
         let ctx = &self.ctx;
         let frame = self.frame.as_mut().expect("prepared above");
+        let offsets: &[u32] = match &offsets {
+            Some(own) => own,
+            None => &self.shared_lists.as_ref().expect("kept above").offsets,
+        };
         let march_mesh = MarchMesh {
             buffers: &self.mesh,
             textures: self.textures.as_ref(),
         };
-        let pixels = width as u64 * height as u64;
-        self.visible.write_camera(ctx, &uniform);
-        frame.entries.write_camera(ctx, &uniform);
-        let encoder = |label| {
-            ctx.device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
-        };
-        let mut enc = encoder("part count");
-        self.visible.encode(&mut enc);
-        frame.entries.encode_count(&mut enc);
-        ctx.queue.submit([enc.finish()]);
-        frame.entries.set_rows(rows);
-        let total = frame.entries.read_total(ctx)?;
-        // View-dependent prep (visible faces, the raster's count and offsets) and ray
-        // casting (the lists' fill, the march and the segments' readback).
-        let mut casting = 0.0;
-        let offsets = ctx.read_u32s(
-            "entry offsets",
-            frame.entries.offsets(),
-            pixels as usize + 1,
-        )?;
-        let windows = frame.entries.windows().to_vec();
-        // The eye slots follow the most entries a window uses, so that a readback of a
-        // window's slots is no longer than it needs (not the whole entry buffer).
-        let eye_base = windows
-            .iter()
-            .map(|w| (offsets[w.pixel_end as usize] - w.entry_base) as u64)
-            .max()
-            .unwrap_or(0);
-        // Eye slots for the longest window (a task's windows hold its rows only).
-        let window_pixels = windows.iter().map(|w| w.pixels()).max().unwrap_or(0);
         frame
             .march
             .set_segment_slots(ctx, eye_base, window_pixels as u64)?;
         frame
             .march
             .set_frame(ctx, &uniform, &self.tf, eye, &settings);
+        let encoder = |label| {
+            ctx.device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })
+        };
+        // View-dependent prep (visible faces, the raster's count and offsets) and ray
+        // casting (the lists' fill, the march and the segments' readback).
         let view_dep = start.elapsed().as_secs_f64();
+        let mut casting = 0.0;
+        let mut entries = 0u64;
         let lists = frame.entry_lists();
         for (tile, window) in windows.iter().enumerate() {
-            if tile > 0 {
-                frame.entries.set_window(ctx, tile);
-            }
+            frame.entries.write_window(ctx, window);
             // The fill and the march in one submission (one wait): the fill is counted
             // with the casting.
             let lap = Instant::now();
             let mut enc = encoder("part fill and march");
-            frame.entries.encode_fill(&mut enc);
+            if fill {
+                frame.entries.encode_fill(&mut enc);
+            }
             let (begin, end) = (window.pixel_begin as usize, window.pixel_end as usize);
             let base = window.entry_base as u64;
-            let used = offsets[end] as u64 - base;
-            // Entry slots, then the eye slots (read only when there is an eye start).
+            // The window's entries, at slots offsets − base; then the eye slots (read
+            // only when there is an eye start).
+            let (first, used) = (
+                offsets[begin] as u64,
+                (offsets[end] - offsets[begin]) as u64,
+            );
+            entries += used;
             let slots = if eye.is_some() {
-                eye_base + (end - begin) as u64
+                (first - base)..eye_base + (end - begin) as u64
             } else {
-                used
+                (first - base)..(first - base + used)
             };
             frame.march.encode_window(
                 ctx,
@@ -217,20 +301,21 @@ impl GpuRenderer {
                 casting += lap.elapsed().as_secs_f64();
                 continue;
             };
-            if slots == 0 {
+            if slots.is_empty() {
                 stream.window(Vec::new(), end as u32);
                 casting += lap.elapsed().as_secs_f64();
                 continue;
             }
-            let bytes = ctx.read_buffer(
+            let bytes = ctx.read_buffer_range(
                 "march segments",
                 frame.march.segments(),
-                slots * SEGMENT_BYTES,
+                slots.start * SEGMENT_BYTES,
+                (slots.end - slots.start) * SEGMENT_BYTES,
             )?;
             let words: &[[f32; 8]] = bytemuck::cast_slice(&bytes);
             let mut segments = Vec::new();
             let mut take = |p: usize, slot: u64| {
-                let w = words[slot as usize];
+                let w = words[(slot - slots.start) as usize];
                 if w[7] != 0.0 {
                     segments.push(RaySegment {
                         pixel: p as u32,
@@ -259,15 +344,30 @@ impl GpuRenderer {
             frame: start.elapsed().as_secs_f64(),
             ..GpuStageSeconds::default()
         };
-        Ok(GpuFrameStats::of(
+        let mut stats = GpuFrameStats::of(
             pixels,
-            total,
+            entries.min(u32::MAX as u64) as u32,
             &counters,
             windows.len(),
             eye.is_some(),
             seconds,
-        ))
+        );
+        stats.list_builds = list_builds;
+        Ok(stats)
     }
+}
+
+/// The segment slots a frame's windows need: the most entries one window uses (the
+/// eye slots follow them, so that a readback of a window's slots is no longer than it
+/// needs), and the most pixels one window holds (one eye slot each).
+fn slot_extent(offsets: &[u32], windows: &[EntryWindowGpu]) -> (u64, u32) {
+    let entries = windows
+        .iter()
+        .map(|w| (offsets[w.pixel_end as usize] - w.entry_base) as u64)
+        .max()
+        .unwrap_or(0);
+    let pixels = windows.iter().map(|w| w.pixels()).max().unwrap_or(0);
+    (entries, pixels)
 }
 
 /// Where a part frame's segments go: read back to the host, or gathered on the device.
