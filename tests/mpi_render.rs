@@ -385,3 +385,66 @@ fn dynamic_balancing_under_mpi_keeps_the_image() {
         );
     }
 }
+
+/// `--frames orbit:2,zoom:2` under `mpiexec -n 4` (the sequence's cameras on every rank,
+/// the zoom's end found over every rank's part, the eye located each frame): per frame
+/// the tet steps of `--partitions 4` in one process, and its last image bit for bit, for
+/// one part per rank, the deal and the deal with `--mpi-steal`.
+#[test]
+fn a_frame_sequence_under_mpi_is_the_one_process_sequence() {
+    let view = vec![
+        data("forebody.vtu"),
+        "--tf".into(),
+        data("tf_fb.json"),
+        "--camera".into(),
+        data("cam_fb.json"),
+    ];
+    let json = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let steps = |v: &serde_json::Value| -> Vec<f64> {
+        let frames = v["frames"].as_array().expect("frames");
+        frames
+            .iter()
+            .map(|f| f["tet_steps_total"].as_f64().unwrap())
+            .collect()
+    };
+    for (balance, steal) in [("none", false), ("dynamic", false), ("dynamic", true)] {
+        let tag = format!("seq-{balance}-{steal}");
+        let (one, one_stats) = (
+            scratch(&format!("{tag}-one.npy")),
+            scratch(&format!("{tag}-one.json")),
+        );
+        let frames = ["--frames", "orbit:2,zoom:2", "--balance", balance];
+        let mut extra = vec!["--partitions", "4", "--stats", one_stats.to_str().unwrap()];
+        extra.extend(frames);
+        render(1, &view, &one, &extra);
+        let (mpi, mpi_stats) = (
+            scratch(&format!("{tag}-mpi.npy")),
+            scratch(&format!("{tag}-mpi.json")),
+        );
+        let mut extra = vec!["--stats", mpi_stats.to_str().unwrap()];
+        extra.extend(frames);
+        if steal {
+            extra.push("--mpi-steal");
+        }
+        render(4, &view, &mpi, &extra);
+        assert_eq!(
+            std::fs::read(&mpi).unwrap(),
+            std::fs::read(&one).unwrap(),
+            "{tag}: the last frame differs from one process"
+        );
+        let (a, b) = (json(&one_stats), json(&mpi_stats));
+        assert_eq!(steps(&a).len(), 4, "{tag}");
+        assert_eq!(steps(&a), steps(&b), "{tag}: tet steps per frame");
+        assert_eq!(
+            b["imbalance_steps"], b["summary"]["imbalance_steps"],
+            "{tag}"
+        );
+        println!(
+            "{tag}: imbalance in one process {:.3}, under mpiexec {:.3}",
+            a["imbalance_steps"].as_f64().unwrap(),
+            b["imbalance_steps"].as_f64().unwrap()
+        );
+    }
+}

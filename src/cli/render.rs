@@ -186,12 +186,12 @@ pub struct RenderArgs {
     /// whose ranks share its cores it made frames 1.3–1.7× slower (README).
     #[arg(long)]
     pub mpi_steal: bool,
-    /// With --partitions P in one process: render a camera sequence from --camera —
-    /// orbit:N (the paper's orbit, 36° apart) and zoom:N (the eye in N steps to a point
-    /// inside the mesh near the focal point), e.g. orbit:10,zoom:10; --stats gets
-    /// "frames" (per frame: imbalance_steps, imbalance_time, tet_steps_total,
-    /// parts_moved, bytes_moved, tasks, list_builds, tasks_stolen, pilot_tet_steps) and their
-    /// "summary"; -o writes the last frame.
+    /// With --partitions P in one process, or under mpirun: render a camera sequence
+    /// from --camera — orbit:N (the paper's orbit, 36° apart) and zoom:N (the eye in N
+    /// steps to a point inside the mesh near the focal point), e.g. orbit:10,zoom:10;
+    /// --stats gets "frames" (per frame: imbalance_steps, imbalance_time,
+    /// tet_steps_total, parts_moved, bytes_moved, tasks, list_builds, tasks_stolen,
+    /// pilot_tet_steps) and their "summary"; -o writes the last frame.
     #[arg(long, value_name = "LEGS", value_parser = |s: &str| s.parse::<Legs>())]
     pub frames: Option<Legs>,
     /// How to partition: metis (dual graph, fewest cut faces) or rcb (coordinate
@@ -316,7 +316,7 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
         );
     }
     if sequence && !under_mpi && !matches!(args.partitions, Some(Partitions::Count(_))) {
-        bail!("--frames and --balance apply to --partitions P (in one process, for now)");
+        bail!("--frames and --balance apply to --partitions P in one process, or under mpirun");
     }
     if args.frames.is_some() && args.repeat.is_some() {
         bail!("--frames renders each camera of the sequence once: drop --repeat");

@@ -82,7 +82,7 @@ mod with_mpi {
     use tetcast::dist::pieces::{all_ok, first_eye, reduce_globals, reduce_range, slowest};
     use tetcast::dist::render::{
         broadcast_eye, composite_owned, exchange_segments, gather_image, gather_reports,
-        scatter_parts, LocalPart,
+        inside_near_all, scatter_parts, LocalPart,
     };
     use tetcast::dist::stream::deliver_while_casting;
     use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
@@ -102,7 +102,10 @@ mod with_mpi {
     use tetcast::topology::Topology;
 
     use super::super::render_mpi_dynamic::DynamicRank;
+    use tetcast::balance::dynamic::Moved;
     use tetcast::balance::Balance;
+    use tetcast::camera::sequence::sequence as camera_sequence;
+    use tetcast::camera::Camera;
     use tetcast::stats::FrameLoadStats;
 
     const ROOT: i32 = 0;
@@ -427,11 +430,14 @@ mod with_mpi {
             bail!("under mpirun tetcast renders with --backend gpu (the f64 reference runs in one process)");
         }
         let dynamic = args.balance == tetcast::balance::Balance::Dynamic;
-        if args.frames.is_some() || !matches!(args.balance, Balance::None | Balance::Dynamic) {
+        if !matches!(args.balance, Balance::None | Balance::Dynamic) {
             bail!(
-                "--frames and --balance static:N run in one process for now (--partitions P \
-                 without mpirun); under mpirun --balance takes none or dynamic"
+                "--balance static:N runs in one process for now (--partitions P without \
+                 mpirun); under mpirun --balance takes none or dynamic"
             );
+        }
+        if args.frames.is_some() && args.send_chunks > 1 {
+            bail!("--frames under mpirun delivers each frame's segments at once: without --send-chunks");
         }
         if dynamic && (args.send_chunks > 1 || args.partitions == Some(Partitions::Pieces)) {
             bail!("--balance dynamic under mpirun deals rank 0's partition: without --send-chunks or --partitions pieces");
@@ -507,19 +513,33 @@ mod with_mpi {
         let mesh_fetch = renderer.mesh_fetch().name();
         renderer.prepare(args.size.0, args.size.1)?;
         let prep_seconds = prep_start.elapsed().as_secs_f64();
-        // The eye, located once in the whole mesh by rank 0, or by each rank in its piece.
-        let eye = if pieces {
-            first_eye(
-                &world,
-                renderer.locate_eye(&camera, args.size.0, args.size.1),
-            )
-        } else {
-            let eye = root_eye
-                .as_mut()
-                .and_then(|e| e.locate(&camera, args.size.0, args.size.1));
-            broadcast_eye(&world, ROOT, eye)
+        // The frames' cameras: --frames' sequence from the camera (its zoom ends at the
+        // tet centre nearest the focal point, over every rank's part), else the camera
+        // --repeat times.
+        let cameras = match &args.frames {
+            Some(legs) => {
+                let inside = inside_near_all(&world, &local.mesh, camera.focal_point);
+                camera_sequence(&camera, &legs.0, inside)
+            }
+            None => vec![camera.clone(); settings.frames],
         };
-        let my_eye = eye.filter(|(p, _)| *p == local.part).map(|(_, e)| e);
+        // Each frame's eye, located in the whole mesh by rank 0, or by each rank in its
+        // piece.
+        let mut locate_eye = |renderer: &mut GpuRenderer, camera: &Camera| {
+            let eye = if pieces {
+                first_eye(
+                    &world,
+                    renderer.locate_eye(camera, args.size.0, args.size.1),
+                )
+            } else {
+                let eye = root_eye
+                    .as_mut()
+                    .and_then(|e| e.locate(camera, args.size.0, args.size.1));
+                broadcast_eye(&world, ROOT, eye)
+            };
+            let mine = eye.filter(|(p, _)| *p == local.part).map(|(_, e)| e);
+            (eye, mine)
+        };
         let options = GpuRenderOptions {
             integrator: settings.integrator,
             termination: settings.termination as f32,
@@ -538,7 +558,9 @@ mod with_mpi {
 
         let mut frame_seconds = Vec::new();
         let mut last = None;
-        for frame in 0..settings.frames {
+        let sequence = args.frames.is_some();
+        for (frame, camera) in cameras.iter().enumerate() {
+            let (eye, my_eye) = locate_eye(&mut renderer, camera);
             world.barrier();
             let mut dynamic_frame = None;
             let start = Instant::now();
@@ -555,7 +577,7 @@ mod with_mpi {
                             segments: 0,
                         };
                         let r = renderer.render_segments_streamed(
-                            &camera,
+                            camera,
                             width,
                             height,
                             &options,
@@ -580,15 +602,14 @@ mod with_mpi {
             } else {
                 let cast = match &mut balancer {
                     Some(b) => {
-                        let frame =
-                            b.cast(&world, &mut renderer, &camera, args.size, &options, eye);
+                        let frame = b.cast(&world, &mut renderer, camera, args.size, &options, eye);
                         frame.map(|f| {
                             dynamic_frame = Some((f.moved, f.pilot_steps, f.tasks, f.stolen));
                             (f.segments, f.stats)
                         })
                     }
                     None => renderer
-                        .render_segments(&camera, width, height, &options, my_eye, local.part, None)
+                        .render_segments(camera, width, height, &options, my_eye, local.part, None)
                         .map_err(anyhow::Error::from),
                 };
                 // A failed cast still takes part in the exchange (with nothing), as a
@@ -606,7 +627,7 @@ mod with_mpi {
             if let Some(image) = &mut image {
                 // Composited depths are segments' rebased t_in: from the eye, as P = 1's.
                 let uniform = CameraUniform::rebased(
-                    &camera,
+                    camera,
                     args.size.0,
                     args.size.1,
                     local.globals.origin,
@@ -614,7 +635,7 @@ mod with_mpi {
                 );
                 add_eye_offsets(image, &uniform);
             }
-            if settings.frames == 1 || frame > 0 {
+            if cameras.len() == 1 || frame > 0 {
                 frame_seconds.push(start.elapsed().as_secs_f64());
             }
             let mut report = [0.0f64; REPORT];
@@ -639,8 +660,10 @@ mod with_mpi {
             report[R_TETS] = local.mesh.tets.len() as f64;
             report[R_SEGMENTS] = produced as f64;
             report[R_CULLED] = f64::from(u8::from(stats.culled));
-            // Each dynamic frame's loads, as the in-process sequence reports them.
-            if let Some((moved, pilot, tasks, stolen)) = dynamic_frame {
+            // Each dynamic or sequence frame's loads, as the in-process sequence reports
+            // them (one task per rank without a dynamic deal).
+            let loaded = dynamic_frame.or(sequence.then_some((Moved::default(), 0, 1, 0)));
+            if let Some((moved, pilot, tasks, stolen)) = loaded {
                 let load = [
                     stats.tet_steps as f64,
                     report[R_CAST],
@@ -675,6 +698,10 @@ mod with_mpi {
             return Ok(());
         };
         let sum = |k: usize| reports.iter().map(|r| r[k]).sum::<f64>() as u64;
+        let mean_load = (dynamic || sequence)
+            .then(|| FrameLoadStats::mean(&loads))
+            .flatten();
+        let camera = cameras.last().expect("at least one frame");
         let ranks_json = reports
             .iter()
             .enumerate()
@@ -761,15 +788,22 @@ mod with_mpi {
                 },
                 ranks: ranks_json,
                 parts: parts_json,
-                imbalance_time: Some(imbalance(reports.iter().map(|r| r[R_CAST]))),
-                imbalance_steps: imbalance(reports.iter().map(|r| r[R_STEPS])),
+                // Over the sequence with --frames, else the last frame's, between ranks.
+                imbalance_time: Some(match (&mean_load, sequence) {
+                    (Some(m), true) => m.imbalance_time,
+                    _ => imbalance(reports.iter().map(|r| r[R_CAST])),
+                }),
+                imbalance_steps: match (&mean_load, sequence) {
+                    (Some(m), true) => m.imbalance_steps,
+                    _ => imbalance(reports.iter().map(|r| r[R_STEPS])),
+                },
                 segments: sum(R_SEGMENTS),
                 interleaved_pixels: sum(R_INTERLEAVED),
                 scatter_seconds: Some(start.scatter_seconds),
                 partition_cache: start.partition_cache.map(|c| c.name().to_string()),
                 balance: args.balance.to_string(),
-                summary: dynamic.then(|| FrameLoadStats::mean(&loads)).flatten(),
-                frames: dynamic.then_some(loads),
+                summary: mean_load,
+                frames: (dynamic || sequence).then_some(loads),
             }),
             error_estimate: None,
         };
@@ -781,7 +815,7 @@ mod with_mpi {
                 &whole.topology,
                 &whole.field,
                 &loaded_tf.tf,
-                &camera,
+                camera,
             );
         }
         finish(
@@ -789,7 +823,7 @@ mod with_mpi {
             &settings,
             &summary,
             &loaded_tf,
-            &camera,
+            camera,
             rendered,
             start.load_seconds,
         )

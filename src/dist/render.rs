@@ -130,6 +130,23 @@ pub fn scatter_parts(
     }
 }
 
+/// The tet centre nearest `point` over every rank's part (`mesh`: this rank's): where a
+/// `--frames` zoom ends ([`crate::camera::sequence::inside_near`] of the whole mesh; ties
+/// to the lower rank). Collective.
+pub fn inside_near_all(world: &SimpleCommunicator, mesh: &TetMesh, point: DVec3) -> DVec3 {
+    let mine = if mesh.tets.is_empty() {
+        [f64::INFINITY, point.x, point.y, point.z]
+    } else {
+        let c = crate::camera::sequence::inside_near(mesh, point);
+        [c.distance_squared(point), c.x, c.y, c.z]
+    };
+    let mut all = vec![0.0f64; 4 * world.size() as usize];
+    world.all_gather_into(&mine[..], &mut all[..]);
+    all.chunks_exact(4)
+        .min_by(|a, b| a[0].total_cmp(&b[0]))
+        .map_or(point, |c| DVec3::new(c[1], c[2], c[3]))
+}
+
 /// The eye start found by `root` (as `(part, start in that part)`), given to every rank.
 pub fn broadcast_eye(
     world: &SimpleCommunicator,
