@@ -1,4 +1,5 @@
-//! `tetcast bench balance`: a row per P and deal with P = 1 first, the fit of k_o and k_l
+//! `tetcast bench balance`: a row per P and deal with P = 1 first (and, with MPI, the
+//! same sequence under mpiexec, whose steps are one process's), the fit of k_o and k_l
 //! between P and 2P, the table, and the two SVG plots (the paper's Figures 8 and 9).
 
 mod support;
@@ -41,7 +42,16 @@ fn bench_balance_writes_rows_fits_and_plots() {
         .iter()
         .map(|r| (r["ranks"].as_u64().unwrap(), r["balance"].as_str().unwrap()))
         .collect();
-    assert_eq!(key, [(1, "none"), (2, "none"), (2, "dynamic")]);
+    let mut want = vec![(1, "none"), (2, "none"), (2, "dynamic")];
+    if cfg!(feature = "mpi") {
+        // `--mpi-ranks auto` takes P = 2 here: the sequence under mpiexec too.
+        want.extend([
+            (2, "none (mpirun)"),
+            (2, "dynamic (mpirun)"),
+            (2, "dynamic+steal (mpirun)"),
+        ]);
+    }
+    assert_eq!(key, want);
     for r in rows {
         assert_eq!(
             r["frame_imbalance_steps"].as_array().unwrap().len(),

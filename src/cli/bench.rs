@@ -86,14 +86,15 @@ pub struct DistributedArgs {
     pub json: Option<PathBuf>,
 }
 
-/// The rank counts of the MPI rows and the launcher, or why there are none.
-fn mpi_plan(args: &DistributedArgs) -> Result<(Vec<usize>, Option<PathBuf>)> {
-    let ranks: Vec<usize> = match args.mpi_ranks.as_str() {
+/// The rank counts of the MPI rows (`spec`: none, auto — the `candidates` from 2 to
+/// twice the cores — or a list) and the launcher, or why there are none.
+pub(super) fn mpi_plan(spec: &str, candidates: &[usize]) -> Result<(Vec<usize>, Option<PathBuf>)> {
+    let ranks: Vec<usize> = match spec {
         "none" => return Ok((Vec::new(), None)),
         "auto" => {
             let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
             let fits = |p: &&usize| (2..=2 * cores).contains(*p);
-            let ranks: Vec<usize> = args.parts.iter().filter(fits).copied().collect();
+            let ranks: Vec<usize> = candidates.iter().filter(fits).copied().collect();
             if !cfg!(feature = "mpi") || launcher().is_none() {
                 println!("MPI rows: none (no mpiexec found, or built without the mpi feature)");
                 return Ok((Vec::new(), None));
@@ -247,7 +248,7 @@ fn distributed(args: &DistributedArgs) -> Result<()> {
     if args.parts.is_empty() || args.sizes.is_empty() || args.frames == 0 {
         bail!("--parts, --sizes and --frames need at least one value each");
     }
-    let (mpi_ranks, mpiexec) = mpi_plan(args)?;
+    let (mpi_ranks, mpiexec) = mpi_plan(&args.mpi_ranks, &args.parts)?;
     let ctx = bench_context()?;
     let scenes = scenes_or_default(&args.scenes);
     let mut rows = Vec::new();

@@ -9,6 +9,9 @@
 //! Figures 8 (imbalance against P) and 9 (imbalance and work at the largest P, by deal);
 //! and the fit of the paper's model T(2p) = T(p)/2 · (1 + k_o + k_l) from the counters.
 //!
+//! With `--mpi-ranks` the same sequence runs under `mpiexec -n R` too (rows marked
+//! "(mpirun)": one part per rank, the deal, and the deal with `--mpi-steal`).
+//!
 //! Time in one process is every rank's casting one after another on one device: the
 //! frame time is their sum, and a rank's time (for `imbalance_time`) the sum of its
 //! tasks'. The model is fitted to the counters, where the slowest rank's load is
@@ -41,6 +44,11 @@ pub struct BalanceArgs {
     /// The camera sequence, as `render --frames` takes it.
     #[arg(long, default_value = "orbit:10,zoom:10")]
     pub frames: String,
+    /// The same sequence under `mpiexec -n R` (one part per rank; none, dynamic, and
+    /// dynamic with --mpi-steal, of the deals asked for): none, auto (the rank counts
+    /// from 2 to twice the cores) or a list.
+    #[arg(long, default_value = "auto")]
+    pub mpi_ranks: String,
     /// Write the rows (with every frame's figures) as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -158,6 +166,7 @@ pub fn run(args: &BalanceArgs) -> Result<()> {
     }
     let dir = std::env::temp_dir().join(format!("tetcast-bench-balance-{}", std::process::id()));
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let (mpi_ranks, mpiexec) = super::bench::mpi_plan(&args.mpi_ranks, &args.ranks)?;
     let mut rows = Vec::new();
     for scene in super::bench::scenes_or_default(&args.scenes) {
         let [mesh, camera, tf]: [&str; 3] = scene
@@ -179,7 +188,6 @@ pub fn run(args: &BalanceArgs) -> Result<()> {
         runs.dedup();
         let mut work_p1 = None;
         for (p, balance) in runs {
-            let balance_text = balance.to_string();
             let stats = render_sequence(
                 [mesh, camera, tf],
                 args.size,
@@ -189,48 +197,36 @@ pub fn run(args: &BalanceArgs) -> Result<()> {
                 &dir,
             )
             .with_context(|| format!("{name}: P = {p}, --balance {balance}"))?;
-            let summary = &stats["summary"];
-            let value = |v: &serde_json::Value, key: &str| v[key].as_f64().unwrap_or(f64::NAN);
-            let frames = stats["frames"].as_array().cloned().unwrap_or_default();
-            let work = value(summary, "tet_steps_total");
-            let starts = value(summary, "starts_total");
-            let faces = value(summary, "faces_tested");
-            let cast = value(summary, "cast_seconds_total");
-            let p1 = *work_p1.get_or_insert((work, starts, faces, cast));
-            let row = BalanceRow {
-                mesh: name.clone(),
-                size: args.size,
-                ranks: p,
-                balance: balance_text,
-                parts: stats["partitions"].as_u64().unwrap_or(0),
-                imbalance_steps: value(summary, "imbalance_steps"),
-                imbalance_time: value(summary, "imbalance_time"),
-                tet_steps_total: work,
-                work_vs_p1: work / p1.0,
-                starts_vs_p1: starts / p1.1,
-                faces_vs_p1: faces / p1.2,
-                cast_time_vs_p1: cast / p1.3,
-                cast_seconds_total: cast,
-                starts_total: starts,
-                faces_tested: faces,
-                work_vs_none: f64::NAN,
-                frame_seconds: value(&stats["seconds"], "frame"),
-                tasks: value(summary, "tasks"),
-                list_builds: value(summary, "list_builds"),
-                tasks_stolen: value(summary, "tasks_stolen"),
-                parts_moved: value(summary, "parts_moved"),
-                bytes_moved: value(summary, "bytes_moved"),
-                frame_imbalance_steps: frames.iter().map(|f| value(f, "imbalance_steps")).collect(),
-                frame_work: frames.iter().map(|f| value(f, "tet_steps_total")).collect(),
-            };
-            eprintln!(
-                "{name} P={p} {}: imbalance {:.1} %, work ×{:.3}, {:.3} s/frame",
-                row.balance,
-                100.0 * row.imbalance_steps,
-                row.work_vs_p1,
-                row.frame_seconds
+            let row = row_of(
+                &name,
+                args.size,
+                p,
+                balance.to_string(),
+                &stats,
+                &mut work_p1,
             );
             rows.push(row);
+        }
+        // Under mpirun: one part per rank, the deal, and the deal with the steal.
+        if let Some(mpiexec) = &mpiexec {
+            for &r in &mpi_ranks {
+                for (balance, steal) in [("none", false), ("dynamic", false), ("dynamic", true)] {
+                    if !args.balances.iter().any(|b| b.to_string() == balance) {
+                        continue;
+                    }
+                    let stats = super::bench_mpi::mpi_sequence(
+                        mpiexec,
+                        r,
+                        [mesh, camera, tf],
+                        args.size,
+                        (balance, steal),
+                        &args.frames,
+                        &dir,
+                    )?;
+                    let label = format!("{balance}{} (mpirun)", if steal { "+steal" } else { "" });
+                    rows.push(row_of(&name, args.size, r, label, &stats, &mut work_p1));
+                }
+            }
         }
     }
     // Work units against one part per rank at the same P.
@@ -265,6 +261,60 @@ pub fn run(args: &BalanceArgs) -> Result<()> {
     }
     let _ = std::fs::remove_dir_all(&dir);
     Ok(())
+}
+
+/// A row from a sequence's `stats`; `p1` is the scene's P = 1 work (steps, starts,
+/// faces, cast time), set by its first row.
+fn row_of(
+    name: &str,
+    size: u32,
+    p: usize,
+    balance: String,
+    stats: &serde_json::Value,
+    p1: &mut Option<(f64, f64, f64, f64)>,
+) -> BalanceRow {
+    let summary = &stats["summary"];
+    let value = |v: &serde_json::Value, key: &str| v[key].as_f64().unwrap_or(f64::NAN);
+    let frames = stats["frames"].as_array().cloned().unwrap_or_default();
+    let work = value(summary, "tet_steps_total");
+    let starts = value(summary, "starts_total");
+    let faces = value(summary, "faces_tested");
+    let cast = value(summary, "cast_seconds_total");
+    let p1 = *p1.get_or_insert((work, starts, faces, cast));
+    let row = BalanceRow {
+        mesh: name.to_string(),
+        size,
+        ranks: p,
+        balance,
+        parts: stats["partitions"].as_u64().unwrap_or(0),
+        imbalance_steps: value(summary, "imbalance_steps"),
+        imbalance_time: value(summary, "imbalance_time"),
+        tet_steps_total: work,
+        work_vs_p1: work / p1.0,
+        starts_vs_p1: starts / p1.1,
+        faces_vs_p1: faces / p1.2,
+        cast_time_vs_p1: cast / p1.3,
+        cast_seconds_total: cast,
+        starts_total: starts,
+        faces_tested: faces,
+        work_vs_none: f64::NAN,
+        frame_seconds: value(&stats["seconds"], "frame"),
+        tasks: value(summary, "tasks"),
+        list_builds: value(summary, "list_builds"),
+        tasks_stolen: value(summary, "tasks_stolen"),
+        parts_moved: value(summary, "parts_moved"),
+        bytes_moved: value(summary, "bytes_moved"),
+        frame_imbalance_steps: frames.iter().map(|f| value(f, "imbalance_steps")).collect(),
+        frame_work: frames.iter().map(|f| value(f, "tet_steps_total")).collect(),
+    };
+    eprintln!(
+        "{name} P={p} {}: imbalance {:.1} %, work ×{:.3}, {:.3} s/frame",
+        row.balance,
+        100.0 * row.imbalance_steps,
+        row.work_vs_p1,
+        row.frame_seconds
+    );
+    row
 }
 
 /// The slowest rank's time: the total cast time W over P, over 1 − the imbalance the

@@ -91,6 +91,66 @@ pub fn mpi_frame(
     parse(&stats).with_context(|| format!("{}: missing keys", stats_path.display()))
 }
 
+/// Renders the camera sequence `frames` of scene `[mesh, camera, tf]` under `mpiexec -n
+/// ranks` with this binary (`--balance balance`, with `--mpi-steal` when `steal`;
+/// termination off) and returns its stats (`bench balance`'s mpirun rows).
+#[allow(clippy::too_many_arguments)]
+pub fn mpi_sequence(
+    mpiexec: &Path,
+    ranks: usize,
+    [mesh, camera, tf]: [&str; 3],
+    size: u32,
+    (balance, steal): (&str, bool),
+    frames: &str,
+    scratch: &Path,
+) -> Result<Value> {
+    let exe = std::env::current_exe().context("finding this binary")?;
+    let stats_path = scratch.join("mpi-stats.json");
+    let image_path = scratch.join("mpi-last.exr");
+    let size_arg = format!("{size}x{size}");
+    let mut command = Command::new(mpiexec);
+    command
+        .args(["-n", &ranks.to_string()])
+        .arg(&exe)
+        .args([
+            "render", mesh, "--camera", camera, "--tf", tf, "--size", &size_arg,
+        ])
+        .args([
+            "--balance",
+            balance,
+            "--frames",
+            frames,
+            "--termination",
+            "1",
+        ])
+        .args([
+            Path::new("--stats"),
+            &stats_path,
+            Path::new("-o"),
+            &image_path,
+        ]);
+    if steal {
+        command.arg("--mpi-steal");
+    }
+    let output = command
+        .output()
+        .with_context(|| format!("running {}", mpiexec.display()))?;
+    if !output.status.success() {
+        bail!(
+            "{} -n {ranks} tetcast render {mesh} --balance {balance} failed: {}",
+            mpiexec.display(),
+            String::from_utf8_lossy(&output.stderr)
+                .lines()
+                .take(5)
+                .collect::<Vec<_>>()
+                .join(" / ")
+        );
+    }
+    let text = std::fs::read_to_string(&stats_path)
+        .with_context(|| format!("reading {}", stats_path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not JSON", stats_path.display()))
+}
+
 fn parse(stats: &Value) -> Option<MpiFrame> {
     let ranks = stats["ranks"].as_array()?;
     let stage = |key: &str| -> Option<Vec<f64>> {
