@@ -486,40 +486,53 @@ impl GpuContext {
         offset: u64,
         bytes: u64,
     ) -> Result<Vec<u8>, GpuError> {
-        let copy_bytes = bytes.next_multiple_of(4).max(4);
-        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("readback staging"),
-            size: copy_bytes,
-            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
-        });
         let mut encoder = self
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("readback"),
             });
-        encoder.copy_buffer_to_buffer(buffer, offset, &staging, 0, copy_bytes);
+        let readback = self.record_readback(label, &mut encoder, &[(buffer, offset, bytes)]);
+        self.submit_and_wait(encoder)?;
+        Ok(readback.read()?.remove(0))
+    }
+
+    /// Records into `encoder` copies of the ranges `(buffer, offset, bytes)` (offsets
+    /// multiples of 4) to one staging buffer, mapped once the encoder's submission has
+    /// run: a frame's results come back with the submission that made them, one wait.
+    /// Read them with [`Readback::read`] after submitting and waiting.
+    pub fn record_readback(
+        &self,
+        label: &str,
+        encoder: &mut wgpu::CommandEncoder,
+        sources: &[(&wgpu::Buffer, u64, u64)],
+    ) -> Readback {
+        let mut ranges = Vec::with_capacity(sources.len());
+        let mut at = 0;
+        for &(_, _, bytes) in sources {
+            ranges.push((at, bytes));
+            at += bytes.next_multiple_of(4).max(4);
+        }
+        let staging = self.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some("readback staging"),
+            size: at.max(4),
+            usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        });
+        for (&(buffer, offset, bytes), &(to, _)) in sources.iter().zip(&ranges) {
+            let copy_bytes = bytes.next_multiple_of(4).max(4);
+            encoder.copy_buffer_to_buffer(buffer, offset, &staging, to, copy_bytes);
+        }
         let (sender, receiver) = mpsc::channel();
         encoder.map_buffer_on_submit(&staging, wgpu::MapMode::Read, .., move |result| {
-            // The receiver outlives the poll below; a failed send cannot happen.
+            // The receiver outlives the wait after the submit; a failed send cannot happen.
             let _ = sender.send(result);
         });
-        self.submit_and_wait(encoder)?;
-        let readback_error = |message: String| GpuError::Readback {
+        Readback {
             label: label.to_string(),
-            message,
-        };
-        receiver
-            .recv()
-            .map_err(|_| readback_error("the map callback never ran".into()))?
-            .map_err(|e| readback_error(e.to_string()))?;
-        let view = staging
-            .get_mapped_range(..)
-            .map_err(|e| readback_error(e.to_string()))?;
-        let out = view[..bytes as usize].to_vec();
-        drop(view);
-        staging.unmap();
-        Ok(out)
+            staging,
+            ranges,
+            receiver,
+        }
     }
 
     /// [`GpuContext::read_buffer`] as `u32` values.
@@ -531,5 +544,40 @@ impl GpuContext {
     ) -> Result<Vec<u32>, GpuError> {
         let bytes = self.read_buffer(label, buffer, count as u64 * 4)?;
         Ok(bytemuck::pod_collect_to_vec(&bytes))
+    }
+}
+
+/// Buffer ranges copied out by a submission ([`GpuContext::record_readback`]).
+pub struct Readback {
+    label: String,
+    staging: wgpu::Buffer,
+    /// Each range's offset in `staging` and its bytes.
+    ranges: Vec<(u64, u64)>,
+    receiver: mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+}
+
+impl Readback {
+    /// The ranges' bytes, in the order recorded; after the submission has been waited on.
+    pub fn read(self) -> Result<Vec<Vec<u8>>, GpuError> {
+        let readback_error = |message: String| GpuError::Readback {
+            label: self.label.clone(),
+            message,
+        };
+        self.receiver
+            .recv()
+            .map_err(|_| readback_error("the map callback never ran".into()))?
+            .map_err(|e| readback_error(e.to_string()))?;
+        let view = self
+            .staging
+            .get_mapped_range(..)
+            .map_err(|e| readback_error(e.to_string()))?;
+        let out = self
+            .ranges
+            .iter()
+            .map(|&(at, bytes)| view[at as usize..(at + bytes) as usize].to_vec())
+            .collect();
+        drop(view);
+        self.staging.unmap();
+        Ok(out)
     }
 }

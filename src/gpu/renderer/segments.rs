@@ -10,7 +10,7 @@ use crate::gpu::composite::SegmentCompositor;
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::entries::{clip_windows, rows_pixels};
 use crate::gpu::layout::{CameraUniform, EntryWindowGpu};
-use crate::gpu::march::{MarchMesh, SEGMENT_BYTES};
+use crate::gpu::march::{MarchCounters, MarchMesh, COUNTERS, SEGMENT_BYTES};
 use crate::gpu::twin::entries::EyeStart;
 use std::time::Instant;
 
@@ -250,6 +250,7 @@ impl GpuRenderer {
         let view_dep = start.elapsed().as_secs_f64();
         let mut casting = 0.0;
         let mut entries = 0u64;
+        let mut counters = None;
         let lists = frame.entry_lists();
         for (tile, window) in windows.iter().enumerate() {
             frame.entries.write_window(ctx, window);
@@ -296,22 +297,37 @@ impl GpuRenderer {
                     eye.map(|_| eye_base as u32),
                 );
             }
+            // The window's segments (to the host) and, after the last window, the
+            // counters come back with the march's submission: one wait.
+            let streamed = matches!(sink, SegmentSink::Stream(_)) && !slots.is_empty();
+            let last_window = tile + 1 == windows.len();
+            let segment_range = (
+                frame.march.segments(),
+                slots.start * SEGMENT_BYTES,
+                (slots.end - slots.start) * SEGMENT_BYTES,
+            );
+            let counter_range = (frame.march.counters(), 0, COUNTERS as u64 * 4);
+            let reads: Vec<_> = [(streamed, segment_range), (last_window, counter_range)]
+                .into_iter()
+                .filter_map(|(wanted, range)| wanted.then_some(range))
+                .collect();
+            let readback = ctx.record_readback("part segments and counters", &mut enc, &reads);
             sink.wait(ctx, enc)?;
+            let mut read = readback.read()?.into_iter();
+            let bytes = if streamed { read.next() } else { None };
+            if last_window {
+                let words = read.next().expect("the counters were read");
+                counters = Some(MarchCounters::from_words(bytemuck::cast_slice(&words)));
+            }
             let SegmentSink::Stream(stream) = &mut sink else {
                 casting += lap.elapsed().as_secs_f64();
                 continue;
             };
-            if slots.is_empty() {
+            let Some(bytes) = bytes else {
                 stream.window(Vec::new(), end as u32);
                 casting += lap.elapsed().as_secs_f64();
                 continue;
-            }
-            let bytes = ctx.read_buffer_range(
-                "march segments",
-                frame.march.segments(),
-                slots.start * SEGMENT_BYTES,
-                (slots.end - slots.start) * SEGMENT_BYTES,
-            )?;
+            };
             let words: &[[f32; 8]] = bytemuck::cast_slice(&bytes);
             let mut segments = Vec::new();
             let mut take = |p: usize, slot: u64| {
@@ -337,7 +353,7 @@ impl GpuRenderer {
             stream.window(segments, end as u32);
             casting += lap.elapsed().as_secs_f64();
         }
-        let counters = frame.march.read_counters(ctx)?;
+        let counters = counters.expect("at least one window");
         let seconds = GpuStageSeconds {
             raster: Some(view_dep),
             march: Some(casting),
