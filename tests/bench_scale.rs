@@ -77,6 +77,10 @@ fn bench_scale_validates_and_predicts() {
         assert_eq!(nets.len(), 3, "two cited and one measured here");
         assert!(nets[2]["alpha"].as_f64().unwrap() > 0.0);
         assert!(nets[2]["beta"].as_f64().unwrap() > 0.0);
+        // lavapipe's speed-up on this node's threads, which the shared-node model uses.
+        let node = &all["shared_node"];
+        assert!(node["cores"].as_u64().unwrap() >= 1, "{node}");
+        assert!(node["thread_speedup"].as_f64().unwrap() > 0.0, "{node}");
     }
     let predictions = all["predictions"].as_array().unwrap();
     for mesh in ["cube", "cube ×8"] {

@@ -91,6 +91,60 @@ pub fn mpi_frame(
     parse(&stats).with_context(|| format!("{}: missing keys", stats_path.display()))
 }
 
+/// The median frame seconds of `camera` rendered by this binary in one process, one
+/// part, with lavapipe on `threads` threads (`LP_NUM_THREADS`): `repeat` frames after a
+/// warm-up, termination off. `bench scale` compares thread counts with it.
+pub fn threaded_frame(
+    threads: usize,
+    (mesh, tf): (&str, &str),
+    camera: &Camera,
+    size: u32,
+    repeat: usize,
+    scratch: &Path,
+) -> Result<f64> {
+    let exe = std::env::current_exe().context("finding this binary")?;
+    let camera_path = scratch.join("threads-camera.json");
+    std::fs::write(&camera_path, serde_json::to_string(&camera.to_json())?)
+        .with_context(|| format!("writing {}", camera_path.display()))?;
+    let stats_path = scratch.join("threads-stats.json");
+    let size_arg = format!("{size}x{size}");
+    let output = Command::new(&exe)
+        .env("LP_NUM_THREADS", threads.to_string())
+        .args([
+            "render",
+            mesh,
+            "--tf",
+            tf,
+            "--size",
+            &size_arg,
+            "--termination",
+            "1",
+        ])
+        .args(["--repeat", &repeat.to_string(), "--camera"])
+        .args([&camera_path, Path::new("--stats"), &stats_path])
+        .arg("-o")
+        .arg(scratch.join("threads-frame.png"))
+        .output()
+        .with_context(|| format!("running {}", exe.display()))?;
+    if !output.status.success() {
+        bail!(
+            "tetcast render {mesh} on {threads} lavapipe threads failed: {}",
+            String::from_utf8_lossy(&output.stderr)
+                .lines()
+                .take(5)
+                .collect::<Vec<_>>()
+                .join(" / ")
+        );
+    }
+    let text = std::fs::read_to_string(&stats_path)
+        .with_context(|| format!("reading {}", stats_path.display()))?;
+    let stats: Value = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not JSON", stats_path.display()))?;
+    stats["seconds"]["frame"]
+        .as_f64()
+        .with_context(|| format!("{}: no seconds.frame", stats_path.display()))
+}
+
 /// Renders the camera sequence `frames` of scene `[mesh, camera, tf]` under `mpiexec -n
 /// ranks` with this binary (`--balance balance`, with `--mpi-steal` when `steal`;
 /// termination off) and returns its stats (`bench balance`'s mpirun rows).

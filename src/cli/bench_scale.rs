@@ -28,7 +28,9 @@ use tetcast::balance::Balance;
 use tetcast::cache::Cache;
 use tetcast::camera::sequence::{inside_near, parse_frames, sequence};
 use tetcast::mesh::refine::refine;
-use tetcast::simulate::cost::{CastCost, CastSample, CostModel, FrameTime, Network, Placement};
+use tetcast::simulate::cost::{
+    CastCost, CastSample, CostModel, FrameTime, Network, Placement, SharedCores,
+};
 use tetcast::simulate::deal::{Casting, FrameWork};
 use tetcast::simulate::sequence::{play_sequence, Deal, MeshPlays, PlaySpec, SimMesh};
 use tetcast::topology::Topology;
@@ -380,6 +382,7 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
     // 3. mpirun validation, with α and β measured here.
     let mut networks = cited_networks();
     let mut mpi_checks = Vec::new();
+    let mut shared_node = None;
     match (super::bench_mpi::launcher(), args.mpi_ranks.is_empty()) {
         (_, true) => {}
         _ if !cfg!(feature = "mpi") => {
@@ -395,6 +398,18 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                 1e6 * here.alpha,
                 here.beta / 1e9
             );
+            let node = shared_cores(
+                (&scene.mesh_path, &scene.tf_path),
+                &cameras[0],
+                size,
+                &scratch,
+            )?;
+            println!(
+                "lavapipe here: ×{:.2} on {} threads over one (frame 0, P = 1; median of 3 \
+                 alternated runs of 3 frames each)",
+                node.thread_speedup, node.cores
+            );
+            shared_node = Some(node);
             let model = CostModel {
                 cast,
                 per_segment,
@@ -429,7 +444,7 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                         size,
                         &scratch,
                     )?;
-                    let predicted = model.frame_time(&played[k], Placement::SharedNode);
+                    let predicted = model.frame_time(&played[k], Placement::SharedNode(node));
                     mpi_checks.push(MpiCheck {
                         ranks: r,
                         frame: k,
@@ -468,6 +483,7 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
             "networks": networks,
             "in_process_checks": checks,
             "mpi_checks": mpi_checks,
+            "shared_node": shared_node,
             "predictions": predictions,
         });
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
@@ -664,4 +680,39 @@ fn predictions_of(result: &MeshPlays, model: &CostModel, deals: &[Deal]) -> Vec<
         });
     }
     out
+}
+
+/// This node's cores and lavapipe's speed-up on all of them over one thread: frame 0 at
+/// P = 1, one thread and all threads alternated three times, medians compared. The
+/// shared-node model of the mpirun validation needs it (src/simulate/cost.rs).
+fn shared_cores(
+    scene: (&str, &str),
+    camera: &tetcast::camera::Camera,
+    size: u32,
+    scratch: &std::path::Path,
+) -> Result<SharedCores> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if cores == 1 {
+        return Ok(SharedCores {
+            cores,
+            thread_speedup: 1.0,
+        });
+    }
+    let (mut one, mut all) = (Vec::new(), Vec::new());
+    for _ in 0..3 {
+        one.push(super::bench_mpi::threaded_frame(
+            1, scene, camera, size, 3, scratch,
+        )?);
+        all.push(super::bench_mpi::threaded_frame(
+            cores, scene, camera, size, 3, scratch,
+        )?);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Ok(SharedCores {
+        cores,
+        thread_speedup: median(&mut one) / median(&mut all),
+    })
 }

@@ -30,7 +30,7 @@ pub(super) fn in_process_table(checks: &[InProcessCheck]) -> String {
 
 pub(super) fn mpi_table(checks: &[MpiCheck]) -> String {
     let mut out = String::from(
-        "\nmpirun validation (one part per rank; shared node: casting is the ranks' sum)\n\
+        "\nmpirun validation (one part per rank; shared node: the slowest rank casts on its share of the cores)\n\
          R   frame  imbalance measured  simulated  Δ points   frame s measured  predicted  Δ %\n",
     );
     for c in checks {

@@ -21,9 +21,10 @@
 //!   all-reduce of the band counts (⌈log₂ P⌉ rounds of α plus the counts' bytes / β).
 //!
 //! Phases follow one another (no overlap of casting and exchange): the frame is their
-//! sum. On one node that several ranks share (the validation runs here), casting takes
-//! the ranks' cast times added up, since each rank's lavapipe alone already uses every
-//! core; on a cluster each rank has its own device and casting takes the slowest's.
+//! sum. On a cluster each rank has its own device and casting takes the slowest rank's
+//! time. On one node whose cores the ranks share (the mpirun validation here) the
+//! slowest rank's time is stretched by its share of the cores ([`SharedCores`]): the
+//! ranks' waits poll, so the cores do not pass to the ranks still casting.
 
 use super::deal::{FrameWork, RankWork};
 use serde::Serialize;
@@ -253,12 +254,45 @@ impl FrameTime {
 }
 
 /// How ranks share devices.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Placement {
     /// Each rank its own device: a phase lasts as long as its slowest rank.
     Cluster,
-    /// Every rank on one node's cores: casting takes the ranks' times added up.
-    SharedNode,
+    /// Every rank on one node's `cores`, as `mpiexec` runs them on this machine; the cast
+    /// constants are this node's device on all its cores, one process.
+    SharedNode(SharedCores),
+}
+
+/// A node whose cores the ranks share (lavapipe's compute is the CPU's).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SharedCores {
+    pub cores: usize,
+    /// lavapipe's speed on all `cores` threads over one thread (measured by `bench scale`).
+    pub thread_speedup: f64,
+}
+
+impl SharedCores {
+    /// How many times longer a rank's casting takes among `ranks` ranks than the same work
+    /// alone on the node's device.
+    /// - Each rank's lavapipe runs ⌊cores / ranks⌋ threads, at least one (render_mpi sets
+    ///   `LP_NUM_THREADS` so); a thread count between 1 and `cores` is given the speed-up
+    ///   interpolated linearly.
+    /// - MPICH's blocking calls poll, so a rank that has finished keeps its threads'
+    ///   share of the cores until the frame ends: each thread gets cores / (all threads)
+    ///   of a core when there are more threads than cores, whoever is still casting.
+    pub fn slowdown(&self, ranks: usize) -> f64 {
+        let cores = self.cores.max(1);
+        let threads = (cores / ranks.max(1)).max(1);
+        let speedup_of = |t: usize| {
+            if cores == 1 {
+                1.0
+            } else {
+                1.0 + (self.thread_speedup - 1.0) * (t - 1) as f64 / (cores - 1) as f64
+            }
+        };
+        let share = (cores as f64 / (threads * ranks.max(1)) as f64).min(1.0);
+        speedup_of(cores) / speedup_of(threads) / share
+    }
 }
 
 /// The model's constants.
@@ -275,12 +309,18 @@ impl CostModel {
     pub fn frame_time(&self, frame: &FrameWork, placement: Placement) -> FrameTime {
         let net = &self.network;
         let ranks = frame.ranks.len().max(1);
+        // The slowest rank's casting: on a shared node every rank casts slower by the
+        // same factor, as the cores are shared to the frame's end.
+        let slowdown = match placement {
+            Placement::Cluster => 1.0,
+            Placement::SharedNode(node) => node.slowdown(ranks),
+        };
         let cast_phase = |work: &[RankWork]| -> f64 {
-            let times = work.iter().map(|r| self.cast.seconds(r));
-            match placement {
-                Placement::Cluster => times.fold(0.0, f64::max),
-                Placement::SharedNode => times.sum(),
-            }
+            slowdown
+                * work
+                    .iter()
+                    .map(|r| self.cast.seconds(r))
+                    .fold(0.0, f64::max)
         };
         let pilot = frame.pilot.as_ref().map_or(0.0, |p| {
             // Every part's band counts (u32), all-reduced in ⌈log₂ P⌉ rounds.
@@ -379,8 +419,30 @@ mod tests {
         assert!((cluster.cast - 3e-3).abs() < 1e-12);
         assert!((cluster.exchange - (1e-6 + 3200.0 / 1e9)).abs() < 1e-15);
         assert!((cluster.composite - 1e-6).abs() < 1e-15);
-        let shared = model.frame_time(&frame, Placement::SharedNode);
-        assert!((shared.cast - 4e-3).abs() < 1e-12);
+        // Two ranks on two cores, lavapipe ×1.8 on two threads: each rank's one thread
+        // has a core, the slowest rank casts 1.8× its time alone on the device.
+        let node = |cores, thread_speedup| {
+            Placement::SharedNode(SharedCores {
+                cores,
+                thread_speedup,
+            })
+        };
+        let shared = model.frame_time(&frame, node(2, 1.8));
+        assert!((shared.cast - 1.8 * 3e-3).abs() < 1e-12);
+        // Four ranks on two cores: one thread each at half a core.
+        let four = SharedCores {
+            cores: 2,
+            thread_speedup: 1.8,
+        };
+        assert!((four.slowdown(4) - 3.6).abs() < 1e-12);
+        // One rank on the whole node is the device alone; 2 of 4 cores' threads get
+        // the interpolated speed-up (1 + 2 · 1/3 of four threads' ×3).
+        let wide = SharedCores {
+            cores: 4,
+            thread_speedup: 3.0,
+        };
+        assert!((wide.slowdown(1) - 1.0).abs() < 1e-12);
+        assert!((wide.slowdown(2) - 3.0 / (1.0 + 2.0 / 3.0)).abs() < 1e-12);
         let sum =
             cluster.pilot + cluster.fetch + cluster.cast + cluster.exchange + cluster.composite;
         assert!((cluster.total - sum).abs() < 1e-15);
