@@ -3,6 +3,7 @@
 //! finished frames shown as egui textures, and the mouse and keys on the image.
 
 use crate::camera_control as cam;
+use crate::partitions::PartitionsView;
 use crate::scene::{Scene, SceneError};
 use crate::tf_editor::TfEditor;
 use crate::worker::{Frame, FrameRequest, Reply, Request, Worker};
@@ -77,6 +78,8 @@ pub struct ViewerApp {
     image_rect: Option<Rect>,
     /// The field's histogram under the opacity curve, for (field, range).
     pub(crate) histogram: Option<(HistogramKey, crate::opacity_editor::Histogram)>,
+    /// The partitions panel: P, the partition shown and its view.
+    pub(crate) partitions: PartitionsView,
     /// `--log-frames`: one stderr line per UI frame and per volume frame, for timing.
     log_since: Option<Instant>,
 }
@@ -129,6 +132,7 @@ impl ViewerApp {
             image_rect: None,
             log_since: None,
             histogram: None,
+            partitions: PartitionsView::default(),
             open: open.clone(),
         };
         if let Some(mesh) = &open.mesh {
@@ -207,6 +211,11 @@ impl ViewerApp {
         self.shown.as_ref().map(|s| &s.frame.stats)
     }
 
+    /// Each part's tet steps in the frame on screen, when it was rendered in parts.
+    pub fn shown_part_steps(&self) -> Option<&[u64]> {
+        self.shown.as_ref()?.frame.part_steps.as_deref()
+    }
+
     /// The frame on screen, as it was requested (camera, TF, size, options).
     pub fn shown_request(&self) -> Option<&FrameRequest> {
         self.shown.as_ref().map(|s| &s.frame.request)
@@ -230,6 +239,16 @@ impl ViewerApp {
     /// The TF settings, for scripted edits (tests); call [`ViewerApp::tf_changed`] after.
     pub fn tf_editor_mut(&mut self) -> &mut TfEditor {
         &mut self.tf
+    }
+
+    /// The partitions panel's state.
+    pub fn partitions(&self) -> &PartitionsView {
+        &self.partitions
+    }
+
+    /// The partitions panel's settings, for scripted edits (tests): P, the view.
+    pub fn partitions_mut(&mut self) -> &mut PartitionsView {
+        &mut self.partitions
     }
 
     /// Rebuilds the TF after its settings changed; a problem goes to the message line.
@@ -296,9 +315,30 @@ impl ViewerApp {
                     self.message = Some(e.message);
                 }
                 Reply::Frame(frame) => self.show_frame(frame),
+                Reply::Stopped(text) => {
+                    self.saving = false;
+                    self.loading = None;
+                    self.in_flight = None;
+                    self.message = Some(format!(
+                        "the render thread stopped ({text}); nothing more will render: \
+                         restart the viewer"
+                    ));
+                }
                 Reply::Saved(path) => {
                     self.saving = false;
                     self.message = Some(format!("saved {}", path.display()));
+                }
+                Reply::Partitioned(result) => {
+                    // A partition of a mesh since replaced is dropped.
+                    let open = self.scene.as_ref().map(|s| &s.path);
+                    let result = result.and_then(|p| {
+                        if open == Some(&p.path) {
+                            Ok(p)
+                        } else {
+                            Err("the mesh changed while partitioning".into())
+                        }
+                    });
+                    self.partitions.answered(result);
                 }
             }
         }
@@ -309,6 +349,9 @@ impl ViewerApp {
         let same_mesh = self.scene.as_ref().is_some_and(|s| s.path == scene.path);
         self.loading = None;
         self.message = None;
+        if !same_mesh {
+            self.partitions.clear();
+        }
         let open = std::mem::take(&mut self.open);
         match open.unit_distance {
             Some(d0) if d0.is_finite() && d0 > 0.0 => scene.unit_distance = d0,
@@ -429,6 +472,7 @@ impl ViewerApp {
             let image_rect = Rect::from_min_size(rect.min, egui::vec2(w, h));
             ui.painter()
                 .image(shown.texture, image_rect, uv, Color32::WHITE);
+            self.draw_parts(ui, rect);
         } else {
             let text = match (&self.loading, &self.scene) {
                 (Some(p), _) => format!("opening {} …", p.display()),
@@ -444,6 +488,18 @@ impl ViewerApp {
             );
         }
         self.handle_input(ui, &response, rect);
+    }
+
+    /// The partitions panel's coloured parts over the image, with the current camera
+    /// (so they follow a drag at once).
+    fn draw_parts(&mut self, ui: &egui::Ui, rect: Rect) {
+        let Some(camera) = &self.camera else { return };
+        let ppp = ui.ctx().pixels_per_point();
+        if let Some(mesh) = self.partitions.mesh(camera, rect, ppp) {
+            ui.painter()
+                .with_clip_rect(rect)
+                .add(egui::Shape::Mesh(mesh));
+        }
     }
 
     fn handle_input(&mut self, ui: &egui::Ui, response: &egui::Response, rect: Rect) {
@@ -545,6 +601,7 @@ impl ViewerApp {
             options: self.options,
             preview,
             instrument: self.time_stages,
+            in_parts: self.partitions.render_in(),
             serial: 0,
         })
     }
@@ -556,6 +613,10 @@ impl ViewerApp {
         };
         if self.loading.is_some() || self.scene.is_none() {
             return;
+        }
+        if let Some((parts, method)) = self.partitions.next_request() {
+            self.partitions.pending = Some((parts, method));
+            worker.send(Request::Partition { parts, method });
         }
         let ppp = ctx.pixels_per_point();
         let (w, h) = (

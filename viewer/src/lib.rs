@@ -6,6 +6,7 @@ pub mod camera_control;
 pub mod gpu_setup;
 pub mod opacity_editor;
 pub mod panels;
+pub mod partitions;
 pub mod save;
 pub mod scene;
 pub mod screenshot;

@@ -19,11 +19,12 @@ pub fn controls(app: &mut ViewerApp, ui: &mut Ui) {
         ui.separator();
     }
     file_section(app, ui);
-    let sections: [(&str, Section); 5] = [
+    let sections: [(&str, Section); 6] = [
         ("Camera", camera_section),
         ("Transfer function", tf_section),
         ("Save", save_section),
         ("Mesh", |app, ui| mesh_section(app, ui)),
+        ("Partitions", crate::partitions::panel),
         ("Last frame", stats_section),
     ];
     for (title, section) in sections {
@@ -300,6 +301,9 @@ fn stats_section(app: &mut ViewerApp, ui: &mut Ui) {
                 "size",
                 format!("{} × {} ({kind})", f.request.width, f.request.height),
             );
+            if let Some(parts) = &f.request.in_parts {
+                row("rendered in", format!("{parts:?}"));
+            }
             row("frame", format!("{:.1} ms", f.seconds * 1e3));
             row("renderer", format!("{:.1} ms", s.seconds.frame * 1e3));
             let stage =

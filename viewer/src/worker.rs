@@ -1,18 +1,23 @@
 //! The render worker: a thread that owns the renderer, takes the newest request, renders
 //! it on the shared device and hands back a texture. Everything that waits on the GPU
-//! (the entry total's readback, submit-and-wait) runs here, never on the UI thread.
+//! (the entry total's readback, submit-and-wait) runs here, never on the UI thread, and
+//! so does the partitions panel's partitioning (METIS) and rendering in parts.
 
+use crate::partitions::{Parts, PartsRef};
 use crate::scene::{Scene, SceneError};
 use std::collections::HashMap;
 use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, Sender};
+use std::sync::Arc;
 use std::time::Instant;
 use tetcast::camera::Camera;
-use tetcast::gpu::display::DisplayPass;
+use tetcast::gpu::display::{to_u8_twin, DisplayPass, DISPLAY_FORMAT};
 use tetcast::gpu::layout::PixelEntryGpu;
+use tetcast::gpu::partitioned::PartitionedRenderer;
 use tetcast::gpu::renderer::GpuRenderError;
 use tetcast::gpu::renderer::{GpuFrameStats, GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::GpuContext;
+use tetcast::partition::Partitioner;
 use tetcast::transfer::TransferFunction;
 
 /// What the UI asks of the worker.
@@ -32,6 +37,9 @@ pub enum Request {
         path: PathBuf,
         request: FrameRequest,
     },
+    /// Partition the open mesh into `parts` by `method` and build each part's faces
+    /// (the partitions panel). Only the newest waiting one is done.
+    Partition { parts: usize, method: Partitioner },
 }
 
 /// One frame to render.
@@ -46,6 +54,9 @@ pub struct FrameRequest {
     pub preview: bool,
     /// Wait after each stage to time it (slower).
     pub instrument: bool,
+    /// Render in the parts of this partition (one the worker built), as `tetcast render
+    /// --partitions P` does, for each part's tet steps; `None`: the whole mesh.
+    pub in_parts: Option<PartsRef>,
     /// Counts up with each request, so the UI knows which one a frame answers.
     pub serial: u64,
 }
@@ -56,6 +67,10 @@ pub enum Reply {
     Failed(SceneError),
     Frame(Box<Frame>),
     Saved(PathBuf),
+    /// The answer to [`Request::Partition`].
+    Partitioned(Result<Arc<Parts>, String>),
+    /// The render thread panicked and has ended: the panic's text.
+    Stopped(String),
 }
 
 /// A finished frame: its texture on the shared device, already written.
@@ -65,6 +80,8 @@ pub struct Frame {
     pub stats: GpuFrameStats,
     /// Request handed over to frame done, including the display pass.
     pub seconds: f64,
+    /// Rendered in parts ([`FrameRequest::in_parts`]): each part's tet steps.
+    pub part_steps: Option<Vec<u64>>,
 }
 
 /// The UI's end of the worker. Dropping it ends the thread and waits for it, so that
@@ -93,7 +110,24 @@ impl Worker {
         let (replies, receiver) = mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("tetcast render".into())
-            .spawn(move || run(ctx, requests, replies, wake))
+            .spawn(move || {
+                // A panic (a wgpu-core 30 race between two threads polling one device,
+                // gfx-rs/wgpu#9958, is one) must not end rendering in silence: the UI is
+                // told, with the panic's text.
+                let told = replies.clone();
+                let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    run(ctx, requests, replies, &wake)
+                }));
+                if let Err(payload) = ran {
+                    let text = payload
+                        .downcast_ref::<String>()
+                        .cloned()
+                        .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+                        .unwrap_or_else(|| "no message".into());
+                    let _ = told.send(Reply::Stopped(text));
+                    wake();
+                }
+            })
             .expect("spawning the render thread");
         Self {
             sender: Some(sender),
@@ -131,6 +165,16 @@ struct State {
     tf: Option<TransferFunction>,
     /// Per image size, the entry limit set for [`WINDOWS_PER_FRAME`] windows.
     entry_limits: HashMap<(u32, u32), u64>,
+    /// The open scene's renderer in parts, once a frame asked for it.
+    in_parts: Option<InParts>,
+}
+
+/// The open scene rendered in parts.
+struct InParts {
+    parts: PartsRef,
+    renderer: PartitionedRenderer,
+    /// The TF the renderer holds.
+    tf: TransferFunction,
 }
 
 fn run(ctx: GpuContext, requests: Receiver<Request>, replies: Sender<Reply>, wake: impl Fn()) {
@@ -140,12 +184,17 @@ fn run(ctx: GpuContext, requests: Receiver<Request>, replies: Sender<Reply>, wak
         scene: None,
         tf: None,
         entry_limits: HashMap::new(),
+        in_parts: None,
     };
     while let Ok(first) = requests.recv() {
-        // Coalesce: keep every open / field request in order, but only the last frame.
+        // Coalesce: keep every open / field request in order, but only the last frame
+        // and the last partition.
         let mut pending = vec![first];
         pending.extend(requests.try_iter());
         let last_frame = pending.iter().rposition(|r| matches!(r, Request::Frame(_)));
+        let last_partition = pending
+            .iter()
+            .rposition(|r| matches!(r, Request::Partition { .. }));
         for (k, request) in pending.into_iter().enumerate() {
             let reply = match request {
                 Request::Open { path, field } => Some(state.open(path, field)),
@@ -153,6 +202,10 @@ fn run(ctx: GpuContext, requests: Receiver<Request>, replies: Sender<Reply>, wak
                 Request::Frame(frame) if Some(k) == last_frame => state.frame(frame),
                 Request::Frame(_) => None,
                 Request::Save { path, request } => state.save(path, request),
+                Request::Partition { parts, method } if Some(k) == last_partition => {
+                    Some(state.partition(parts, method))
+                }
+                Request::Partition { .. } => None,
             };
             if let Some(reply) = reply {
                 if replies.send(reply).is_err() {
@@ -194,12 +247,31 @@ impl State {
             Ok(mut renderer) => {
                 renderer.set_wait_between_windows(true);
                 self.entry_limits.clear();
+                // The parts' renderer holds the old field (or mesh).
+                self.in_parts = None;
                 self.tf = Some(scene.default_tf.clone());
                 self.scene = Some((scene.clone(), renderer));
                 Reply::Opened(Box::new(scene))
             }
             Err(e) => Reply::Failed(SceneError::new(&scene.path, e.to_string())),
         }
+    }
+
+    /// The open mesh in `parts` parts, through the CLI's partition cache.
+    fn partition(&self, parts: usize, method: Partitioner) -> Reply {
+        let Some((scene, _)) = &self.scene else {
+            return Reply::Partitioned(Err("no mesh open".into()));
+        };
+        let cache = tetcast::cache::Cache::default_dir().map(tetcast::cache::Cache::new);
+        let built = Parts::build(
+            scene.path.clone(),
+            &scene.mesh,
+            &scene.topology,
+            parts,
+            method,
+            cache.as_ref(),
+        );
+        Reply::Partitioned(built.map(Arc::new))
     }
 
     fn save(&mut self, path: PathBuf, request: FrameRequest) -> Option<Reply> {
@@ -223,6 +295,11 @@ impl State {
 
     fn frame(&mut self, request: FrameRequest) -> Option<Reply> {
         let start = Instant::now();
+        if let Some(parts) = request.in_parts.clone() {
+            return self.frame_in_parts(request, parts, start);
+        }
+        // Rendering whole again: the parts' copy of the mesh leaves the device.
+        self.in_parts = None;
         let (scene, renderer) = with_tf(&mut self.scene, &mut self.tf, &request.tf)?;
         let failed = |e: String| Some(Reply::Failed(SceneError::new(&scene.path, e)));
         let stats = match renderer.render_on_device(
@@ -267,8 +344,115 @@ impl State {
             request,
             stats,
             seconds: start.elapsed().as_secs_f64(),
+            part_steps: None,
         })))
     }
+
+    /// A frame rendered in `parts` (its renderer built on first use), composited on the
+    /// host and uploaded as the display texture: the partitioned renderer reads its
+    /// image back anyway, so the display pass has nothing to start from.
+    fn frame_in_parts(
+        &mut self,
+        request: FrameRequest,
+        parts: PartsRef,
+        start: Instant,
+    ) -> Option<Reply> {
+        let (scene, _) = self.scene.as_ref()?;
+        let failed = |e: String| Some(Reply::Failed(SceneError::new(&scene.path, e)));
+        let count = parts.0.count();
+        // The library's split asserts that the partition is of this mesh.
+        if parts.0.path != scene.path || parts.0.partition.part_of.len() != scene.mesh.tets.len() {
+            return failed(format!("the {count} parts are of another mesh"));
+        }
+        if self.in_parts.as_ref().is_none_or(|p| p.parts != parts) {
+            // The old parts' buffers go before the new ones are made.
+            self.in_parts = None;
+            let renderer = PartitionedRenderer::new(
+                self.ctx.clone(),
+                &scene.mesh,
+                &scene.topology,
+                &scene.field().values,
+                &request.tf,
+                &parts.0.partition,
+            );
+            match renderer {
+                Ok(renderer) => {
+                    self.in_parts = Some(InParts {
+                        parts,
+                        renderer,
+                        tf: request.tf.clone(),
+                    })
+                }
+                Err(e) => return failed(format!("rendering in {count} parts: {e}")),
+            }
+        }
+        let in_parts = self.in_parts.as_mut()?;
+        if in_parts.tf != request.tf {
+            in_parts.renderer.set_transfer_function(&request.tf);
+            in_parts.tf = request.tf.clone();
+        }
+        let (image, parted) = match in_parts.renderer.render(
+            &request.camera,
+            request.width,
+            request.height,
+            &request.options,
+        ) {
+            Ok(frame) => frame,
+            Err(e) => return failed(format!("rendering in {count} parts: {e}")),
+        };
+        let texture = upload(&self.ctx, &image);
+        let mut stats = GpuFrameStats::sum(parted.parts.iter());
+        // Pixels with a ray, not the parts' rays added up.
+        stats.rays = parted.rays;
+        stats.seconds.frame = parted.frame_seconds;
+        Some(Reply::Frame(Box::new(Frame {
+            texture,
+            request,
+            stats,
+            seconds: start.elapsed().as_secs_f64(),
+            part_steps: Some(parted.parts.iter().map(|p| p.tet_steps).collect()),
+        })))
+    }
+}
+
+/// `image` as a display texture: the bytes the display pass (and the CLI's PNG over
+/// black) would give it.
+fn upload(ctx: &GpuContext, image: &tetcast::film::Image) -> wgpu::Texture {
+    let bytes: Vec<u8> = image
+        .rgba
+        .iter()
+        .flat_map(|p| [to_u8_twin(p[0]), to_u8_twin(p[1]), to_u8_twin(p[2]), 255])
+        .collect();
+    let size = wgpu::Extent3d {
+        width: image.width.max(1),
+        height: image.height.max(1),
+        depth_or_array_layers: 1,
+    };
+    let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("display (parts)"),
+        size,
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: DISPLAY_FORMAT,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_DST
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    if bytes.len() as u64 == 4 * size.width as u64 * size.height as u64 {
+        ctx.queue.write_texture(
+            texture.as_image_copy(),
+            &bytes,
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(4 * size.width),
+                rows_per_image: Some(size.height),
+            },
+            size,
+        );
+    }
+    texture
 }
 
 /// The open scene's renderer with `tf` set (uploaded only when it differs from `held`,

@@ -137,6 +137,46 @@ impl Headless {
         read_texture(&self.gpu, &target).expect("reading the window back")
     }
 
+    /// [`Headless::settle`] without painting while it waits (texture updates are still
+    /// applied), then one painted frame: this thread then neither submits nor waits on
+    /// the device while the worker does. wgpu-core 30 can panic when two threads' polls
+    /// race ("If the queue is empty, the current submission index ... should be at least
+    /// the wait submission index", fixed upstream by gfx-rs/wgpu#9958), and a frame in
+    /// parts polls once per part.
+    fn settle_unpainted(&self, app: &mut ViewerApp, what: &str) -> Vec<u8> {
+        let deadline = Instant::now() + Duration::from_secs(120);
+        loop {
+            let input = egui::RawInput {
+                screen_rect: Some(egui::Rect::from_min_size(
+                    egui::Pos2::ZERO,
+                    egui::vec2(WIDTH as f32, HEIGHT as f32),
+                )),
+                time: Some(self.start.elapsed().as_secs_f64()),
+                ..Default::default()
+            };
+            let mut output = self.egui.run_ui(input, |ui| app.ui(ui));
+            let mut renderer = self.renderer.write();
+            for (id, deltas) in output.textures_delta.set.drain() {
+                for delta in &deltas {
+                    renderer.update_texture(&self.gpu.device, &self.gpu.queue, id, delta);
+                }
+            }
+            for id in output.textures_delta.free.drain() {
+                renderer.free_texture(&id);
+            }
+            drop(renderer);
+            if app.settled() {
+                return self.frame(app);
+            }
+            assert!(
+                Instant::now() < deadline,
+                "{what}: no full-quality frame within 120 s (viewer says: {:?})",
+                app.message()
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
     /// Runs UI frames until the viewer shows a full-quality frame of its settings.
     fn settle(&self, app: &mut ViewerApp, what: &str) -> Vec<u8> {
         let deadline = Instant::now() + Duration::from_secs(120);
@@ -417,5 +457,132 @@ fn flying_with_w_enters_the_mesh() {
     assert!(
         lit * 2 > pixels_in(&inside, rect).len(),
         "inside, most pixels see volume: {lit}"
+    );
+}
+
+/// Pixels of `image` in `rect` within 3 per channel of `colour`.
+fn pixels_near(image: &[u8], rect: egui::Rect, colour: egui::Color32) -> usize {
+    let target = colour.to_array();
+    pixels_in(image, rect)
+        .iter()
+        .filter(|p| (0..3).all(|c| (p[c] as i32 - target[c] as i32).abs() <= 3))
+        .count()
+}
+
+#[test]
+fn four_parts_share_the_tets_and_show_in_their_colours() {
+    use tetcast_viewer::partitions::part_colour;
+    let h = Headless::new();
+    let mut app = h.viewer(shipped_cube());
+    let plain = h.settle(&mut app, "the cube");
+    let rect = app.image_rect().expect("laid out");
+    app.partitions_mut().wanted = 4;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while app.partitions().current().is_none() {
+        h.frame(&mut app);
+        assert_eq!(app.partitions().error, None);
+        assert!(Instant::now() < deadline, "no partition within 120 s");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let coloured = h.frame(&mut app);
+    save_png(&coloured, "viewer-partitions-4.png");
+    assert_eq!(app.image_rect(), Some(rect), "the panel kept its width");
+    let parts = app.partitions().current().expect("checked above");
+    let s = &parts.stats;
+    println!(
+        "{} parts by {} (cache {}): tets {:?}, exterior faces {:?}",
+        parts.count(),
+        parts.method,
+        parts.cache.name(),
+        s.elements.per_part,
+        parts.exterior_faces()
+    );
+
+    // The CLI's partition: 4 non-empty METIS parts holding every tet once, within
+    // METIS's 3 % imbalance.
+    let tets = tetcast::mesh::load_mesh(&data("cube.vtu"))
+        .expect("cube")
+        .tets
+        .len();
+    assert_eq!(parts.count(), 4);
+    assert_eq!(parts.partition.part_of.len(), tets);
+    assert_eq!(s.elements.per_part.iter().sum::<usize>(), tets);
+    assert!(s.elements.per_part.iter().all(|&n| n > 0));
+    assert!(
+        s.elements.max_over_mean <= 1.031,
+        "{}",
+        s.elements.max_over_mean
+    );
+    // Each part's drawn triangles are its exterior faces: boundary plus cut faces.
+    let faces = parts.exterior_faces();
+    assert_eq!(parts.surface.triangles_per_part(4), faces);
+    assert_eq!(
+        faces.iter().sum::<usize>(),
+        s.exterior_faces.total + 2 * s.total_cut_faces
+    );
+    assert!(s.total_cut_faces > 0, "4 parts of a cube share faces");
+
+    // The colour view covers the volume with the parts' colours: at least 4 of them.
+    let changed = pixels_in(&plain, rect)
+        .iter()
+        .zip(pixels_in(&coloured, rect))
+        .filter(|(a, b)| **a != *b)
+        .count();
+    let seen: Vec<usize> = (0..4)
+        .map(|p| pixels_near(&coloured, rect, part_colour(p)))
+        .collect();
+    println!("{changed} pixels changed; pixels per part colour {seen:?}");
+    assert!(
+        changed * 10 > pixels_in(&plain, rect).len(),
+        "the parts view changed only {changed} pixels"
+    );
+    assert!(
+        seen.iter().all(|&n| n > 200),
+        "not every part shows in its colour: {seen:?}"
+    );
+
+    // Turned off, the plain volume image is back, unchanged.
+    app.partitions_mut().show = false;
+    let off = h.frame(&mut app);
+    assert_eq!(app.image_rect(), Some(rect), "the panel kept its width");
+    assert!(pixels_in(&off, rect) == pixels_in(&plain, rect));
+
+    // Rendered in the 4 parts (as `tetcast render --partitions 4`): each part's tet
+    // steps, adding up to the frame's, and the image of the whole mesh.
+    let whole_steps = app.shown_stats().expect("a frame").tet_steps;
+    app.partitions_mut().render_in_parts = true;
+    let in_parts = h.settle_unpainted(&mut app, "the cube in 4 parts");
+    save_png(&in_parts, "viewer-rendered-in-4-parts.png");
+    assert_eq!(
+        app.shown_request()
+            .and_then(|r| r.in_parts.as_ref())
+            .map(|p| p.0.count()),
+        Some(4)
+    );
+    let steps = app.shown_part_steps().expect("steps per part").to_vec();
+    let total = app.shown_stats().expect("a frame").tet_steps;
+    println!("tet steps per part {steps:?} (sum {total}; whole mesh {whole_steps})");
+    assert_eq!(steps.len(), 4);
+    assert_eq!(steps.iter().sum::<u64>(), total);
+    assert!(
+        steps.iter().all(|&n| n > 0),
+        "every part is in view: {steps:?}"
+    );
+    let (a, b) = (pixels_in(&plain, rect), pixels_in(&in_parts, rect));
+    let max_diff = a
+        .iter()
+        .zip(&b)
+        .flat_map(|(p, q)| (0..3).map(move |c| (p[c] as i32 - q[c] as i32).abs()))
+        .max()
+        .unwrap_or(0);
+    let differing = a.iter().zip(&b).filter(|(p, q)| p != q).count();
+    println!("in parts vs whole: {differing} pixels differ, by at most {max_diff}");
+    assert!(
+        max_diff <= 4,
+        "in parts the image differs by up to {max_diff}"
+    );
+    assert!(
+        differing * 100 < a.len(),
+        "in parts {differing} pixels differ"
     );
 }
