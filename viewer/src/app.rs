@@ -3,9 +3,10 @@
 //! finished frames shown as egui textures, and the mouse and keys on the image.
 
 use crate::camera_control as cam;
+use crate::colour_maps::{ColourMap, ColourMaps, PresetFileError};
 use crate::partitions::PartitionsView;
 use crate::scene::{Scene, SceneError};
-use crate::tf_editor::TfEditor;
+use crate::tf_editor::{TfEditor, TfSource};
 use crate::worker::{Frame, FrameRequest, Reply, Request, Worker};
 use egui::{Color32, Key, PointerButton, Rect, Sense};
 use std::collections::VecDeque;
@@ -21,6 +22,8 @@ use tetcast::gpu::GpuContext;
 pub const PREVIEW_DIVISOR: u32 = 8;
 /// The user counts as interacting this long after the last drag, scroll or key.
 const IDLE_AFTER: Duration = Duration::from_millis(250);
+/// The largest width or height an image is saved at.
+pub const MAX_SAVE_SIZE: u32 = 16384;
 
 /// What the command line (or a test) asks the viewer to open.
 #[derive(Debug, Clone, Default)]
@@ -72,6 +75,12 @@ pub struct ViewerApp {
     pub(crate) camera_text: String,
     pub(crate) tf_text: String,
     pub(crate) image_text: String,
+    /// The ParaView preset file field.
+    pub(crate) maps_text: String,
+    /// The colour-map list's added ParaView preset files.
+    pub(crate) colour_maps: ColourMaps,
+    /// The size the Save section saves at; `None`: the size on screen.
+    pub(crate) save_size: Option<(u32, u32)>,
     /// A save request is with the worker.
     pub(crate) saving: bool,
     ui_times: VecDeque<Instant>,
@@ -127,6 +136,9 @@ impl ViewerApp {
             camera_text: String::new(),
             tf_text: String::new(),
             image_text: "tetcast-view.png".into(),
+            maps_text: String::new(),
+            colour_maps: ColourMaps::default(),
+            save_size: None,
             saving: false,
             ui_times: VecDeque::new(),
             image_rect: None,
@@ -187,9 +199,15 @@ impl ViewerApp {
         }
     }
 
-    /// Renders the current view again at `width` × `height` (full quality, read back)
-    /// and writes it to `path` (.png or .exr); the reply comes as a message.
+    /// Renders the current view again at `width` × `height` (full quality, read back,
+    /// the same camera: the aspect follows the size) and writes it to `path` (.png or
+    /// .exr); the reply comes as a message. A size of 0 or over [`MAX_SAVE_SIZE`] is
+    /// refused with a message.
     pub fn save_image(&mut self, path: &Path, width: u32, height: u32) {
+        if let Err(problem) = check_save_size(width, height) {
+            self.message = Some(format!("{}: {problem}", path.display()));
+            return;
+        }
         let (Some(worker), Some(request)) = (&self.worker, self.desired(width, height, false))
         else {
             return;
@@ -221,6 +239,11 @@ impl ViewerApp {
         self.shown.as_ref().map(|s| &s.frame.request)
     }
 
+    /// The open mesh and field, once loaded.
+    pub fn scene(&self) -> Option<&Scene> {
+        self.scene.as_ref()
+    }
+
     /// The error or problem shown to the user, if any.
     pub fn message(&self) -> Option<&str> {
         self.message.as_deref()
@@ -234,6 +257,36 @@ impl ViewerApp {
     /// Where the volume image was drawn last, in points.
     pub fn image_rect(&self) -> Option<Rect> {
         self.image_rect
+    }
+
+    /// Adds the ParaView colour-map preset file `path` to the colour-map list (read
+    /// again if it was added before); what came of it goes to the message line.
+    pub fn add_colour_map_file(&mut self, path: &Path) {
+        self.maps_text = path.display().to_string();
+        self.message = Some(match self.colour_maps.add(path) {
+            Ok(report) => report,
+            Err(e) => e.error().message.clone(),
+        });
+    }
+
+    /// The colour-map list: the built-in presets, then the added files' maps.
+    pub fn colour_maps(&self) -> Vec<ColourMap> {
+        self.colour_maps.list()
+    }
+
+    /// Applies `map` of the colour-map list (a ParaView map over the current range with
+    /// the current opacity kept, see `TfEditor::choose`); a problem goes to the message
+    /// line and the TF stays.
+    pub fn choose_colour_map(&mut self, map: &ColourMap) {
+        let Some(scene) = &self.scene else { return };
+        let source = match map {
+            ColourMap::Builtin { name, .. } => TfSource::Preset(name.to_string()),
+            ColourMap::ParaView(m) => TfSource::ParaView(m.clone()),
+        };
+        let result = self.tf.choose(source, scene);
+        self.report(result);
+        // Edits preview at reduced size like camera moves, then refine when idle.
+        self.interacted();
     }
 
     /// The TF settings, for scripted edits (tests); call [`ViewerApp::tf_changed`] after.
@@ -449,8 +502,32 @@ impl ViewerApp {
                 .map(|f| f.path().to_path_buf())
                 .collect()
         });
-        if let Some(path) = dropped.into_iter().next() {
+        let Some(path) = dropped.into_iter().next() else {
+            return;
+        };
+        let json = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("json"));
+        if !json {
             self.open_mesh(&path, None);
+            return;
+        }
+        // A .json: ParaView colour-map presets for the list, else a TF in the simple form.
+        match self.colour_maps.add(&path) {
+            Ok(report) => {
+                self.maps_text = path.display().to_string();
+                self.message = Some(report);
+            }
+            Err(PresetFileError::SimpleForm(e)) => match &self.scene {
+                Some(scene) => {
+                    self.tf_text = path.display().to_string();
+                    let result = self.tf.load(&path, scene);
+                    self.report(result);
+                    self.interacted();
+                }
+                None => self.message = Some(e.message),
+            },
+            Err(PresetFileError::Bad(e)) => self.message = Some(e.message),
         }
     }
 
@@ -649,6 +726,18 @@ impl ViewerApp {
         self.in_flight = Some(request.clone());
         self.last_sent = Some(request.clone());
         worker.send(Request::Frame(request));
+    }
+}
+
+/// Whether `width` × `height` is a size to save at: 1 to [`MAX_SAVE_SIZE`] each way.
+pub fn check_save_size(width: u32, height: u32) -> Result<(), String> {
+    if (1..=MAX_SAVE_SIZE).contains(&width) && (1..=MAX_SAVE_SIZE).contains(&height) {
+        Ok(())
+    } else {
+        Err(format!(
+            "cannot save at {width} × {height} pixels: width and height must be 1 to \
+             {MAX_SAVE_SIZE}"
+        ))
     }
 }
 

@@ -1,14 +1,14 @@
 //! The side panel: file, camera, transfer function, mesh info and the last frame's stats.
 
-use crate::app::ViewerApp;
+use crate::app::{check_save_size, ViewerApp, MAX_SAVE_SIZE};
 use crate::camera_control as cam;
+use crate::colour_maps::ColourMap;
 use crate::opacity_editor::{self, Histogram};
 use crate::scene::SceneError;
 use crate::tf_editor::TfSource;
 use egui::Ui;
 use std::path::PathBuf;
 use tetcast::camera::Camera;
-use tetcast::transfer::preset_names;
 
 /// One collapsible part of the panel.
 type Section = fn(&mut ViewerApp, &mut Ui);
@@ -147,23 +147,52 @@ fn tf_section(app: &mut ViewerApp, ui: &mut Ui) {
     }
     let shown = match &app.tf.source {
         TfSource::Preset(name) => name.clone(),
+        TfSource::ParaView(map) => map.name.clone(),
         TfSource::File(path) => format!("file {}", path.display()),
     };
+    let mut chosen = None;
     egui::ComboBox::from_label("colour map")
         .selected_text(shown)
         .show_ui(ui, |ui| {
-            for (name, description) in preset_names() {
-                let selected = app.tf.source == TfSource::Preset(name.to_string());
+            let mut file = None;
+            for map in app.colour_maps() {
+                let (selected, hover) = match &map {
+                    ColourMap::Builtin { name, description } => (
+                        app.tf.source == TfSource::Preset(name.to_string()),
+                        description.to_string(),
+                    ),
+                    ColourMap::ParaView(m) => {
+                        if file != Some(m.file.clone()) {
+                            ui.separator();
+                            let name = m.file.file_name().unwrap_or(m.file.as_os_str());
+                            ui.weak(name.to_string_lossy().into_owned());
+                            file = Some(m.file.clone());
+                        }
+                        (
+                            app.tf.source == TfSource::ParaView(m.clone()),
+                            format!(
+                                "from {}: its colours over the range, the opacity kept",
+                                m.file.display()
+                            ),
+                        )
+                    }
+                };
                 if ui
-                    .selectable_label(selected, *name)
-                    .on_hover_text(*description)
+                    .selectable_label(selected, map.name())
+                    .on_hover_text(hover)
                     .clicked()
                 {
-                    app.tf.source = TfSource::Preset(name.to_string());
-                    changed = true;
+                    chosen = Some(map);
                 }
             }
         });
+    if let Some(map) = chosen {
+        app.choose_colour_map(&map);
+    }
+    ui.label("ParaView colour-map presets (.json; or drop one on the window):");
+    if let Some(path) = path_row(ui, &mut app.maps_text, "Add") {
+        app.add_colour_map_file(&path);
+    }
     let (mut lo, mut hi) = app.tf.shown_range(&scene);
     let speed = ((hi - lo).abs() * 1e-3).max(1e-12);
     ui.horizontal(|ui| {
@@ -265,15 +294,56 @@ fn save_section(app: &mut ViewerApp, ui: &mut Ui) {
     } else {
         (shown.0, shown.1)
     };
+    let (mut w, mut h) = app.save_size.unwrap_or(size);
+    let aspect = "the image is rendered again at this size with the same camera: the \
+                  vertical view stays, the aspect follows the size (a wider image shows \
+                  more at the sides)";
+    let mut edited = false;
     ui.horizontal(|ui| {
-        ui.add(egui::TextEdit::singleline(&mut app.image_text).desired_width(150.0));
-        let button = ui.add_enabled(!app.saving(), egui::Button::new("Save image"));
-        if button.clicked() {
-            let path = PathBuf::from(app.image_text.trim());
-            app.save_image(&path, size.0, size.1);
+        edited |= ui
+            .add(egui::DragValue::new(&mut w).speed(4.0))
+            .on_hover_text(aspect)
+            .changed();
+        ui.label("×");
+        edited |= ui
+            .add(egui::DragValue::new(&mut h).speed(4.0))
+            .on_hover_text(aspect)
+            .changed();
+        ui.label("pixels");
+        let on_screen = app.save_size.is_none();
+        if ui
+            .add_enabled(!on_screen, egui::Button::new("as on screen").small())
+            .on_hover_text(format!("{} × {}", size.0, size.1))
+            .clicked()
+        {
+            app.save_size = None;
         }
     });
-    ui.label(format!("{} × {} pixels, as on screen", size.0, size.1));
+    if edited {
+        app.save_size = Some((w, h));
+    }
+    let (w, h) = app.save_size.unwrap_or(size);
+    match check_save_size(w, h) {
+        Err(problem) => {
+            ui.colored_label(egui::Color32::from_rgb(255, 110, 110), problem);
+        }
+        Ok(()) if app.save_size.is_none() => {
+            ui.label("as on screen");
+        }
+        Ok(()) => {}
+    }
+    ui.horizontal(|ui| {
+        ui.add(egui::TextEdit::singleline(&mut app.image_text).desired_width(150.0));
+        let button = ui
+            .add_enabled(!app.saving(), egui::Button::new("Save image"))
+            .on_hover_text(format!(
+                "{w} × {h} pixels (1 to {MAX_SAVE_SIZE} each way); {aspect}"
+            ));
+        if button.clicked() {
+            let path = PathBuf::from(app.image_text.trim());
+            app.save_image(&path, w, h);
+        }
+    });
 }
 
 fn stats_section(app: &mut ViewerApp, ui: &mut Ui) {
@@ -334,10 +404,11 @@ fn opacity_section(app: &mut ViewerApp, ui: &mut Ui, scene: &crate::scene::Scene
     }
     let range = app.tf.shown_range(scene);
     if app.tf.opacity_curve.is_none() {
-        let curve = app.tf.tf().map_or_else(
-            || vec![[0.0, 0.0], [1.0, 1.0]],
-            |tf| opacity_editor::curve_of(tf, range, scene.unit_distance),
-        );
+        // The TF's own opacity, before the opacity scale (applied on top of the curve).
+        let curve = app
+            .tf
+            .current_curve(scene)
+            .unwrap_or_else(|| vec![[0.0, 0.0], [1.0, 1.0]]);
         app.tf.opacity_curve = Some(curve);
     }
     let key = (scene.field().name.clone(), range);

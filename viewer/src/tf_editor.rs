@@ -1,16 +1,25 @@
-//! The transfer-function panel's state (first slice): a built-in preset or a TF file,
-//! the scalar range it is stretched to, and an opacity scale; the TF it gives comes from
+//! The transfer-function panel's state (first slice): a built-in preset, a map of an
+//! added ParaView preset file (src/colour_maps.rs) or a TF file, the scalar range it is
+//! stretched to, and an opacity scale; the TF it gives comes from
 //! the library's loaders, and saving writes the simple JSON `tetcast render --tf` reads
 //! (field units, range and d0 baked in).
 
+use crate::colour_maps::ParaViewMap;
+use crate::opacity_editor::curve_of;
 use crate::scene::{Scene, SceneError};
 use std::path::{Path, PathBuf};
-use tetcast::transfer::{load_transfer_function, preset, TransferFunction, DEFAULT_PRESET};
+use std::sync::Arc;
+use tetcast::transfer::{
+    load_transfer_function, parse_transfer_function, preset, LoadOptions, TransferFunction,
+    DEFAULT_PRESET,
+};
 
 /// Where the TF's shape comes from.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TfSource {
     Preset(String),
+    /// A map of a ParaView preset file, stretched like a built-in preset.
+    ParaView(Arc<ParaViewMap>),
     File(PathBuf),
 }
 
@@ -56,6 +65,11 @@ impl TfEditor {
             TfSource::Preset(name) => {
                 preset(name, &ctx).map_err(|e| SceneError::new(&scene.path, e))?
             }
+            TfSource::ParaView(map) => {
+                let origin = map.origin();
+                parse_transfer_function(&map.json, &origin, &ctx, &LoadOptions::default())
+                    .map_err(|e| SceneError::new(&map.file, e))?
+            }
             TfSource::File(path) => load_transfer_function(path, &ctx).map_err(|e| SceneError {
                 message: e.to_string(),
             })?,
@@ -90,6 +104,37 @@ impl TfEditor {
         self.rebuild(scene).inspect_err(|_| *self = before)
     }
 
+    /// Switches to the colour map `source` (a preset or a ParaView file's map). A
+    /// ParaView map brings only its colours: the current opacity stays, as the opacity
+    /// curve, and so does the current range (a file's own span becomes the set range).
+    /// On an error the settings are left as they were.
+    pub fn choose(&mut self, source: TfSource, scene: &Scene) -> Result<(), SceneError> {
+        let before = self.clone();
+        if matches!(source, TfSource::ParaView(_)) {
+            if self.range.is_none() && matches!(self.source, TfSource::File(_)) {
+                self.range = Some(self.shown_range(scene));
+            }
+            if self.opacity_curve.is_none() {
+                self.opacity_curve = self.current_curve(scene);
+            }
+        }
+        self.source = source;
+        self.rebuild(scene).inspect_err(|_| *self = before)
+    }
+
+    /// The opacity curve of the current TF (before the opacity scale, which
+    /// [`TfEditor::rebuild`] applies on top), over [`TfEditor::shown_range`].
+    pub fn current_curve(&self, scene: &Scene) -> Option<Vec<[f64; 2]>> {
+        let tf = self.tf.as_ref()?;
+        let scale = self.opacity_scale;
+        let d0 = if scale > 0.0 {
+            scene.unit_distance / scale
+        } else {
+            scene.unit_distance
+        };
+        Some(curve_of(tf, self.shown_range(scene), d0))
+    }
+
     /// Writes the current TF as the simple JSON, in field units.
     pub fn save(&self, path: &Path) -> Result<(), SceneError> {
         let tf = self
@@ -119,7 +164,7 @@ impl TfEditor {
                 let points = loaded.breakpoints();
                 (points[0], points[points.len() - 1])
             }
-            TfSource::Preset(_) => scene
+            TfSource::Preset(_) | TfSource::ParaView(_) => scene
                 .tf_context(None)
                 .target_range()
                 .unwrap_or(scene.field_range),
@@ -160,6 +205,54 @@ mod tests {
         assert_eq!(Some(&loaded.tf), editor.tf());
         let tau_max = editor.tf().map(|tf| tf.max_tau()).unwrap_or(0.0);
         assert!(tau_max > 0.0);
+    }
+
+    #[test]
+    fn a_paraview_map_brings_its_colours_and_keeps_the_opacity() {
+        let scene = cube();
+        let path = std::env::temp_dir().join("tetcast-viewer-tf-paraview-maps.json");
+        std::fs::write(
+            &path,
+            r#"[{"Name": "Red to blue", "ColorSpace": "RGB",
+                 "RGBPoints": [0, 1, 0, 0, 10, 0, 0, 1],
+                 "Points": [0, 1, 0.5, 0, 10, 1, 0.5, 0]}]"#,
+        )
+        .expect("temp file");
+        let file = crate::colour_maps::read_preset_file(&path).expect("one map");
+        let map = file.maps[0].clone();
+        // From a TF file with its own span, the opacity scaled ×2.
+        let tf_path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../data/tf_cube.json");
+        let mut editor = TfEditor::default();
+        editor.load(&tf_path, &scene).expect("the shipped TF");
+        editor.opacity_scale = 2.0;
+        editor.rebuild(&scene).expect("scaled");
+        let before = editor.tf().cloned().expect("a TF");
+        let (lo, hi) = editor.shown_range(&scene);
+        editor
+            .choose(TfSource::ParaView(map.clone()), &scene)
+            .expect("the map");
+        assert_eq!(editor.source, TfSource::ParaView(map));
+        assert_eq!(editor.shown_range(&scene), (lo, hi));
+        let after = editor.tf().cloned().expect("a TF");
+        // The map's colours, stretched from [0, 10] to the range ...
+        assert_eq!(after.color_at(lo), [1.0, 0.0, 0.0]);
+        assert_eq!(after.color_at(hi), [0.0, 0.0, 1.0]);
+        let mid = after.color_at(0.5 * (lo + hi));
+        assert!(
+            (mid[0] - 0.5).abs() < 1e-9 && (mid[2] - 0.5).abs() < 1e-9,
+            "{mid:?}"
+        );
+        // ... and the opacity as it was (not the map's constant 1, not scaled twice),
+        // where its a = τ·d0 / scale is within the curve's 0–1.
+        for k in 0..=20 {
+            let s = lo + (hi - lo) * k as f64 / 20.0;
+            let (a, b) = (before.tau_at(s), after.tau_at(s));
+            assert!(
+                (a - b).abs() <= 1e-9 * a.abs().max(1.0),
+                "τ({s}): {a} then {b}"
+            );
+        }
+        assert!(before.max_tau() > 0.0);
     }
 
     #[test]

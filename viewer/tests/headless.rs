@@ -586,3 +586,236 @@ fn four_parts_share_the_tets_and_show_in_their_colours() {
         "in parts {differing} pixels differ"
     );
 }
+
+/// A file dropped on the window, as eframe hands it over.
+#[derive(Debug)]
+struct Dropped(PathBuf);
+
+impl egui::DroppedFile for Dropped {
+    fn path(&self) -> &Path {
+        &self.0
+    }
+
+    fn bytes(&self) -> Result<Vec<u8>, String> {
+        std::fs::read(&self.0).map_err(|e| e.to_string())
+    }
+}
+
+/// One UI frame of `app` with `path` dropped on the window.
+fn drop_file(h: &Headless, app: &mut ViewerApp, path: &Path) {
+    let input = egui::RawInput {
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(WIDTH as f32, HEIGHT as f32),
+        )),
+        time: Some(h.start.elapsed().as_secs_f64()),
+        dropped_files: vec![Arc::new(Dropped(path.to_path_buf()))],
+        ..Default::default()
+    };
+    let output = h.egui.run_ui(input, |ui| app.ui(ui));
+    h.paint(output);
+}
+
+/// A temporary folder of this test process.
+fn temp_dir(what: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("tetcast-viewer-{what}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp folder");
+    dir
+}
+
+#[test]
+fn paraview_preset_files_join_the_colour_map_list() {
+    use tetcast_viewer::colour_maps::ColourMap;
+    let h = Headless::new();
+    let mut app = h.viewer(shipped_cube());
+    let before = h.settle(&mut app, "the cube");
+    let rect = app.image_rect().expect("laid out");
+    let builtins = tetcast::transfer::preset_names().len();
+    assert_eq!(app.colour_maps().len(), builtins);
+    let dir = temp_dir("paraview-maps");
+
+    // A bad file: a message naming it and the problem, nothing added, nothing panics.
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, r#"[{"Name": "Broken", "RGBPoints": [0, 1, 0]}]"#).expect("file");
+    app.add_colour_map_file(&bad);
+    let message = app.message().unwrap_or_default().to_string();
+    println!("{message}");
+    assert!(message.starts_with(&bad.display().to_string()), "{message}");
+    assert!(message.contains("RGBPoints"), "{message}");
+    assert_eq!(app.colour_maps().len(), builtins);
+    let not_json = dir.join("not.json");
+    std::fs::write(&not_json, "[{\"Name\": ").expect("file");
+    drop_file(&h, &mut app, &not_json);
+    let message = app.message().unwrap_or_default().to_string();
+    assert!(
+        message.starts_with(&not_json.display().to_string()),
+        "{message}"
+    );
+    assert!(message.contains("not valid JSON"), "{message}");
+    assert_eq!(app.colour_maps().len(), builtins);
+
+    // Two maps, dropped on the window: both in the list by their names.
+    let good = dir.join("two-maps.json");
+    std::fs::write(
+        &good,
+        r#"[
+          {"Name": "Red to blue", "ColorSpace": "RGB", "RGBPoints": [0, 1, 0, 0, 1, 0, 0, 1]},
+          {"Name": "Green to yellow", "ColorSpace": "HSV",
+           "RGBPoints": [-5, 0, 1, 0, 5, 1, 1, 0], "Points": [-5, 1, 0.5, 0, 5, 1, 0.5, 0]}
+        ]"#,
+    )
+    .expect("file");
+    drop_file(&h, &mut app, &good);
+    let message = app.message().unwrap_or_default().to_string();
+    assert!(message.contains("added 2 colour maps"), "{message}");
+    let list = app.colour_maps();
+    let names: Vec<&str> = list.iter().map(|m| m.name()).collect();
+    assert_eq!(names.len(), builtins + 2, "{names:?}");
+    assert_eq!(names[builtins..], ["Red to blue", "Green to yellow"]);
+    assert!(list[..builtins]
+        .iter()
+        .all(|m| matches!(m, ColourMap::Builtin { .. })));
+
+    // Choosing one: its colours over the range, the opacity kept, the image changed.
+    let old = app.shown_request().expect("a frame").tf.clone();
+    let scene = scene_of(&app);
+    let (lo, hi) = app.tf_editor_mut().shown_range(&scene);
+    let red_blue = list[builtins].clone();
+    app.choose_colour_map(&red_blue);
+    assert_eq!(app.message(), None);
+    let red = h.settle(&mut app, "Red to blue");
+    save_png(&red, "viewer-paraview-red-to-blue.png");
+    let tf = app.shown_request().expect("a frame").tf.clone();
+    assert_eq!(tf.color_at(lo), [1.0, 0.0, 0.0]);
+    assert_eq!(tf.color_at(hi), [0.0, 0.0, 1.0]);
+    for k in 0..=10 {
+        let s = lo + (hi - lo) * k as f64 / 10.0;
+        let (a, b) = (old.tau_at(s), tf.tau_at(s));
+        assert!((a - b).abs() <= 1e-9 * a.max(1.0), "τ({s}): {a} then {b}");
+    }
+    let (a, b) = (pixels_in(&before, rect), pixels_in(&red, rect));
+    let lit = a.iter().filter(|p| p[..3] != [0, 0, 0]).count();
+    let changed = a.iter().zip(&b).filter(|(p, q)| p != q).count();
+    println!("{changed} of {lit} lit pixels changed by the ParaView map");
+    assert!(changed * 2 > lit, "the map changed only {changed} pixels");
+    // Red to blue has no green anywhere; the shipped TF had.
+    assert!(a.iter().any(|p| p[1] > 20));
+    assert!(b.iter().all(|p| p[1] == 0), "green in a red-to-blue image");
+    assert!(b.iter().filter(|p| p[..3] != [0, 0, 0]).count() * 2 > lit);
+
+    // The other map (HSV, green to yellow): no blue, and another image.
+    app.choose_colour_map(&list[builtins + 1]);
+    let green = h.settle(&mut app, "Green to yellow");
+    let c = pixels_in(&green, rect);
+    assert!(
+        c.iter().all(|p| p[2] <= 1),
+        "blue in a green-to-yellow image"
+    );
+    assert!(c.iter().filter(|p| p[1] > 20).count() * 2 > lit);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The open scene, as the viewer holds it.
+fn scene_of(app: &ViewerApp) -> tetcast_viewer::scene::Scene {
+    app.scene().expect("a scene").clone()
+}
+
+#[test]
+fn an_image_saved_at_another_size_is_the_library_render_at_that_size() {
+    let h = Headless::new();
+    let mut app = h.viewer(shipped_cube());
+    h.settle(&mut app, "the cube");
+    let shown = app.shown_request().expect("a frame").clone();
+    assert_ne!(
+        (shown.width, shown.height),
+        (64, 48),
+        "the screen's size differs"
+    );
+    let dir = temp_dir("save-size");
+
+    // Refused sizes: a message naming the file and the size, nothing written.
+    for (w, h_) in [(0, 48), (64, 0), (16385, 48), (64, 100_000)] {
+        let path = dir.join(format!("refused-{w}x{h_}.png"));
+        app.save_image(&path, w, h_);
+        let message = app.message().unwrap_or_default().to_string();
+        assert!(!app.saving(), "{w} × {h_} was sent to be saved");
+        assert!(
+            message.starts_with(&path.display().to_string()),
+            "{message}"
+        );
+        assert!(message.contains(&format!("{w} × {h_}")), "{message}");
+        h.frame(&mut app);
+        assert!(!path.exists(), "{w} × {h_} was written");
+    }
+
+    // 64 × 48: that size exactly, the library's image of the same camera and TF.
+    let png_path = dir.join("small.png");
+    app.save_image(&png_path, 64, 48);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while app.saving() {
+        h.frame(&mut app);
+        assert!(Instant::now() < deadline, "the save did not finish");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        app.message().is_some_and(|m| m.starts_with("saved")),
+        "{:?}",
+        app.message()
+    );
+    let decoded = |path: &Path| {
+        let file = std::fs::File::open(path).expect("png");
+        let mut reader = png::Decoder::new(std::io::BufReader::new(file))
+            .read_info()
+            .expect("png header");
+        let mut pixels = vec![0; reader.output_buffer_size().expect("size")];
+        let info = reader.next_frame(&mut pixels).expect("png data");
+        pixels.truncate(info.buffer_size());
+        ((info.width, info.height), pixels)
+    };
+    let (size, saved) = decoded(&png_path);
+    assert_eq!(size, (64, 48));
+
+    let mesh = tetcast::mesh::load_mesh(&data("cube.vtu")).expect("cube");
+    let topology = tetcast::topology::Topology::build(&mesh);
+    let field = mesh.default_field().expect("a field");
+    let mut renderer = tetcast::gpu::renderer::GpuRenderer::new(
+        h.gpu.clone(),
+        &mesh,
+        &topology,
+        &field.values,
+        &shown.tf,
+    )
+    .expect("renderer");
+    let (image, _) = renderer
+        .render(&shown.camera, 64, 48, &shown.options)
+        .expect("frame");
+    assert!(
+        image.rgba.iter().filter(|p| p[3] > 0.0).count() > 64 * 48 / 10,
+        "an empty frame proves nothing"
+    );
+    let cli_path = dir.join("library.png");
+    tetcast::film::write_png(&cli_path, &image, &Default::default(), &[]).expect("png");
+    let (cli_size, cli) = decoded(&cli_path);
+    assert_eq!(cli_size, (64, 48));
+    assert!(
+        saved == cli,
+        "the saved 64 × 48 image differs from the library's"
+    );
+
+    // An EXR at 40 × 100 (another aspect): that size, the library's values.
+    let exr_path = dir.join("tall.exr");
+    app.save_image(&exr_path, 40, 100);
+    while app.saving() {
+        h.frame(&mut app);
+        assert!(Instant::now() < deadline, "the save did not finish");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let (exr, _) = tetcast::film::read_exr(&exr_path).expect("saved exr");
+    assert_eq!((exr.width, exr.height), (40, 100));
+    let (tall, _) = renderer
+        .render(&shown.camera, 40, 100, &shown.options)
+        .expect("frame");
+    let diff = tetcast::film::compare(&exr, &tall).expect("same size");
+    assert!(diff.max_abs <= 1e-6, "max abs {}", diff.max_abs);
+    let _ = std::fs::remove_dir_all(&dir);
+}
