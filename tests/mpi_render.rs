@@ -441,6 +441,19 @@ fn a_frame_sequence_under_mpi_is_the_one_process_sequence() {
             b["imbalance_steps"], b["summary"]["imbalance_steps"],
             "{tag}"
         );
+        // Faces tested: each rank's distinct parts' exterior faces, counted alike both
+        // ways; one part per rank tests the same faces as one process's 4 parts.
+        let faces = |v: &serde_json::Value| -> Vec<f64> {
+            let frames = v["frames"].as_array().expect("frames");
+            frames
+                .iter()
+                .map(|f| f["faces_tested"].as_f64().expect("faces_tested"))
+                .collect()
+        };
+        assert!(faces(&b).iter().all(|&f| f > 0.0), "{tag}: {:?}", faces(&b));
+        if balance == "none" {
+            assert_eq!(faces(&a), faces(&b), "{tag}: faces tested per frame");
+        }
         println!(
             "{tag}: imbalance in one process {:.3}, under mpiexec {:.3}",
             a["imbalance_steps"].as_f64().unwrap(),

@@ -604,7 +604,8 @@ mod with_mpi {
                     Some(b) => {
                         let frame = b.cast(&world, &mut renderer, camera, args.size, &options, eye);
                         frame.map(|f| {
-                            dynamic_frame = Some((f.moved, f.pilot_steps, f.tasks, f.stolen));
+                            dynamic_frame =
+                                Some((f.moved, f.pilot_steps, f.tasks, f.stolen, f.faces_tested));
                             (f.segments, f.stats)
                         })
                     }
@@ -662,8 +663,16 @@ mod with_mpi {
             report[R_CULLED] = f64::from(u8::from(stats.culled));
             // Each dynamic or sequence frame's loads, as the in-process sequence reports
             // them (one task per rank without a dynamic deal).
-            let loaded = dynamic_frame.or(sequence.then_some((Moved::default(), 0, 1, 0)));
-            if let Some((moved, pilot, tasks, stolen)) = loaded {
+            // One part cast whole: its exterior faces tested once.
+            let whole = (
+                Moved::default(),
+                0,
+                1,
+                0,
+                renderer.arrays().exterior_faces.len() as u64,
+            );
+            let loaded = dynamic_frame.or(sequence.then_some(whole));
+            if let Some((moved, pilot, tasks, stolen, faces)) = loaded {
                 let load = [
                     stats.tet_steps as f64,
                     report[R_CAST],
@@ -671,6 +680,7 @@ mod with_mpi {
                     tasks as f64,
                     stats.starts as f64,
                     stats.list_builds as f64,
+                    faces as f64,
                 ];
                 if let Some(all) = gather_reports(&world, ROOT, load) {
                     let steps = all.iter().map(|r| r[0]);
@@ -679,7 +689,7 @@ mod with_mpi {
                         imbalance_time: imbalance(all.iter().map(|r| r[1])),
                         tet_steps_total: steps.sum::<f64>() + all.iter().map(|r| r[2]).sum::<f64>(),
                         starts_total: all.iter().map(|r| r[4]).sum(),
-                        faces_tested: f64::NAN,
+                        faces_tested: all.iter().map(|r| r[6]).sum(),
                         list_builds: all.iter().map(|r| r[5]).sum(),
                         cast_seconds_total: all.iter().map(|r| r[1]).sum(),
                         parts_moved: moved.parts as f64,

@@ -52,6 +52,9 @@ pub(crate) struct DynamicFrame {
     pub tasks: usize,
     /// Tasks cast by a rank other than the one dealt them (rank 0's count; 0 elsewhere).
     pub stolen: usize,
+    /// The exterior faces of each distinct part this rank cast (its lists' face tests,
+    /// as in one process).
+    pub faces_tested: u64,
 }
 
 /// Collects a task's segments and, while the device marches, answers the pool's
@@ -173,6 +176,7 @@ impl DynamicRank {
         }
         let mut segments = Vec::new();
         let mut cast = Vec::new();
+        let mut faces_of_parts_cast = std::collections::BTreeMap::new();
         let mut mine = vec![BandSteps::default(); self.ranks];
         // Each rank casts its share and then steals, a task at a time from rank 0's pool
         // (--mpi-steal), or casts what it was dealt.
@@ -205,6 +209,7 @@ impl DynamicRank {
                 failure = Some(anyhow!("rank {me}: part {} was never fetched", t.part));
                 continue;
             };
+            faces_of_parts_cast.insert(t.part, renderer.arrays().exterior_faces.len() as u64);
             let rows = t.rows(height);
             let part = t.part as u32;
             let mut serving = Serving {
@@ -245,6 +250,7 @@ impl DynamicRank {
             pilot_steps,
             tasks: cast.len(),
             stolen,
+            faces_tested: faces_of_parts_cast.values().sum(),
         })
     }
 }
