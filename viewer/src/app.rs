@@ -91,6 +91,8 @@ pub struct ViewerApp {
     pub(crate) partitions: PartitionsView,
     /// `--log-frames`: one stderr line per UI frame and per volume frame, for timing.
     log_since: Option<Instant>,
+    /// The open / save dialog on screen, if any.
+    pub(crate) file_dialog: Option<crate::file_dialogs::Dialog>,
 }
 
 impl ViewerApp {
@@ -145,6 +147,7 @@ impl ViewerApp {
             log_since: None,
             histogram: None,
             partitions: PartitionsView::default(),
+            file_dialog: None,
             open: open.clone(),
         };
         if let Some(mesh) = &open.mesh {
@@ -204,6 +207,7 @@ impl ViewerApp {
     /// .exr); the reply comes as a message. A size of 0 or over [`MAX_SAVE_SIZE`] is
     /// refused with a message.
     pub fn save_image(&mut self, path: &Path, width: u32, height: u32) {
+        self.image_text = path.display().to_string();
         if let Err(problem) = check_save_size(width, height) {
             self.message = Some(format!("{}: {problem}", path.display()));
             return;
@@ -217,6 +221,68 @@ impl ViewerApp {
             path: path.to_path_buf(),
             request,
         });
+    }
+
+    /// The size the Save section saves at: the one set, else the frame on screen's at
+    /// full quality; `None` while nothing is shown.
+    pub fn save_size_now(&self) -> Option<(u32, u32)> {
+        self.save_size.or_else(|| self.on_screen_size())
+    }
+
+    /// The size of the frame on screen at full quality (a preview is scaled up).
+    pub(crate) fn on_screen_size(&self) -> Option<(u32, u32)> {
+        let r = self.shown_request()?;
+        let k = if r.preview { PREVIEW_DIVISOR } else { 1 };
+        Some((r.width * k, r.height * k))
+    }
+
+    /// Reads the camera JSON `path` (what `tetcast render --camera` reads) into the
+    /// view; a problem goes to the message line.
+    pub fn load_camera(&mut self, path: &Path) {
+        self.camera_text = path.display().to_string();
+        let Some(camera) = self.camera.as_mut() else {
+            return;
+        };
+        match Camera::from_json_file(path) {
+            Ok((c, _)) => {
+                *camera = c;
+                self.interacted();
+            }
+            Err(e) => self.message = Some(e.to_string()),
+        }
+    }
+
+    /// Writes the current camera to `path` as JSON; a problem goes to the message line.
+    pub fn save_camera(&mut self, path: &Path) {
+        self.camera_text = path.display().to_string();
+        let Some(camera) = &self.camera else { return };
+        let text = serde_json::to_string_pretty(&camera.to_json()).unwrap_or_default();
+        if let Err(e) = std::fs::write(path, text + "\n") {
+            self.message = Some(SceneError::new(path, e).message);
+        }
+    }
+
+    /// Loads the TF JSON `path` (simple or ParaView form); what came of it goes to the
+    /// message line.
+    pub fn load_tf(&mut self, path: &Path) {
+        self.tf_text = path.display().to_string();
+        let Some(scene) = &self.scene else { return };
+        let result = self.tf.load(path, scene);
+        let loaded = result.is_ok();
+        self.report(result);
+        if loaded {
+            self.tf_changed();
+            // Edits preview at reduced size like camera moves, then refine when idle.
+            self.interacted();
+        }
+    }
+
+    /// Writes the TF in its simple JSON form to `path`; what came of it goes to the
+    /// message line.
+    pub fn save_tf(&mut self, path: &Path) {
+        self.tf_text = path.display().to_string();
+        let result = self.tf.save(path);
+        self.report(result);
     }
 
     /// Whether a save is still under way.
@@ -353,6 +419,7 @@ impl ViewerApp {
         egui::CentralPanel::no_frame()
             .frame(egui::Frame::new().fill(Color32::BLACK))
             .show(ui, |ui| self.image_view(ui));
+        crate::file_dialogs::show(self, ui.ctx());
         self.schedule(ui.ctx());
     }
 
@@ -518,15 +585,8 @@ impl ViewerApp {
                 self.maps_text = path.display().to_string();
                 self.message = Some(report);
             }
-            Err(PresetFileError::SimpleForm(e)) => match &self.scene {
-                Some(scene) => {
-                    self.tf_text = path.display().to_string();
-                    let result = self.tf.load(&path, scene);
-                    self.report(result);
-                    self.interacted();
-                }
-                None => self.message = Some(e.message),
-            },
+            Err(PresetFileError::SimpleForm(_)) if self.scene.is_some() => self.load_tf(&path),
+            Err(PresetFileError::SimpleForm(e)) => self.message = Some(e.message),
             Err(PresetFileError::Bad(e)) => self.message = Some(e.message),
         }
     }

@@ -4,6 +4,7 @@
 pub mod app;
 pub mod camera_control;
 pub mod colour_maps;
+pub mod file_dialogs;
 pub mod gpu_setup;
 pub mod opacity_editor;
 pub mod panels;

@@ -3,12 +3,11 @@
 use crate::app::{check_save_size, ViewerApp, MAX_SAVE_SIZE};
 use crate::camera_control as cam;
 use crate::colour_maps::ColourMap;
+use crate::file_dialogs::{self as dialogs, Purpose};
 use crate::opacity_editor::{self, Histogram};
-use crate::scene::SceneError;
 use crate::tf_editor::TfSource;
 use egui::Ui;
 use std::path::PathBuf;
-use tetcast::camera::Camera;
 
 /// One collapsible part of the panel.
 type Section = fn(&mut ViewerApp, &mut Ui);
@@ -34,21 +33,43 @@ pub fn controls(app: &mut ViewerApp, ui: &mut Ui) {
     }
 }
 
-/// A path field with a button; the path when the button is pressed (or Enter).
-fn path_row(ui: &mut Ui, text: &mut String, button: &str) -> Option<PathBuf> {
+/// A path field with a button, then a button opening the dialog for `purpose`; the
+/// path when the first button is pressed (or Enter).
+fn path_row(
+    app: &mut ViewerApp,
+    ui: &mut Ui,
+    text: fn(&mut ViewerApp) -> &mut String,
+    (button, dialog, purpose): (&str, &str, Purpose),
+) -> Option<PathBuf> {
     ui.horizontal(|ui| {
-        let field = ui.add(egui::TextEdit::singleline(text).desired_width(190.0));
+        let text = text(app);
+        let field = ui.add(egui::TextEdit::singleline(text).desired_width(160.0));
         let enter = field.lost_focus() && ui.input(|i| i.key_pressed(egui::Key::Enter));
-        (ui.button(button).clicked() || enter)
+        let path = (ui.button(button).clicked() || enter)
             .then(|| PathBuf::from(text.trim()))
-            .filter(|p| !p.as_os_str().is_empty())
+            .filter(|p| !p.as_os_str().is_empty());
+        dialogs::button(app, ui, dialog, purpose);
+        path
     })
     .inner
 }
 
+/// The "…" menu of a JSON field that is both loaded and saved: a dialog for each.
+fn load_save_menu(app: &mut ViewerApp, ui: &mut Ui, load: Purpose, save: Purpose) {
+    ui.menu_button("…", |ui| {
+        dialogs::button(app, ui, "Load…", load);
+        dialogs::button(app, ui, "Save as…", save);
+    });
+}
+
 fn file_section(app: &mut ViewerApp, ui: &mut Ui) {
     ui.label("Mesh file (or drop one on the window):");
-    if let Some(path) = path_row(ui, &mut app.path_text, "Open") {
+    if let Some(path) = path_row(
+        app,
+        ui,
+        |a| &mut a.path_text,
+        ("Open", "Open…", Purpose::Mesh),
+    ) {
         app.open_mesh(&path, None);
     }
     ui.separator();
@@ -59,7 +80,7 @@ fn camera_section(app: &mut ViewerApp, ui: &mut Ui) {
         ui.label("no mesh");
         return;
     };
-    let Some(camera) = app.camera.as_mut() else {
+    let Some(mut camera) = app.camera.clone() else {
         return;
     };
     let mut changed = false;
@@ -77,7 +98,7 @@ fn camera_section(app: &mut ViewerApp, ui: &mut Ui) {
             .on_hover_text("frame the mesh (R)")
             .clicked()
         {
-            *camera = cam::reset(bounds.0, bounds.1, camera.parallel);
+            camera = cam::reset(bounds.0, bounds.1, camera.parallel);
             changed = true;
         }
         for (label, az, el) in cam::AXIS_PRESETS {
@@ -86,7 +107,7 @@ fn camera_section(app: &mut ViewerApp, ui: &mut Ui) {
                 .on_hover_text(format!("look from {label}"))
                 .clicked()
             {
-                *camera = cam::framed(bounds.0, bounds.1, az, el, camera.parallel);
+                camera = cam::framed(bounds.0, bounds.1, az, el, camera.parallel);
                 changed = true;
             }
         }
@@ -95,35 +116,22 @@ fn camera_section(app: &mut ViewerApp, ui: &mut Ui) {
         "drag: orbit · right / middle / shift-drag: pan · wheel: zoom · arrows: orbit \
          (shift: pan) · +/−: zoom · W/S: fly · R: reset",
     );
-    ui.label("Camera JSON (what tetcast render --camera reads):");
-    let mut result = Ok(());
-    ui.horizontal(|ui| {
-        ui.add(egui::TextEdit::singleline(&mut app.camera_text).desired_width(150.0));
-        let path = PathBuf::from(app.camera_text.trim());
-        if ui.button("Load").clicked() {
-            match Camera::from_json_file(&path) {
-                Ok((c, _)) => {
-                    *camera = c;
-                    changed = true;
-                }
-                Err(e) => {
-                    result = Err(SceneError {
-                        message: e.to_string(),
-                    })
-                }
-            }
-        }
-        if ui.button("Save").clicked() {
-            let text = serde_json::to_string_pretty(&camera.to_json()).unwrap_or_default();
-            result = std::fs::write(&path, text + "\n").map_err(|e| SceneError::new(&path, e));
-        }
-    });
-    if result.is_err() {
-        app.report(result);
-    }
     if changed {
+        app.camera = Some(camera);
         app.interacted();
     }
+    ui.label("Camera JSON (what tetcast render --camera reads):");
+    ui.horizontal(|ui| {
+        ui.add(egui::TextEdit::singleline(&mut app.camera_text).desired_width(130.0));
+        let path = PathBuf::from(app.camera_text.trim());
+        if ui.button("Load").clicked() {
+            app.load_camera(&path);
+        }
+        if ui.button("Save").clicked() {
+            app.save_camera(&path);
+        }
+        load_save_menu(app, ui, Purpose::LoadCamera, Purpose::SaveCamera);
+    });
 }
 
 fn tf_section(app: &mut ViewerApp, ui: &mut Ui) {
@@ -190,7 +198,12 @@ fn tf_section(app: &mut ViewerApp, ui: &mut Ui) {
         app.choose_colour_map(&map);
     }
     ui.label("ParaView colour-map presets (.json; or drop one on the window):");
-    if let Some(path) = path_row(ui, &mut app.maps_text, "Add") {
+    if let Some(path) = path_row(
+        app,
+        ui,
+        |a| &mut a.maps_text,
+        ("Add", "…", Purpose::ColourMaps),
+    ) {
         app.add_colour_map_file(&path);
     }
     let (mut lo, mut hi) = app.tf.shown_range(&scene);
@@ -219,25 +232,23 @@ fn tf_section(app: &mut ViewerApp, ui: &mut Ui) {
     );
     changed |= scale.changed();
     changed |= opacity_section(app, ui, &scene);
-    ui.label("TF JSON (simple or ParaView; saved as the simple form):");
-    ui.horizontal(|ui| {
-        ui.add(egui::TextEdit::singleline(&mut app.tf_text).desired_width(150.0));
-        let path = PathBuf::from(app.tf_text.trim());
-        if ui.button("Load").clicked() {
-            let result = app.tf.load(&path, &scene);
-            changed |= result.is_ok();
-            app.report(result);
-        }
-        if ui.button("Save").clicked() {
-            let result = app.tf.save(&path);
-            app.report(result);
-        }
-    });
     if changed {
         app.tf_changed();
         // Edits preview at reduced size like camera moves, then refine when idle.
         app.interacted();
     }
+    ui.label("TF JSON (simple or ParaView; saved as the simple form):");
+    ui.horizontal(|ui| {
+        ui.add(egui::TextEdit::singleline(&mut app.tf_text).desired_width(130.0));
+        let path = PathBuf::from(app.tf_text.trim());
+        if ui.button("Load").clicked() {
+            app.load_tf(&path);
+        }
+        if ui.button("Save").clicked() {
+            app.save_tf(&path);
+        }
+        load_save_menu(app, ui, Purpose::LoadTf, Purpose::SaveTf);
+    });
 }
 
 fn mesh_section(app: &ViewerApp, ui: &mut Ui) {
@@ -281,19 +292,11 @@ fn mesh_section(app: &ViewerApp, ui: &mut Ui) {
 }
 
 fn save_section(app: &mut ViewerApp, ui: &mut Ui) {
-    let Some(shown) = app.shown_request().map(|r| (r.width, r.height, r.preview)) else {
+    let Some(size) = app.on_screen_size() else {
         ui.label("nothing shown yet");
         return;
     };
     ui.label("Image (.png over black or .exr), the view rendered again at full quality:");
-    let size = if shown.2 {
-        (
-            shown.0 * crate::app::PREVIEW_DIVISOR,
-            shown.1 * crate::app::PREVIEW_DIVISOR,
-        )
-    } else {
-        (shown.0, shown.1)
-    };
     let (mut w, mut h) = app.save_size.unwrap_or(size);
     let aspect = "the image is rendered again at this size with the same camera: the \
                   vertical view stays, the aspect follows the size (a wider image shows \
@@ -333,7 +336,7 @@ fn save_section(app: &mut ViewerApp, ui: &mut Ui) {
         Ok(()) => {}
     }
     ui.horizontal(|ui| {
-        ui.add(egui::TextEdit::singleline(&mut app.image_text).desired_width(150.0));
+        ui.add(egui::TextEdit::singleline(&mut app.image_text).desired_width(130.0));
         let button = ui
             .add_enabled(!app.saving(), egui::Button::new("Save image"))
             .on_hover_text(format!(
@@ -343,6 +346,9 @@ fn save_section(app: &mut ViewerApp, ui: &mut Ui) {
             let path = PathBuf::from(app.image_text.trim());
             app.save_image(&path, w, h);
         }
+        ui.add_enabled_ui(!app.saving(), |ui| {
+            dialogs::button(app, ui, "…", Purpose::SaveImage);
+        });
     });
 }
 

@@ -2,7 +2,9 @@
 //! by egui-wgpu into an offscreen texture on the renderer's device, as eframe would
 //! paint the window. With the cube loaded, the volume image must appear where the mesh
 //! is, hold exactly the bytes of the display texture (no extra sRGB step), and change
-//! when a scripted TF edit changes the TF. A missing adapter fails; nothing skips.
+//! when a scripted TF edit changes the TF. Files chosen in the open / save dialogs do
+//! what the path fields' buttons do, down to a clicked-through open of the cube. A
+//! missing adapter fails; nothing skips.
 
 use egui::mutex::RwLock;
 use std::path::{Path, PathBuf};
@@ -818,4 +820,238 @@ fn an_image_saved_at_another_size_is_the_library_render_at_that_size() {
     let diff = tetcast::film::compare(&exr, &tall).expect("same size");
     assert!(diff.max_abs <= 1e-6, "max abs {}", diff.max_abs);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The texts drawn in one painted UI frame of `app` with `events`, and where.
+fn texts_with(
+    h: &Headless,
+    app: &mut ViewerApp,
+    events: Vec<egui::Event>,
+) -> Vec<(String, egui::Rect)> {
+    fn walk(shape: &egui::Shape, out: &mut Vec<(String, egui::Rect)>) {
+        match shape {
+            egui::Shape::Text(t) => out.push((
+                t.galley.text().to_string(),
+                t.galley.rect.translate(t.pos.to_vec2()),
+            )),
+            egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| walk(s, out)),
+            _ => {}
+        }
+    }
+    let input = egui::RawInput {
+        events,
+        screen_rect: Some(egui::Rect::from_min_size(
+            egui::Pos2::ZERO,
+            egui::vec2(WIDTH as f32, HEIGHT as f32),
+        )),
+        time: Some(h.start.elapsed().as_secs_f64()),
+        ..Default::default()
+    };
+    let output = h.egui.run_ui(input, |ui| app.ui(ui));
+    let mut texts = Vec::new();
+    for clipped in &output.shapes {
+        walk(&clipped.shape, &mut texts);
+    }
+    h.paint(output);
+    texts
+}
+
+/// [`texts_with`] without input.
+fn texts(h: &Headless, app: &mut ViewerApp) -> Vec<(String, egui::Rect)> {
+    texts_with(h, app, Vec::new())
+}
+
+/// Whether `text` is drawn exactly so.
+fn shows(texts: &[(String, egui::Rect)], text: &str) -> bool {
+    texts.iter().any(|(t, _)| t == text)
+}
+
+/// A primary click at `pos`: the pointer moves there, presses, releases (a frame each).
+fn click(h: &Headless, app: &mut ViewerApp, pos: egui::Pos2) {
+    let button = |pressed| egui::Event::PointerButton {
+        pos,
+        button: egui::PointerButton::Primary,
+        pressed,
+        modifiers: egui::Modifiers::NONE,
+    };
+    h.frame_with(app, vec![egui::Event::PointerMoved(pos)]);
+    h.frame_with(app, vec![button(true)]);
+    h.frame_with(app, vec![button(false)]);
+}
+
+/// The texts drawn once the panel's Camera, Transfer function and Save sections are
+/// collapsed (clicked closed), so that the Mesh section is in view in this small window.
+fn mesh_section_texts(h: &Headless, app: &mut ViewerApp) -> Vec<(String, egui::Rect)> {
+    for header in ["Camera", "Transfer function", "Save"] {
+        let drawn = texts(h, app);
+        let (_, rect) = drawn
+            .iter()
+            .find(|(t, _)| t == header)
+            .unwrap_or_else(|| panic!("no {header} section in {drawn:?}"));
+        click(h, app, rect.center());
+        // The collapsing animation runs on egui's clock.
+        for _ in 0..15 {
+            h.frame(app);
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+    texts(h, app)
+}
+
+/// UI frames until the viewer has a message (a failed open or load).
+fn wait_for_message(h: &Headless, app: &mut ViewerApp, what: &str) -> String {
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while app.message().is_none() {
+        h.frame(app);
+        assert!(Instant::now() < deadline, "no message about {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    app.message().expect("checked above").to_string()
+}
+
+#[test]
+fn a_mesh_chosen_in_the_open_dialog_opens_and_a_bad_one_is_named() {
+    use tetcast_viewer::file_dialogs::{choose, Purpose};
+    let h = Headless::new();
+    let mut app = h.viewer(OpenOptions::default());
+    h.frame(&mut app);
+    assert!(app.scene().is_none());
+
+    // What the dialog does with the cube it was given: open it as the Open button would.
+    let cube = data("cube.vtu");
+    choose(&mut app, Purpose::Mesh, &cube);
+    h.settle(&mut app, "the cube chosen in the dialog");
+    assert_eq!(app.message(), None);
+    assert_eq!(app.scene().map(|s| s.mesh.tets.len()), Some(148_453));
+    let shown = mesh_section_texts(&h, &mut app);
+    assert!(
+        shows(&shown, "148453"),
+        "the tet count is not shown: {shown:?}"
+    );
+    assert!(shows(&shown, &cube.display().to_string()), "the path field");
+
+    // A file that is no mesh: a message naming it, shown on the panel.
+    let bad = temp_dir("dialog-bad-mesh").join("not-a-mesh.msh");
+    std::fs::write(&bad, "not a mesh").expect("temp file");
+    choose(&mut app, Purpose::Mesh, &bad);
+    let message = wait_for_message(&h, &mut app, "the bad mesh");
+    println!("{message}");
+    assert!(message.contains(&bad.display().to_string()), "{message}");
+    assert!(
+        shows(&texts(&h, &mut app), &message),
+        "the message is not shown"
+    );
+    let _ = std::fs::remove_dir_all(bad.parent().expect("its folder"));
+}
+
+#[test]
+fn json_and_image_files_chosen_in_dialogs_load_and_save() {
+    use tetcast_viewer::file_dialogs::{choose, Purpose};
+    let h = Headless::new();
+    let mut app = h.viewer(shipped_cube());
+    h.settle(&mut app, "the cube");
+    let dir = temp_dir("dialog-files");
+
+    // The camera saved through the save dialog is the one on screen; a bad camera file
+    // loaded through the open dialog is named and leaves the view as it was.
+    let camera = app.shown_request().expect("a frame").camera.clone();
+    let cam_path = dir.join("cam.json");
+    choose(&mut app, Purpose::SaveCamera, &cam_path);
+    assert_eq!(app.message(), None);
+    let (saved, _) = tetcast::camera::Camera::from_json_file(&cam_path).expect("saved camera");
+    assert_eq!(saved.position, camera.position);
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, "{").expect("file");
+    choose(&mut app, Purpose::LoadCamera, &bad);
+    let message = app.message().unwrap_or_default().to_string();
+    assert!(message.contains(&bad.display().to_string()), "{message}");
+    choose(&mut app, Purpose::LoadTf, &bad);
+    let message = app.message().unwrap_or_default().to_string();
+    assert!(message.contains(&bad.display().to_string()), "{message}");
+
+    // A TF saved then loaded through the dialogs: the same TF, no message.
+    let tf_path = dir.join("tf.json");
+    choose(&mut app, Purpose::SaveTf, &tf_path);
+    assert_eq!(app.message(), None);
+    choose(&mut app, Purpose::LoadTf, &tf_path);
+    assert_eq!(app.message(), None);
+    assert!(matches!(&app.tf_editor_mut().source, TfSource::File(p) if *p == tf_path));
+
+    // The image saved through the save dialog: at the size on screen.
+    let png_path = dir.join("view.png");
+    let size = app.save_size_now().expect("a frame on screen");
+    choose(&mut app, Purpose::SaveImage, &png_path);
+    assert!(app.saving(), "no save was sent");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while app.saving() {
+        h.frame(&mut app);
+        assert!(Instant::now() < deadline, "the save did not finish");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let message = app.message().unwrap_or_default().to_string();
+    assert_eq!(message, format!("saved {}", png_path.display()));
+    let file = std::fs::File::open(&png_path).expect("png");
+    let info = png::Decoder::new(std::io::BufReader::new(file))
+        .read_info()
+        .expect("png header")
+        .info()
+        .clone();
+    assert_eq!((info.width, info.height), size);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn clicking_through_the_open_dialog_opens_the_cube() {
+    use tetcast_viewer::file_dialogs::{shown, Purpose};
+    let h = Headless::new();
+    // A missing file in data/ puts that folder in the path field; the dialog starts there.
+    let missing = data("no-such-mesh.vtu");
+    let mut app = h.viewer(OpenOptions {
+        mesh: Some(missing.clone()),
+        ..Default::default()
+    });
+    let message = wait_for_message(&h, &mut app, "the missing mesh");
+    assert!(
+        message.contains(&missing.display().to_string()),
+        "{message}"
+    );
+    let at = |texts: &[(String, egui::Rect)], text: &str| {
+        // The last drawn: a window's text over the panel's.
+        texts
+            .iter()
+            .rev()
+            .find(|(t, _)| t == text)
+            .map(|(_, r)| r.center())
+            .unwrap_or_else(|| panic!("{text:?} not drawn in {texts:?}"))
+    };
+
+    let panel = texts(&h, &mut app);
+    click(&h, &mut app, at(&panel, "Open…"));
+    assert_eq!(shown(&app), Some(Purpose::Mesh));
+    let listed = texts(&h, &mut app);
+    let folder = data("").canonicalize().expect("data folder");
+    let folder = folder.display().to_string();
+    assert!(
+        shows(&listed, &folder),
+        "the dialog does not start in {folder}"
+    );
+    // Meshes only: the .json files beside them are not listed.
+    assert!(shows(&listed, "🗋 cube.vtu") && shows(&listed, "🗋 forebody.vtu"));
+    assert!(
+        !listed.iter().any(|(t, _)| t.ends_with(".json")),
+        "{listed:?}"
+    );
+
+    click(&h, &mut app, at(&listed, "🗋 cube.vtu"));
+    let selected = texts(&h, &mut app);
+    click(&h, &mut app, at(&selected, "Open"));
+    assert_eq!(shown(&app), None, "the dialog stayed open");
+    h.settle(&mut app, "the cube opened through the dialog");
+    assert_eq!(app.message(), None);
+    assert_eq!(app.scene().map(|s| s.mesh.tets.len()), Some(148_453));
+    let shown = mesh_section_texts(&h, &mut app);
+    assert!(
+        shows(&shown, "148453"),
+        "the tet count is not shown: {shown:?}"
+    );
 }
