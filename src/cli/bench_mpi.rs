@@ -57,37 +57,21 @@ pub fn mpi_frame(
     scratch: &Path,
 ) -> Result<MpiFrame> {
     let exe = std::env::current_exe().context("finding this binary")?;
-    let camera_path = scratch.join("camera.json");
-    std::fs::write(&camera_path, serde_json::to_string(&camera.to_json())?)
-        .with_context(|| format!("writing {}", camera_path.display()))?;
+    let camera_path = write_camera(scratch, "camera.json", camera)?;
     let stats_path = scratch.join("stats.json");
     let image_path = scratch.join("frame.png");
     let size_arg = format!("{size}x{size}");
-    let output = Command::new(mpiexec)
+    let mut command = Command::new(mpiexec);
+    command
         .args(["-n", &ranks.to_string()])
         .arg(&exe)
         .args(["render", mesh, "--tf", tf, "--size", &size_arg])
         .args(["--send-chunks", &send_chunks.to_string()])
         .args(["--termination", "1", "--camera"])
         .args([&camera_path, Path::new("--stats"), &stats_path])
-        .args([Path::new("-o"), &image_path])
-        .output()
-        .with_context(|| format!("running {}", mpiexec.display()))?;
-    if !output.status.success() {
-        bail!(
-            "{} -n {ranks} tetcast render {mesh} failed: {}",
-            mpiexec.display(),
-            String::from_utf8_lossy(&output.stderr)
-                .lines()
-                .take(5)
-                .collect::<Vec<_>>()
-                .join(" / ")
-        );
-    }
-    let text = std::fs::read_to_string(&stats_path)
-        .with_context(|| format!("reading {}", stats_path.display()))?;
-    let stats: Value = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not JSON", stats_path.display()))?;
+        .args([Path::new("-o"), &image_path]);
+    let what = format!("{} -n {ranks} tetcast render {mesh}", mpiexec.display());
+    let stats = stats_of(command, &what, &stats_path)?;
     parse(&stats).with_context(|| format!("{}: missing keys", stats_path.display()))
 }
 
@@ -103,43 +87,20 @@ pub fn threaded_frame(
     scratch: &Path,
 ) -> Result<f64> {
     let exe = std::env::current_exe().context("finding this binary")?;
-    let camera_path = scratch.join("threads-camera.json");
-    std::fs::write(&camera_path, serde_json::to_string(&camera.to_json())?)
-        .with_context(|| format!("writing {}", camera_path.display()))?;
+    let camera_path = write_camera(scratch, "threads-camera.json", camera)?;
     let stats_path = scratch.join("threads-stats.json");
     let size_arg = format!("{size}x{size}");
-    let output = Command::new(&exe)
+    let mut command = Command::new(&exe);
+    command
         .env("LP_NUM_THREADS", threads.to_string())
-        .args([
-            "render",
-            mesh,
-            "--tf",
-            tf,
-            "--size",
-            &size_arg,
-            "--termination",
-            "1",
-        ])
-        .args(["--repeat", &repeat.to_string(), "--camera"])
-        .args([&camera_path, Path::new("--stats"), &stats_path])
+        .args(["render", mesh, "--tf", tf, "--size", &size_arg])
+        .args(["--termination", "1", "--repeat", &repeat.to_string()])
+        .args([Path::new("--camera"), &camera_path])
+        .args([Path::new("--stats"), &stats_path])
         .arg("-o")
-        .arg(scratch.join("threads-frame.png"))
-        .output()
-        .with_context(|| format!("running {}", exe.display()))?;
-    if !output.status.success() {
-        bail!(
-            "tetcast render {mesh} on {threads} lavapipe threads failed: {}",
-            String::from_utf8_lossy(&output.stderr)
-                .lines()
-                .take(5)
-                .collect::<Vec<_>>()
-                .join(" / ")
-        );
-    }
-    let text = std::fs::read_to_string(&stats_path)
-        .with_context(|| format!("reading {}", stats_path.display()))?;
-    let stats: Value = serde_json::from_str(&text)
-        .with_context(|| format!("{}: not JSON", stats_path.display()))?;
+        .arg(scratch.join("threads-frame.png"));
+    let what = format!("tetcast render {mesh} on {threads} lavapipe threads");
+    let stats = stats_of(command, &what, &stats_path)?;
     stats["seconds"]["frame"]
         .as_f64()
         .with_context(|| format!("{}: no seconds.frame", stats_path.display()))
@@ -186,13 +147,30 @@ pub fn mpi_sequence(
     if steal {
         command.arg("--mpi-steal");
     }
+    let what = format!(
+        "{} -n {ranks} tetcast render {mesh} --balance {balance}",
+        mpiexec.display()
+    );
+    stats_of(command, &what, &stats_path)
+}
+
+/// `camera` as the JSON `render --camera` reads, written to `scratch/name`.
+fn write_camera(scratch: &Path, name: &str, camera: &Camera) -> Result<PathBuf> {
+    let path = scratch.join(name);
+    std::fs::write(&path, serde_json::to_string(&camera.to_json())?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(path)
+}
+
+/// Runs `command`, a `tetcast render … --stats stats_path` (`what` names it in errors,
+/// with the first lines of its stderr), and reads the stats it wrote.
+fn stats_of(mut command: Command, what: &str, stats_path: &Path) -> Result<Value> {
     let output = command
         .output()
-        .with_context(|| format!("running {}", mpiexec.display()))?;
+        .with_context(|| format!("running {what}"))?;
     if !output.status.success() {
         bail!(
-            "{} -n {ranks} tetcast render {mesh} --balance {balance} failed: {}",
-            mpiexec.display(),
+            "{what} failed: {}",
             String::from_utf8_lossy(&output.stderr)
                 .lines()
                 .take(5)
@@ -200,7 +178,7 @@ pub fn mpi_sequence(
                 .join(" / ")
         );
     }
-    let text = std::fs::read_to_string(&stats_path)
+    let text = std::fs::read_to_string(stats_path)
         .with_context(|| format!("reading {}", stats_path.display()))?;
     serde_json::from_str(&text).with_context(|| format!("{}: not JSON", stats_path.display()))
 }
