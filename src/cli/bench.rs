@@ -422,6 +422,7 @@ fn mpi_rows(
                 scene.mpiexec,
                 ranks,
                 chunks,
+                None,
                 (scene.mesh, scene.tf),
                 camera,
                 scene.size,

@@ -46,11 +46,14 @@ pub struct MpiFrame {
 }
 
 /// Renders `camera` under `mpiexec -n ranks` with this binary (segments sent in
-/// `send_chunks` chunks) and reads its stats.
+/// `send_chunks` chunks; with `repeat`, that many frames after a warm-up, the median
+/// frame reported) and reads its stats.
+#[allow(clippy::too_many_arguments)]
 pub fn mpi_frame(
     mpiexec: &Path,
     ranks: usize,
     send_chunks: u32,
+    repeat: Option<usize>,
     (mesh, tf): (&str, &str),
     camera: &Camera,
     size: u32,
@@ -70,6 +73,9 @@ pub fn mpi_frame(
         .args(["--termination", "1", "--camera"])
         .args([&camera_path, Path::new("--stats"), &stats_path])
         .args([Path::new("-o"), &image_path]);
+    if let Some(n) = repeat {
+        command.args(["--repeat", &n.to_string()]);
+    }
     let what = format!("{} -n {ranks} tetcast render {mesh}", mpiexec.display());
     let stats = stats_of(command, &what, &stats_path)?;
     parse(&stats).with_context(|| format!("{}: missing keys", stats_path.display()))

@@ -169,6 +169,11 @@ pub(super) struct MpiCheck {
     pub(super) predicted_seconds: f64,
 }
 
+/// Frames each mpirun validation launch renders after its warm-up (their median is
+/// compared): a launch's first frame also allocates and compiles, which the in-process
+/// frames of the fit mostly do not.
+const MPI_REPEAT: usize = 3;
+
 pub fn run(args: &ScaleArgs) -> Result<()> {
     if args.ranks.is_empty() || args.ranks.contains(&0) || args.size == 0 {
         bail!("--ranks and --size must be at least 1");
@@ -435,10 +440,13 @@ pub fn run(args: &ScaleArgs) -> Result<()> {
                     let Some(camera) = cameras.get(k) else {
                         continue;
                     };
+                    // Warm frames, as the in-process frames the model was fitted
+                    // to: the median of MPI_REPEAT after a warm-up.
                     let frame = super::bench_mpi::mpi_frame(
                         &mpiexec,
                         r,
                         1,
+                        Some(MPI_REPEAT),
                         (&scene.mesh_path, &scene.tf_path),
                         camera,
                         size,
