@@ -6,7 +6,7 @@ mod support;
 use support::{context, grid_shared, steep_tf};
 use tetcast::camera::Camera;
 use tetcast::film::{write_png, PngOptions};
-use tetcast::gpu::display::{read_texture, to_u8_twin, DisplayPass};
+use tetcast::gpu::display::{read_texture, to_u8_twin, upload_image, DisplayPass};
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::mesh::generate::MeshKind;
 
@@ -101,4 +101,11 @@ fn a_rendered_frame_shows_the_cli_png_bytes() {
     assert_eq!(differing, 0, "bytes differing from the CLI's PNG");
     // Not a blank frame: the mesh is in view.
     assert!(shown.chunks(4).any(|p| p[..3] != [0, 0, 0]));
+    // The host twin (images composited on the host, as the viewer's parts): the same
+    // texture bytes.
+    let uploaded = read_texture(&ctx, &upload_image(&ctx, &image)).expect("read back");
+    assert!(
+        uploaded == shown,
+        "the host upload differs from the display pass"
+    );
 }

@@ -108,22 +108,7 @@ impl DisplayPass {
             row_pixels,
             workgroups_x: grid[0],
         };
-        let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("display"),
-            size: wgpu::Extent3d {
-                width,
-                height,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: DISPLAY_FORMAT,
-            usage: wgpu::TextureUsages::TEXTURE_BINDING
-                | wgpu::TextureUsages::COPY_DST
-                | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let texture = display_texture(ctx, "display", width, height);
         Ok(Target {
             width,
             height,
@@ -135,6 +120,56 @@ impl DisplayPass {
             grid,
         })
     }
+}
+
+/// A [`DISPLAY_FORMAT`] texture of `width × height`, as the display pass writes it: drawn
+/// by the UI, written by copies, read back by tests.
+fn display_texture(ctx: &GpuContext, label: &str, width: u32, height: u32) -> wgpu::Texture {
+    ctx.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: DISPLAY_FORMAT,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING
+            | wgpu::TextureUsages::COPY_DST
+            | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    })
+}
+
+/// The display pass's host twin for an image already on the host (one composited
+/// there, as the partitioned renderer's is): the texture the pass would make of it, the
+/// bytes of the CLI's PNG over black. An empty image gives a 1×1 black texture.
+pub fn upload_image(ctx: &GpuContext, image: &crate::film::Image) -> wgpu::Texture {
+    let (width, height) = (image.width.max(1), image.height.max(1));
+    let texture = display_texture(ctx, "display (host image)", width, height);
+    let mut bytes: Vec<u8> = image
+        .rgba
+        .iter()
+        .flat_map(|p| [to_u8_twin(p[0]), to_u8_twin(p[1]), to_u8_twin(p[2]), 255])
+        .collect();
+    bytes.resize(4 * width as usize * height as usize, 0);
+    ctx.queue.write_texture(
+        texture.as_image_copy(),
+        &bytes,
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(4 * width),
+            rows_per_image: Some(height),
+        },
+        wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+    );
+    texture
 }
 
 /// CPU twin of the shader's `to_u8`: round(clamp(x, 0, 1) · 255), ties up, NaN → 0, in

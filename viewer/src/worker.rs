@@ -11,7 +11,7 @@ use std::sync::mpsc::{self, Receiver, Sender};
 use std::sync::Arc;
 use std::time::Instant;
 use tetcast::camera::Camera;
-use tetcast::gpu::display::{to_u8_twin, DisplayPass, DISPLAY_FORMAT};
+use tetcast::gpu::display::{upload_image, DisplayPass};
 use tetcast::gpu::layout::PixelEntryGpu;
 use tetcast::gpu::partitioned::PartitionedRenderer;
 use tetcast::gpu::renderer::GpuRenderError;
@@ -400,7 +400,7 @@ impl State {
             Ok(frame) => frame,
             Err(e) => return failed(format!("rendering in {count} parts: {e}")),
         };
-        let texture = upload(&self.ctx, &image);
+        let texture = upload_image(&self.ctx, &image);
         let mut stats = GpuFrameStats::sum(parted.parts.iter());
         // Pixels with a ray, not the parts' rays added up.
         stats.rays = parted.rays;
@@ -413,46 +413,6 @@ impl State {
             part_steps: Some(parted.parts.iter().map(|p| p.tet_steps).collect()),
         })))
     }
-}
-
-/// `image` as a display texture: the bytes the display pass (and the CLI's PNG over
-/// black) would give it.
-fn upload(ctx: &GpuContext, image: &tetcast::film::Image) -> wgpu::Texture {
-    let bytes: Vec<u8> = image
-        .rgba
-        .iter()
-        .flat_map(|p| [to_u8_twin(p[0]), to_u8_twin(p[1]), to_u8_twin(p[2]), 255])
-        .collect();
-    let size = wgpu::Extent3d {
-        width: image.width.max(1),
-        height: image.height.max(1),
-        depth_or_array_layers: 1,
-    };
-    let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("display (parts)"),
-        size,
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: DISPLAY_FORMAT,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING
-            | wgpu::TextureUsages::COPY_DST
-            | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    });
-    if bytes.len() as u64 == 4 * size.width as u64 * size.height as u64 {
-        ctx.queue.write_texture(
-            texture.as_image_copy(),
-            &bytes,
-            wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(4 * size.width),
-                rows_per_image: Some(size.height),
-            },
-            size,
-        );
-    }
-    texture
 }
 
 /// The open scene's renderer with `tf` set (uploaded only when it differs from `held`,

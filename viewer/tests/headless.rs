@@ -9,7 +9,7 @@
 mod support;
 
 use std::time::{Duration, Instant};
-use support::{data, key, pixels_in, save_png, shipped_cube, Headless, WIDTH};
+use support::{data, key, pixels_in, save_png, shipped_cube, wait_saved, Headless, WIDTH};
 use tetcast::gpu::display::read_texture;
 use tetcast_viewer::tf_editor::TfSource;
 use tetcast_viewer::OpenOptions;
@@ -140,12 +140,7 @@ fn a_saved_image_camera_and_tf_are_what_the_cli_renders() {
     std::fs::write(&camera_path, camera_json).expect("camera");
     app.tf_editor_mut().save(&tf_path).expect("tf");
     app.save_image(&exr, 96, 64);
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while app.saving() {
-        h.frame(&mut app);
-        assert!(Instant::now() < deadline, "the save did not finish");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_saved(&h, &mut app);
     assert!(
         app.message().is_some_and(|m| m.starts_with("saved")),
         "{:?}",

@@ -7,10 +7,9 @@
 mod support;
 
 use std::path::Path;
-use std::time::{Duration, Instant};
 use support::{
-    click, data, drop_file, mesh_section_texts, pixels_in, save_png, scene_of, shipped_cube, shows,
-    temp_dir, texts, wait_for_message, Headless,
+    assert_cube_open, click, data, drop_file, pixels_in, save_png, scene_of, shipped_cube, shows,
+    temp_dir, texts, wait_for_message, wait_saved, Headless,
 };
 use tetcast_viewer::tf_editor::TfSource;
 use tetcast_viewer::OpenOptions;
@@ -138,12 +137,7 @@ fn an_image_saved_at_another_size_is_the_library_render_at_that_size() {
     // 64 × 48: that size exactly, the library's image of the same camera and TF.
     let png_path = dir.join("small.png");
     app.save_image(&png_path, 64, 48);
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while app.saving() {
-        h.frame(&mut app);
-        assert!(Instant::now() < deadline, "the save did not finish");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_saved(&h, &mut app);
     assert!(
         app.message().is_some_and(|m| m.starts_with("saved")),
         "{:?}",
@@ -192,11 +186,7 @@ fn an_image_saved_at_another_size_is_the_library_render_at_that_size() {
     // An EXR at 40 × 100 (another aspect): that size, the library's values.
     let exr_path = dir.join("tall.exr");
     app.save_image(&exr_path, 40, 100);
-    while app.saving() {
-        h.frame(&mut app);
-        assert!(Instant::now() < deadline, "the save did not finish");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_saved(&h, &mut app);
     let (exr, _) = tetcast::film::read_exr(&exr_path).expect("saved exr");
     assert_eq!((exr.width, exr.height), (40, 100));
     let (tall, _) = renderer
@@ -219,13 +209,7 @@ fn a_mesh_chosen_in_the_open_dialog_opens_and_a_bad_one_is_named() {
     let cube = data("cube.vtu");
     choose(&mut app, Purpose::Mesh, &cube);
     h.settle(&mut app, "the cube chosen in the dialog");
-    assert_eq!(app.message(), None);
-    assert_eq!(app.scene().map(|s| s.mesh.tets.len()), Some(148_453));
-    let shown = mesh_section_texts(&h, &mut app);
-    assert!(
-        shows(&shown, "148453"),
-        "the tet count is not shown: {shown:?}"
-    );
+    let shown = assert_cube_open(&h, &mut app);
     assert!(shows(&shown, &cube.display().to_string()), "the path field");
 
     // A file that is no mesh: a message naming it, shown on the panel.
@@ -280,12 +264,7 @@ fn json_and_image_files_chosen_in_dialogs_load_and_save() {
     let size = app.save_size_now().expect("a frame on screen");
     choose(&mut app, Purpose::SaveImage, &png_path);
     assert!(app.saving(), "no save was sent");
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while app.saving() {
-        h.frame(&mut app);
-        assert!(Instant::now() < deadline, "the save did not finish");
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    wait_saved(&h, &mut app);
     let message = app.message().unwrap_or_default().to_string();
     assert_eq!(message, format!("saved {}", png_path.display()));
     let file = std::fs::File::open(&png_path).expect("png");
@@ -345,11 +324,5 @@ fn clicking_through_the_open_dialog_opens_the_cube() {
     click(&h, &mut app, at(&selected, "Open"));
     assert_eq!(shown(&app), None, "the dialog stayed open");
     h.settle(&mut app, "the cube opened through the dialog");
-    assert_eq!(app.message(), None);
-    assert_eq!(app.scene().map(|s| s.mesh.tets.len()), Some(148_453));
-    let shown = mesh_section_texts(&h, &mut app);
-    assert!(
-        shows(&shown, "148453"),
-        "the tet count is not shown: {shown:?}"
-    );
+    assert_cube_open(&h, &mut app);
 }

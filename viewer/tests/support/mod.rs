@@ -74,7 +74,13 @@ impl Headless {
 
     /// [`Headless::frame`] with these input events.
     pub fn frame_with(&self, app: &mut ViewerApp, events: Vec<egui::Event>) -> Vec<u8> {
-        let input = egui::RawInput {
+        let output = self.egui.run_ui(self.input(events), |ui| app.ui(ui));
+        self.paint(output)
+    }
+
+    /// One UI frame's input: `events` on the whole test window, at the time since start.
+    fn input(&self, events: Vec<egui::Event>) -> egui::RawInput {
+        egui::RawInput {
             events,
             screen_rect: Some(egui::Rect::from_min_size(
                 egui::Pos2::ZERO,
@@ -82,9 +88,7 @@ impl Headless {
             )),
             time: Some(self.start.elapsed().as_secs_f64()),
             ..Default::default()
-        };
-        let output = self.egui.run_ui(input, |ui| app.ui(ui));
-        self.paint(output)
+        }
     }
 
     fn paint(&self, mut output: egui::FullOutput) -> Vec<u8> {
@@ -320,16 +324,7 @@ pub fn texts_with(
             _ => {}
         }
     }
-    let input = egui::RawInput {
-        events,
-        screen_rect: Some(egui::Rect::from_min_size(
-            egui::Pos2::ZERO,
-            egui::vec2(WIDTH as f32, HEIGHT as f32),
-        )),
-        time: Some(h.start.elapsed().as_secs_f64()),
-        ..Default::default()
-    };
-    let output = h.egui.run_ui(input, |ui| app.ui(ui));
+    let output = h.egui.run_ui(h.input(events), |ui| app.ui(ui));
     let mut texts = Vec::new();
     for clipped in &output.shapes {
         walk(&clipped.shape, &mut texts);
@@ -389,4 +384,31 @@ pub fn wait_for_message(h: &Headless, app: &mut ViewerApp, what: &str) -> String
         std::thread::sleep(Duration::from_millis(20));
     }
     app.message().expect("checked above").to_string()
+}
+
+/// Draws frames until the save in flight has finished (60 s at most).
+pub fn wait_saved(h: &Headless, app: &mut ViewerApp) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while app.saving() {
+        h.frame(app);
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the save did not finish"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// The shipped cube is open, with no message, and its tet count is drawn on the panel;
+/// the Mesh section's texts ([`mesh_section_texts`] toggles the sections above it, so
+/// call it once a frame state).
+pub fn assert_cube_open(h: &Headless, app: &mut ViewerApp) -> Vec<(String, egui::Rect)> {
+    assert_eq!(app.message(), None);
+    assert_eq!(app.scene().map(|s| s.mesh.tets.len()), Some(148_453));
+    let shown = mesh_section_texts(h, app);
+    assert!(
+        shows(&shown, "148453"),
+        "the tet count is not shown: {shown:?}"
+    );
+    shown
 }
