@@ -1,5 +1,5 @@
 //! Times the renderer's raster stage (`Entries::run`: grid, count and scan, the total's
-//! readback, fill and sort) on the demo scenes with their cameras at 256² and 512², and a
+//! readback, fill and sort) on the demo scenes with their cameras at 128², 256² and 512², and a
 //! 4× zoom at 512², and splits it into its two submissions: pass 1 (`encode_count`: grid,
 //! count, scan) and pass 2 (`encode_fill`: fill, sort; each after an untimed pass 1, whose
 //! cursors it uses). The selection runs before and is not timed. Each figure is CPU wall time around submit and wait, median of `RUNS` after
@@ -72,7 +72,9 @@ fn main() {
         let mut zoomed = demo.camera.clone();
         zoomed.view_angle /= 4.0;
         for (camera_name, camera, size) in [
-            ("demo", &demo.camera, 256u32),
+            // 128²: about the viewer's preview of a 1280×800 window (1/8 each way).
+            ("demo", &demo.camera, 128u32),
+            ("demo", &demo.camera, 256),
             ("demo", &demo.camera, 512),
             ("zoom4", &zoomed, 512),
         ] {

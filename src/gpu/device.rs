@@ -317,21 +317,7 @@ impl GpuContext {
         source: &str,
         build: impl FnOnce(&wgpu::ShaderModule) -> T,
     ) -> Result<T, GpuError> {
-        let scope = self.device.push_error_scope(wgpu::ErrorFilter::Validation);
-        let module = self
-            .device
-            .create_shader_module(wgpu::ShaderModuleDescriptor {
-                label: Some(label),
-                source: wgpu::ShaderSource::Wgsl(source.into()),
-            });
-        let built = build(&module);
-        match pollster::block_on(scope.pop()) {
-            None => Ok(built),
-            Some(error) => Err(GpuError::Pipeline {
-                label: label.to_string(),
-                message: error.to_string(),
-            }),
-        }
+        pipeline_from_source(&self.device, label, source, build)
     }
 
     /// The compute pipeline of the entry-point file `name` in `shaders/`.
@@ -579,5 +565,28 @@ impl Readback {
         drop(view);
         self.staging.unmap();
         Ok(out)
+    }
+}
+
+/// [`GpuContext::pipeline_from_source`] on a bare device (a UI's, before or without a
+/// renderer's context).
+pub fn pipeline_from_source<T>(
+    device: &wgpu::Device,
+    label: &str,
+    source: &str,
+    build: impl FnOnce(&wgpu::ShaderModule) -> T,
+) -> Result<T, GpuError> {
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    let built = build(&module);
+    match pollster::block_on(scope.pop()) {
+        None => Ok(built),
+        Some(error) => Err(GpuError::Pipeline {
+            label: label.to_string(),
+            message: error.to_string(),
+        }),
     }
 }

@@ -8,8 +8,9 @@
 //! texture values as already gamma-encoded and writes them unchanged to the non-sRGB
 //! framebuffer it prefers, so the screen shows the PNG's bytes.
 
-use crate::gpu::device::{GpuContext, GpuError};
+use crate::gpu::device::{pipeline_from_source, GpuContext, GpuError};
 use crate::gpu::layout::WORKGROUP_SIZE;
+use crate::gpu::shaders;
 
 /// The display texture's format: the PNG's bytes, no sRGB transfer (see the module).
 pub const DISPLAY_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -119,6 +120,71 @@ impl DisplayPass {
             texture,
             grid,
         })
+    }
+}
+
+/// Draws display textures into a UI's colour target (shaders/display_blit.wgsl): a
+/// triangle over the render pass's viewport, each fragment the texel under it, no
+/// filter, no blend. At 1:1 the target gets the texture's bytes exactly (a non-sRGB
+/// target: the colour convention above); a larger viewport shows a small frame's pixels
+/// as blocks. On llvmpipe this costs a fraction of a textured egui quad per pixel.
+pub struct DisplayBlit {
+    pipeline: wgpu::RenderPipeline,
+}
+
+impl DisplayBlit {
+    /// The blit into targets of `format`, on `device`.
+    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Result<Self, GpuError> {
+        const SHADER: &str = "display_blit.wgsl";
+        let source = shaders::resolve(SHADER)?;
+        let pipeline = pipeline_from_source(device, SHADER, &source, |module| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some(SHADER),
+                layout: None,
+                vertex: wgpu::VertexState {
+                    module,
+                    entry_point: Some(shaders::VERTEX_ENTRY_POINT),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                primitive: wgpu::PrimitiveState::default(),
+                depth_stencil: None,
+                multisample: wgpu::MultisampleState::default(),
+                fragment: Some(wgpu::FragmentState {
+                    module,
+                    entry_point: Some(shaders::FRAGMENT_ENTRY_POINT),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                multiview_mask: None,
+                cache: None,
+            })
+        })?;
+        Ok(Self { pipeline })
+    }
+
+    /// The bind group that draws `texture` (a [`DISPLAY_FORMAT`] texture).
+    pub fn bind(&self, device: &wgpu::Device, texture: &wgpu::Texture) -> wgpu::BindGroup {
+        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("display blit"),
+            layout: &self.pipeline.get_bind_group_layout(0),
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            }],
+        })
+    }
+
+    /// Draws the texture of `bind_group` over `pass`'s current viewport.
+    pub fn draw(&self, pass: &mut wgpu::RenderPass<'_>, bind_group: &wgpu::BindGroup) {
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, bind_group, &[]);
+        pass.draw(0..3, 0..1);
     }
 }
 

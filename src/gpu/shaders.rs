@@ -10,6 +10,10 @@ pub const FILES: &[(&str, &str)] = &[
         "display_rgba8.wgsl",
         include_str!("../../shaders/display_rgba8.wgsl"),
     ),
+    (
+        "display_blit.wgsl",
+        include_str!("../../shaders/display_blit.wgsl"),
+    ),
     ("common.wgsl", include_str!("../../shaders/common.wgsl")),
     (
         "workgroup_scan.wgsl",
@@ -126,9 +130,10 @@ pub const ENTRY_POINTS: &[&str] = &[
 pub const ENTRY_POINT: &str = "main";
 
 /// The render files: a vertex entry point [`VERTEX_ENTRY_POINT`] and a fragment entry
-/// point [`FRAGMENT_ENTRY_POINT`] each (only the measured alternative of
-/// src/gpu/raster_hw.rs, not used by the renderer).
-pub const RENDER_ENTRY_POINTS: &[&str] = &["raster_hw_count.wgsl"];
+/// point [`FRAGMENT_ENTRY_POINT`] each: the measured alternative of src/gpu/raster_hw.rs
+/// (not used by the renderer) and the display blit a UI draws frames with
+/// (src/gpu/display.rs `DisplayBlit`).
+pub const RENDER_ENTRY_POINTS: &[&str] = &["raster_hw_count.wgsl", "display_blit.wgsl"];
 
 /// The vertex entry point of the files in [`RENDER_ENTRY_POINTS`].
 pub const VERTEX_ENTRY_POINT: &str = "vs_main";

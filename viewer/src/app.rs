@@ -1,6 +1,6 @@
 //! The viewer's state and its frame loop: which frame to ask the worker for (only when
 //! something changed; reduced resolution while the user interacts, full when idle), the
-//! finished frames shown as egui textures, and the mouse and keys on the image. Saving
+//! finished frames shown (blitted by image_paint.rs), and the mouse and keys on the image. Saving
 //! and loading the image, camera and TF are in app/files.rs.
 
 mod files;
@@ -9,6 +9,7 @@ pub use files::{check_save_size, MAX_SAVE_SIZE};
 
 use crate::camera_control as cam;
 use crate::colour_maps::{ColourMap, ColourMaps, PresetFileError};
+use crate::image_paint::ShownImage;
 use crate::partitions::PartitionsView;
 use crate::scene::{Scene, SceneError};
 use crate::tf_editor::{TfEditor, TfSource};
@@ -47,7 +48,8 @@ pub(crate) type HistogramKey = (String, (f64, f64));
 
 /// The last frame on screen.
 pub struct Shown {
-    pub texture: egui::TextureId,
+    /// The frame's display texture, bound for drawing (None if this device cannot draw).
+    pub image: Option<ShownImage>,
     pub frame: Box<Frame>,
 }
 
@@ -64,7 +66,6 @@ pub struct ViewerApp {
     pub(crate) options: GpuRenderOptions,
     pub(crate) time_stages: bool,
     pub(crate) shown: Option<Shown>,
-    texture: Option<egui::TextureId>,
     /// The request in the worker's hands, and the last one sent.
     in_flight: Option<FrameRequest>,
     last_sent: Option<FrameRequest>,
@@ -100,14 +101,18 @@ pub struct ViewerApp {
 
 impl ViewerApp {
     /// The viewer on `gpu` (the device egui draws with); `egui_renderer` is that
-    /// device's egui renderer, where frames are registered as textures.
+    /// device's egui renderer, drawing into targets of `target_format`, which learns to
+    /// draw frames (image_paint.rs).
     pub fn new(
         gpu: Result<GpuContext, String>,
         egui_renderer: Arc<egui::mutex::RwLock<egui_wgpu::Renderer>>,
+        target_format: wgpu::TextureFormat,
         device: wgpu::Device,
         egui_ctx: &egui::Context,
         open: OpenOptions,
     ) -> Self {
+        let installed =
+            crate::image_paint::install(&mut egui_renderer.write(), &device, target_format);
         let (worker, message) = match gpu {
             Ok(ctx) => {
                 let wake = egui_ctx.clone();
@@ -118,6 +123,7 @@ impl ViewerApp {
             }
             Err(e) => (None, Some(e)),
         };
+        let message = message.or(installed.err());
         let mut app = Self {
             worker,
             egui_renderer,
@@ -129,7 +135,6 @@ impl ViewerApp {
             options: GpuRenderOptions::default(),
             time_stages: false,
             shown: None,
-            texture: None,
             in_flight: None,
             last_sent: None,
             serial: 0,
@@ -325,15 +330,15 @@ impl ViewerApp {
         self.log(|| format!("ui interacting={}", self.interacting()));
         self.take_replies();
         self.take_dropped_files(ui.ctx());
+        // Not filled: the clear colour is the panel colour (image_paint.rs).
         egui::Panel::left("controls")
+            .frame(egui::Frame::side_top_panel(ui.style()).fill(Color32::TRANSPARENT))
             .default_size(300.0)
             .resizable(true)
             .show(ui, |ui| {
                 egui::ScrollArea::vertical().show(ui, |ui| crate::panels::controls(self, ui));
             });
-        egui::CentralPanel::no_frame()
-            .frame(egui::Frame::new().fill(Color32::BLACK))
-            .show(ui, |ui| self.image_view(ui));
+        egui::CentralPanel::no_frame().show(ui, |ui| self.image_view(ui));
         crate::file_dialogs::show(self, ui.ctx());
         self.schedule(ui.ctx());
     }
@@ -436,31 +441,7 @@ impl ViewerApp {
         if self.in_flight.as_ref().map(|r| r.serial) == Some(frame.request.serial) {
             self.in_flight = None;
         }
-        let view = frame
-            .texture
-            .create_view(&wgpu::TextureViewDescriptor::default());
-        let mut renderer = self.egui_renderer.write();
-        let id = match self.texture {
-            Some(id) => {
-                renderer.update_egui_texture_from_wgpu_texture(
-                    &self.device,
-                    &view,
-                    wgpu::FilterMode::Nearest,
-                    id,
-                );
-                id
-            }
-            None => {
-                let id = renderer.register_native_texture(
-                    &self.device,
-                    &view,
-                    wgpu::FilterMode::Nearest,
-                );
-                self.texture = Some(id);
-                id
-            }
-        };
-        drop(renderer);
+        let image = ShownImage::new(&self.egui_renderer.read(), &self.device, &frame.texture);
         self.log(|| {
             let r = &frame.request;
             format!(
@@ -473,7 +454,7 @@ impl ViewerApp {
                 self.time_to_full = Some(since.elapsed().as_secs_f64());
             }
         }
-        self.shown = Some(Shown { texture: id, frame });
+        self.shown = Some(Shown { image, frame });
     }
 
     fn take_dropped_files(&mut self, ctx: &egui::Context) {
@@ -512,7 +493,6 @@ impl ViewerApp {
         self.image_rect = Some(rect);
         let response = ui.allocate_rect(rect, Sense::click_and_drag());
         if let Some(shown) = &self.shown {
-            let uv = Rect::from_min_max(egui::pos2(0.0, 0.0), egui::pos2(1.0, 1.0));
             // Drawn at the size it was rendered for (1:1 in pixels at full quality).
             let ppp = ui.ctx().pixels_per_point();
             let r = &shown.frame.request;
@@ -522,10 +502,25 @@ impl ViewerApp {
                 (r.width as f32 / ppp, r.height as f32 / ppp)
             };
             let image_rect = Rect::from_min_size(rect.min, egui::vec2(w, h));
-            ui.painter()
-                .image(shown.texture, image_rect, uv, Color32::WHITE);
+            // Black only where no image is (the panels are not filled: image_paint.rs).
+            let painter = ui.painter();
+            for strip in [
+                Rect::from_min_max(egui::pos2(image_rect.max.x, rect.min.y), rect.max),
+                Rect::from_min_max(
+                    egui::pos2(rect.min.x, image_rect.max.y),
+                    egui::pos2(image_rect.max.x.min(rect.max.x), rect.max.y),
+                ),
+            ] {
+                if strip.is_positive() {
+                    painter.rect_filled(strip, 0.0, Color32::BLACK);
+                }
+            }
+            if let Some(image) = &shown.image {
+                painter.add(image.shape(image_rect));
+            }
             self.draw_parts(ui, rect);
         } else {
+            ui.painter().rect_filled(rect, 0.0, Color32::BLACK);
             let text = match (&self.loading, &self.scene) {
                 (Some(p), _) => format!("opening {} …", p.display()),
                 (None, None) => "open a mesh: a path on the left, or drop a file here".into(),

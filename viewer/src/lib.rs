@@ -6,6 +6,7 @@ pub mod camera_control;
 pub mod colour_maps;
 pub mod file_dialogs;
 pub mod gpu_setup;
+pub mod image_paint;
 pub mod opacity_editor;
 pub mod panels;
 pub mod partitions;

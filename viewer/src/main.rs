@@ -121,6 +121,7 @@ fn main() -> Result<()> {
             let mut app = ViewerApp::new(
                 gpu_setup::context_of(state),
                 state.renderer.clone(),
+                state.target_format,
                 state.device.clone(),
                 &cc.egui_ctx,
                 open,
@@ -141,6 +142,10 @@ struct Window {
 }
 
 impl eframe::App for Window {
+    fn clear_color(&self, visuals: &egui::Visuals) -> [f32; 4] {
+        tetcast_viewer::image_paint::clear_colour(visuals)
+    }
+
     fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
         self.app.ui(ui);
         if let Some(s) = &mut self.screenshot {

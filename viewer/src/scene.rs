@@ -44,6 +44,8 @@ pub struct Scene {
     pub topology: Arc<Topology>,
     field: usize,
     pub field_range: (f64, f64),
+    /// The mesh's bounding box, kept: the panels ask for it every UI frame.
+    bounds: (DVec3, DVec3),
     /// d0 as `tetcast render` picks it by default (ParaView's unit distance).
     pub unit_distance: f64,
     /// The CLI's default TF for this field (the cool-warm preset on its range).
@@ -57,12 +59,14 @@ impl Scene {
         let start = std::time::Instant::now();
         let mesh = tetcast::mesh::load_mesh(path).map_err(|e| SceneError::new(path, e))?;
         let topology = Topology::build(&mesh);
+        let bounds = mesh.bounds();
         let scene = Self {
             path: path.to_path_buf(),
             mesh: Arc::new(mesh),
             topology: Arc::new(topology),
             field: 0,
             field_range: (0.0, 1.0),
+            bounds,
             unit_distance: 1.0,
             default_tf: TransferFunction {
                 color: vec![(0.0, [1.0; 3])],
@@ -101,7 +105,7 @@ impl Scene {
         }
         self.field = index;
         self.field_range = self.mesh.field_range(field);
-        let (lo, hi) = self.mesh.bounds();
+        let (lo, hi) = self.bounds;
         self.unit_distance = default_unit_distance((hi - lo).length(), self.mesh.tets.len());
         self.default_tf = preset(DEFAULT_PRESET, &self.tf_context(None))
             .map_err(|e| SceneError::new(&self.path, e))?
@@ -127,7 +131,7 @@ impl Scene {
     }
 
     pub fn bounds(&self) -> (DVec3, DVec3) {
-        self.mesh.bounds()
+        self.bounds
     }
 
     pub fn file_name(&self) -> String {

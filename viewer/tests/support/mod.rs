@@ -61,6 +61,7 @@ impl Headless {
         ViewerApp::new(
             Ok(self.gpu.clone()),
             self.renderer.clone(),
+            TARGET,
             device,
             &self.egui,
             open,
@@ -120,6 +121,15 @@ impl Headless {
             view_formats: &[],
         });
         let view = target.create_view(&Default::default());
+        // The window's clear colour, as eframe takes it from the app.
+        let [r, g, b, a] =
+            tetcast_viewer::image_paint::clear_colour(&self.egui.global_style().visuals);
+        let clear = wgpu::Color {
+            r: r as f64,
+            g: g as f64,
+            b: b as f64,
+            a: a as f64,
+        };
         let mut encoder = device.create_command_encoder(&Default::default());
         let extra = renderer.update_buffers(device, queue, &mut encoder, &jobs, &screen);
         {
@@ -131,7 +141,7 @@ impl Headless {
                         resolve_target: None,
                         depth_slice: None,
                         ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                            load: wgpu::LoadOp::Clear(clear),
                             store: wgpu::StoreOp::Store,
                         },
                     })],
