@@ -1,10 +1,11 @@
-//! Entry lists, pass 1: each visible face is drawn with the edge functions of
-//! raster_common.wgsl by one invocation per band of rows of its pixel box, and each covered
-//! pixel centre is counted (atomically). The grid is x × y workgroups over the visible
-//! faces and z row bands (from raster_grid.wgsl, dispatched indirect): invocation z takes
-//! rows box.z + z, + Z, + 2Z, … (Z = the grid's z), at most `raster_band_rows` of them,
-//! so the work of one invocation is bounded whatever the face's size (the loop limit in
-//! raster_common.wgsl); a grid with z = 1 draws each face whole. The counts are then
+//! Entry lists, pass 1: the faces too tall for one band (raster_grid.wgsl counted the
+//! others itself) are drawn with the edge functions of raster_common.wgsl by one
+//! invocation per band of rows of their pixel box, and each covered pixel centre is
+//! counted (atomically). The grid is x × y workgroups over the drawn list and z row bands
+//! (raster_dispatch.wgsl, dispatched indirect); the list's one-band faces, at its front,
+//! return at once. Invocation z takes rows box.z + z, + Z, + 2Z, … (Z = the grid's z),
+//! at most `raster_band_rows` of them, so the work of one invocation is bounded whatever
+//! the face's size (the loop limit in raster_common.wgsl). The counts are then
 //! prefix-summed (entry_blocks.wgsl, scan_blocks.wgsl, entry_offsets.wgsl). CPU twin:
 //! src/gpu/twin/entries.rs `rasterize`, pass 1.
 
@@ -12,11 +13,11 @@
 //!include raster_common.wgsl
 
 @group(0) @binding(0) var<uniform> camera: Camera;
-/// Blocks over the exterior faces (the most that can be visible).
+/// Blocks over the exterior faces: `item_count` is the drawn list's length.
 @group(0) @binding(1) var<uniform> params: BlockParams;
-/// [0]: how many faces are visible (visible-face pass).
-@group(0) @binding(2) var<storage, read> visible_total: array<u32>;
-@group(0) @binding(3) var<storage, read> visible_ids: array<u32>;
+/// [one-band faces drawn, taller faces, the most bands] (raster_grid.wgsl).
+@group(0) @binding(2) var<storage, read> drawn_status: array<u32, 3>;
+@group(0) @binding(3) var<storage, read> drawn: array<u32>;
 @group(0) @binding(4) var<storage, read> faces: array<ExteriorFace>;
 @group(0) @binding(5) var<storage, read> points: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read_write> counts: array<atomic<u32>>;
@@ -28,10 +29,11 @@ fn main(
     @builtin(local_invocation_index) local: u32,
 ) {
     let slot = block_index(workgroup_id, groups.x) * WORKGROUP_SIZE + local;
-    if slot >= visible_total[0] || slot >= params.item_count {
+    let small = drawn_status[0];
+    if slot < small || slot >= small + drawn_status[1] {
         return;
     }
-    let f = faces[visible_ids[slot]];
+    let f = faces[drawn[params.item_count - 1u - (slot - small)]];
     let ids = vec3<u32>(f.v0, f.v1, f.v2);
     if !raster_setup(camera, ids, points[f.v0].xyz, points[f.v1].xyz, points[f.v2].xyz) {
         return;

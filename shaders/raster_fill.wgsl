@@ -1,17 +1,20 @@
-//! Entry lists, pass 2: each visible face is drawn again exactly as in raster_count.wgsl
-//! (the same grid, the same bands of rows) and writes (face, t) into every covered
-//! pixel's slot range through the pixel's atomic cursor (set to its offset by
-//! entry_offsets.wgsl); t is recomputed from the pixel's ray and the face's plane. The
-//! order within a list is then fixed by entries_sort.wgsl. CPU twin:
+//! Entry lists, pass 2: each face of the drawn list (raster_grid.wgsl) is drawn again
+//! with the same edge functions — a one-band face whole by the invocation of grid layer
+//! z = 0, a taller one in the bands of raster_count.wgsl — and writes (face, t) into
+//! every covered pixel's slot range through the pixel's atomic cursor (set to its
+//! offset by entry_offsets.wgsl); t is recomputed from the pixel's ray and the face's
+//! plane. The order within a list is then fixed by entries_sort.wgsl. CPU twin:
 //! src/gpu/twin/entries.rs `rasterize`, pass 2.
 
 //!include common.wgsl
 //!include raster_common.wgsl
 
 @group(0) @binding(0) var<uniform> camera: Camera;
+/// Blocks over the exterior faces: `item_count` is the drawn list's length.
 @group(0) @binding(1) var<uniform> params: BlockParams;
-@group(0) @binding(2) var<storage, read> visible_total: array<u32>;
-@group(0) @binding(3) var<storage, read> visible_ids: array<u32>;
+/// [one-band faces drawn, taller faces, the most bands] (raster_grid.wgsl).
+@group(0) @binding(2) var<storage, read> drawn_status: array<u32, 3>;
+@group(0) @binding(3) var<storage, read> drawn: array<u32>;
 @group(0) @binding(4) var<storage, read> faces: array<ExteriorFace>;
 @group(0) @binding(5) var<storage, read> points: array<vec4<f32>>;
 @group(0) @binding(6) var<storage, read> planes: array<vec4<f32>>;
@@ -27,10 +30,20 @@ fn main(
     @builtin(local_invocation_index) local: u32,
 ) {
     let slot = block_index(workgroup_id, groups.x) * WORKGROUP_SIZE + local;
-    if slot >= visible_total[0] || slot >= params.item_count {
+    let small = drawn_status[0];
+    if slot >= small + drawn_status[1] || (slot < small && workgroup_id.z != 0u) {
         return;
     }
-    let face = visible_ids[slot];
+    // A one-band face: every row of its box here; a taller one: this layer's band.
+    var face: u32;
+    let first_row = workgroup_id.z;
+    var row_step = groups.z;
+    if slot < small {
+        face = drawn[slot];
+        row_step = 1u;
+    } else {
+        face = drawn[params.item_count - 1u - (slot - small)];
+    }
     let f = faces[face];
     let ids = vec3<u32>(f.v0, f.v1, f.v2);
     if !raster_setup(camera, ids, points[f.v0].xyz, points[f.v1].xyz, points[f.v2].xyz) {
@@ -38,8 +51,8 @@ fn main(
     }
     let plane = planes[f.tet_face];
     let capacity = arrayLength(&entries);
-    // The rows of this invocation's band, as in raster_count.wgsl.
-    for (var j = raster_box.z + workgroup_id.z; j <= raster_box.w; j += groups.z) {
+    // The rows of this invocation, as raster_grid.wgsl or raster_count.wgsl counted them.
+    for (var j = raster_box.z + first_row; j <= raster_box.w; j += row_step) {
         for (var i = raster_box.x; i <= raster_box.y; i++) {
             let pixel = j * camera.width + i;
             if raster_candidate(camera, i, j) && pixel >= window.pixel_begin && pixel < window.pixel_end {

@@ -348,6 +348,27 @@ const RASTER_LOOP_BUDGET: u32 = 32768;
 /// The pixel boxes (columns × rows, as raster_common.wgsl's `raster_setup` bounds a
 /// face) of the `visible` faces.
 fn boxes(cam: &CameraUniform, arrays: &MeshArrays, visible: &[u32]) -> Vec<(u64, u64)> {
+    face_boxes(cam, arrays, visible)
+        .into_iter()
+        .map(|(_, b)| b)
+        .filter(|&(c, r)| c > 0 && r > 0)
+        .collect()
+}
+
+/// The faces raster_grid.wgsl puts on the drawn list, by the twin: every face whose box
+/// is taller than `band` rows, and every other one that covers a pixel of the twin's
+/// lists.
+fn drawn_faces(cam: &CameraUniform, arrays: &MeshArrays, visible: &[u32], band: u32) -> usize {
+    let lists = rasterize(cam, arrays, visible);
+    let covering: std::collections::HashSet<u32> = lists.entries.iter().map(|e| e.face).collect();
+    face_boxes(cam, arrays, visible)
+        .into_iter()
+        .filter(|&(f, (c, r))| c > 0 && r > 0 && (r > band as u64 || covering.contains(&f)))
+        .count()
+}
+
+/// [`boxes`] with each visible face's id, empty boxes kept (as 0 × n or n × 0).
+fn face_boxes(cam: &CameraUniform, arrays: &MeshArrays, visible: &[u32]) -> Vec<(u32, (u64, u64))> {
     let range = |v: [f32; 3], n: u32| -> u64 {
         let lo = (v[0].min(v[1]).min(v[2]) - 1.5).ceil().max(0.0);
         let hi = (v[0].max(v[1]).max(v[2]) + 0.5).floor().min(n as f32 - 1.0);
@@ -365,16 +386,16 @@ fn boxes(cam: &CameraUniform, arrays: &MeshArrays, visible: &[u32]) -> Vec<(u64,
                 let q = arrays.points[v as usize];
                 project(cam, glam::Vec3::new(q[0], q[1], q[2]))
             });
-            if p.iter().all(|q| q[2] > 0.0) {
+            let b = if p.iter().all(|q| q[2] > 0.0) {
                 (
                     range(p.map(|q| q[0] / q[2]), cam.width),
                     range(p.map(|q| q[1] / q[2]), cam.height),
                 )
             } else {
                 (cam.width as u64, cam.height as u64)
-            }
+            };
+            (f, b)
         })
-        .filter(|&(c, r)| c > 0 && r > 0)
         .collect()
 }
 
@@ -440,18 +461,23 @@ fn forebody_zoomed_matches_the_twin() {
     assert!(largest_box(&cam, &s.arrays, &visible) > LAVAPIPE_LOOP_LIMIT);
     let twin = rasterize(&cam, &s.arrays, &visible);
     let out = check(&g, &s, &camera, size, "forebody zoom 4");
-    // The draw grid: the visible faces' blocks, and the row bands of the tallest box.
+    // The draw grid: the drawn faces' blocks (the faces of one band that cover a pixel
+    // centre, and every taller one), and the row bands of the tallest box.
     let mut entries = Entries::new(&g.ctx, &g.entries, &s.gpu_mesh, &s.visible, size.0, size.1)
         .expect("raster buffers");
     entries.build(&g.ctx, &s.visible, &cam).expect("GPU raster");
     let [x, y, z] = entries.read_draw_grid(&g.ctx).expect("grid");
     let band = (RASTER_LOOP_BUDGET / (size.0 + 2)).max(1);
     let bands = tallest_box(&cam, &s.arrays, &visible).div_ceil(band);
-    assert_eq!(
-        (x * y, z),
-        (visible.len().div_ceil(256) as u32, bands),
-        "band of {band} rows"
+    // The twin's coverage differs from the GPU's at edge pixels: a block either way.
+    let drawn = drawn_faces(&cam, &s.arrays, &visible, band);
+    assert_eq!(z, bands, "band of {band} rows");
+    assert!(
+        (x * y).abs_diff(drawn.div_ceil(256) as u32) <= 1,
+        "{x} × {y} blocks for {drawn} drawn faces of {} visible",
+        visible.len()
     );
+    assert!(drawn < visible.len(), "every visible face drawn");
     assert!(z > 1, "the tallest box needs {z} bands");
     assert!(
         out.entries.abs_diff(twin.total) as usize <= out.edge_pixels,

@@ -4,13 +4,15 @@
 //! functions and the top-left rule).
 //!
 //! A compute rasterizer, in two submissions with one readback between them:
-//! 1. `raster_grid.wgsl`: the grid of the two draw passes, computed on the GPU — x × y
-//!    workgroups over the visible faces, z row bands: the most any visible face needs
-//!    for each invocation to draw at most `raster_band_rows` rows of its pixel box
-//!    (`RASTER_LOOP_BUDGET / (width + 2)`: 63 rows at 512 px, 1 at 16,384). No loop of
-//!    the raster may grow with a face: llvmpipe silently ends an invocation's loops
-//!    after 65,535 iterations in all (see shaders/raster_common.wgsl).
-//!    `raster_count.wgsl`, dispatched indirect on that grid: one invocation per (visible
+//! 1. `raster_grid.wgsl` sets every visible face up once: a face whose pixel box fits
+//!    one band of `raster_band_rows` rows (`RASTER_LOOP_BUDGET / (width + 2)`: 63 rows at
+//!    512 px, 1 at 16,384) is counted there whole and, if it covers any pixel centre,
+//!    put on the drawn list; a taller face goes on the list's other end. No loop of the
+//!    raster may grow with a face: llvmpipe silently ends an invocation's loops after
+//!    65,535 iterations in all (see shaders/raster_common.wgsl). `raster_dispatch.wgsl`
+//!    sizes the grid of the two draw passes from the list on the GPU: x × y workgroups
+//!    over the drawn faces, z the most row bands a tall face needs.
+//!    `raster_count.wgsl`, dispatched indirect on that grid: one invocation per (tall
 //!    face, band) loops over its band's pixel centres and atomically counts each one the
 //!    face covers; then the counts are prefix-summed with the block scan of the
 //!    visible-face pass (`entry_blocks.wgsl` → `scan_blocks.wgsl` → `entry_offsets.wgsl`,
@@ -24,8 +26,9 @@
 //!    lists fit ([`Entries::windows`], from a second readback of the offsets at each
 //!    row's start, only then); each window is filled, sorted and marched in turn, the
 //!    lists at `offset − entry_base` in the one entry buffer ([`EntryWindowGpu`]).
-//! 3. `raster_fill.wgsl` draws each face again on the same grid and writes (face, t) of
-//!    the window's pixels
+//! 3. `raster_fill.wgsl` draws each face of the drawn list again on the same grid (a
+//!    one-band face whole, a tall one by bands) and writes (face, t) of the window's
+//!    pixels
 //!    through the pixel's atomic cursor, t recomputed from the pixel's ray and the face's
 //!    plane; `entries_sort.wgsl` sorts each pixel's list by t, ties by face id
 //!    (insertion sort for short lists, heapsort for long ones, both within the loop
@@ -33,8 +36,9 @@
 //!
 //! Counting and filling with the same edge functions gives the same coverage twice, so
 //! the counts are exact capacities (the bands only split the work, not the coverage).
-//! With only small faces on screen (z = 1) each face is one invocation, as before the
-//! bands; the grid pass costs one face setup per visible face. Bands rather than one
+//! With only small faces on screen (z = 1) each face is one invocation. A visible face
+//! that covers no pixel centre costs one setup, not three: with skipping most faces are
+//! between active and inactive tets, and at a preview's size most cover none. Bands rather than one
 //! invocation per row: on lavapipe, where each invocation sets its face up and most
 //! rows of a per-row grid belong to no face, one row per invocation made the stage 6–7×
 //! slower on the forebody (benches/raster_stage.rs). Images
@@ -95,7 +99,10 @@ pub enum EntriesError {
 /// The compiled pipelines of the raster stage (made once per device).
 #[derive(Clone)]
 pub struct EntriesPipelines {
+    /// Sizes the grid pass to the selection's total (skip_dispatch.wgsl).
+    grid_size: wgpu::ComputePipeline,
     grid: wgpu::ComputePipeline,
+    dispatch: wgpu::ComputePipeline,
     count: wgpu::ComputePipeline,
     blocks: wgpu::ComputePipeline,
     scan: wgpu::ComputePipeline,
@@ -113,7 +120,9 @@ impl EntriesPipelines {
 
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
         Ok(Self {
+            grid_size: ctx.compute_pipeline("skip_dispatch.wgsl")?,
             grid: ctx.compute_pipeline("raster_grid.wgsl")?,
+            dispatch: ctx.compute_pipeline("raster_dispatch.wgsl")?,
             count: ctx.compute_pipeline("raster_count.wgsl")?,
             blocks: ctx.compute_pipeline("entry_blocks.wgsl")?,
             scan: ctx.compute_pipeline("scan_blocks.wgsl")?,
@@ -143,8 +152,10 @@ pub struct Entries {
     camera: wgpu::Buffer,
     face_params: wgpu::Buffer,
     pixel_params: wgpu::Buffer,
-    visible_total: wgpu::Buffer,
-    visible_ids: wgpu::Buffer,
+    /// The faces the count and fill draw, set by raster_grid.wgsl (one slot per
+    /// exterior face), and `[one-band faces, tall faces, most bands]`.
+    drawn: wgpu::Buffer,
+    drawn_status: wgpu::Buffer,
     exterior_faces: wgpu::Buffer,
     points: wgpu::Buffer,
     planes: wgpu::Buffer,
@@ -153,16 +164,19 @@ pub struct Entries {
     cursors: wgpu::Buffer,
     /// `[total, longest list above MAX_PIXEL_ENTRIES or 0, 1 if the total wrapped]`.
     total: wgpu::Buffer,
-    /// The (x, y, z) workgroups of the count and fill dispatches (raster_grid.wgsl).
+    /// The (x, y, z) workgroups of the count and fill dispatches (raster_dispatch.wgsl).
     draw_grid: wgpu::Buffer,
+    /// The grid pass's workgroups over the visible faces (indirect), and its sizing.
+    setup_grid: wgpu::Buffer,
+    grid_size_group: wgpu::BindGroup,
     grid_group: wgpu::BindGroup,
+    dispatch_group: wgpu::BindGroup,
     count_group: wgpu::BindGroup,
     blocks_group: wgpu::BindGroup,
     scan_group: wgpu::BindGroup,
     offsets_group: wgpu::BindGroup,
     /// The entry buffer and the groups that bind it; set by `grow` in `new`.
     fill: Option<FillState>,
-    face_grid: [u32; 2],
     pixel_grid: [u32; 2],
     /// The total of the last [`Entries::run`].
     last_total: u32,
@@ -208,7 +222,7 @@ impl Entries {
             needed: items.div_ceil(WORKGROUP_SIZE as u64),
             max,
         };
-        let (face_params, face_grid) = BlockParams::new(mesh.exterior_face_count, max)
+        let (face_params, _) = BlockParams::new(mesh.exterior_face_count, max)
             .ok_or_else(|| too_large("the raster", mesh.exterior_face_count as u64))?;
         let (pixel_params, pixel_grid) = BlockParams::new(pixels as u32, max)
             .ok_or_else(|| too_large("the entry scan", pixels))?;
@@ -229,6 +243,20 @@ impl Entries {
             ctx.storage_buffer_zeroed("entry block sums", pixel_params.block_count as u64 * 4);
         let total = ctx.storage_buffer_zeroed("entry total", STATUS_WORDS * 4);
         let draw_grid = ctx.storage_buffer_zeroed("raster grid", 12);
+        let drawn = ctx.storage_buffer_zeroed(
+            "raster drawn faces",
+            face_params.item_count.max(1) as u64 * 4,
+        );
+        let drawn_status = ctx.storage_buffer_zeroed("raster drawn status", 12);
+        // skip_dispatch.wgsl's outputs: BlockParams (unused here) and the workgroups.
+        let setup_params = ctx.storage_buffer_zeroed("raster setup params", 16);
+        let setup_grid = ctx.storage_buffer_zeroed("raster setup grid", 12);
+        let limits = ctx.uniform_buffer("raster limits", bytemuck::bytes_of(&[max, 0, 0, 0]));
+        let grid_size_group = ctx.bind_group(
+            "raster setup grid",
+            &pipelines.grid_size,
+            &[visible.total(), &setup_params, &setup_grid, &limits],
+        );
         let grid_group = ctx.bind_group(
             "raster grid",
             &pipelines.grid,
@@ -239,8 +267,15 @@ impl Entries {
                 visible.ids(),
                 &mesh.exterior_faces,
                 &mesh.points,
-                &draw_grid,
+                &counts,
+                &drawn,
+                &drawn_status,
             ],
+        );
+        let dispatch_group = ctx.bind_group(
+            "raster dispatch",
+            &pipelines.dispatch,
+            &[&face_params_buffer, &drawn_status, &draw_grid],
         );
         let count_group = ctx.bind_group(
             "raster count",
@@ -248,8 +283,8 @@ impl Entries {
             &[
                 &camera,
                 &face_params_buffer,
-                visible.total(),
-                visible.ids(),
+                &drawn_status,
+                &drawn,
                 &mesh.exterior_faces,
                 &mesh.points,
                 &counts,
@@ -284,8 +319,8 @@ impl Entries {
             camera,
             face_params: face_params_buffer,
             pixel_params: pixel_params_buffer,
-            visible_total: visible.total().clone(),
-            visible_ids: visible.ids().clone(),
+            drawn,
+            drawn_status,
             exterior_faces: mesh.exterior_faces.clone(),
             points: mesh.points.clone(),
             planes: mesh.planes.clone(),
@@ -294,13 +329,15 @@ impl Entries {
             cursors,
             total,
             draw_grid,
+            setup_grid,
+            grid_size_group,
             grid_group,
+            dispatch_group,
             count_group,
             blocks_group,
             scan_group,
             offsets_group,
             fill: None,
-            face_grid,
             pixel_grid,
             last_total: 0,
             window: ctx.uniform_buffer(
@@ -338,8 +375,8 @@ impl Entries {
             &[
                 &self.camera,
                 &self.face_params,
-                &self.visible_total,
-                &self.visible_ids,
+                &self.drawn_status,
+                &self.drawn,
                 &self.exterior_faces,
                 &self.points,
                 &self.planes,
@@ -380,15 +417,22 @@ impl Entries {
     pub fn encode_count(&self, encoder: &mut wgpu::CommandEncoder) {
         encoder.clear_buffer(&self.counts, 0, None);
         encoder.clear_buffer(&self.draw_grid, 0, None);
+        encoder.clear_buffer(&self.drawn_status, 0, None);
         encoder.clear_buffer(&self.total, 0, None);
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("entry count"),
             timestamp_writes: None,
         });
-        let ([fx, fy], [px, py]) = (self.face_grid, self.pixel_grid);
+        let [px, py] = self.pixel_grid;
+        pass.set_pipeline(&self.pipelines.grid_size);
+        pass.set_bind_group(0, &self.grid_size_group, &[]);
+        pass.dispatch_workgroups(1, 1, 1);
         pass.set_pipeline(&self.pipelines.grid);
         pass.set_bind_group(0, &self.grid_group, &[]);
-        pass.dispatch_workgroups(fx, fy, 1);
+        pass.dispatch_workgroups_indirect(&self.setup_grid, 0);
+        pass.set_pipeline(&self.pipelines.dispatch);
+        pass.set_bind_group(0, &self.dispatch_group, &[]);
+        pass.dispatch_workgroups(1, 1, 1);
         pass.set_pipeline(&self.pipelines.count);
         pass.set_bind_group(0, &self.count_group, &[]);
         pass.dispatch_workgroups_indirect(&self.draw_grid, 0);
@@ -643,7 +687,7 @@ impl Entries {
     }
 
     /// The (x, y, z) workgroups of the last count and fill dispatches, read back (for
-    /// tests): x × y blocks over the visible faces, z row bands.
+    /// tests): x × y blocks over the drawn faces, z row bands.
     pub fn read_draw_grid(&self, ctx: &GpuContext) -> Result<[u32; 3], GpuError> {
         let grid = ctx.read_u32s("raster grid", &self.draw_grid, 3)?;
         Ok([grid[0], grid[1], grid[2]])
@@ -687,6 +731,11 @@ impl Entries {
             + self.pixel_grid_blocks() * 4
             + STATUS_WORDS * 4
             + 12
+            + self.drawn.size()
+            + 12
+            + 16
+            + 12
+            + 16
             + self.capacity() * std::mem::size_of::<PixelEntryGpu>() as u64
             + std::mem::size_of::<CameraUniform>() as u64
             + 2 * std::mem::size_of::<BlockParams>() as u64

@@ -290,19 +290,23 @@ impl HwCount {
     }
 }
 
-/// The renderer's compute count on its own — raster_grid.wgsl then raster_count.wgsl on
-/// its grid, bound and dispatched as [`crate::gpu::entries::Entries::encode_count`] does,
-/// with its own counts — the baseline the hardware count is measured against.
+/// The renderer's compute count on its own — raster_grid.wgsl (which counts the faces
+/// of one band itself), raster_dispatch.wgsl, then raster_count.wgsl on that grid (the
+/// taller faces), bound and dispatched as [`crate::gpu::entries::Entries::encode_count`]
+/// does, with its own counts — the baseline the hardware count is measured against.
 pub struct ComputeCount {
     grid_pipeline: wgpu::ComputePipeline,
+    dispatch_pipeline: wgpu::ComputePipeline,
     pipeline: wgpu::ComputePipeline,
     width: u32,
     height: u32,
     camera: wgpu::Buffer,
     counts: wgpu::Buffer,
-    /// The (x, y, z) workgroups of the count, written by raster_grid.wgsl.
+    /// The (x, y, z) workgroups of the count, written by raster_dispatch.wgsl.
     draw_grid: wgpu::Buffer,
+    drawn_status: wgpu::Buffer,
     grid_group: wgpu::BindGroup,
+    dispatch_group: wgpu::BindGroup,
     group: wgpu::BindGroup,
     grid: [u32; 2],
 }
@@ -316,6 +320,7 @@ impl ComputeCount {
         height: u32,
     ) -> Result<Self, GpuError> {
         let grid_pipeline = ctx.compute_pipeline("raster_grid.wgsl")?;
+        let dispatch_pipeline = ctx.compute_pipeline("raster_dispatch.wgsl")?;
         let pipeline = ctx.compute_pipeline("raster_count.wgsl")?;
         let max = ctx.limits.max_compute_workgroups_per_dimension;
         let (params, grid) =
@@ -331,6 +336,11 @@ impl ComputeCount {
         let params = ctx.uniform_buffer("compute count params", bytemuck::bytes_of(&params));
         let counts = ctx.storage_buffer_zeroed("compute counts", width as u64 * height as u64 * 4);
         let draw_grid = ctx.storage_buffer_zeroed("compute count grid", 12);
+        let drawn = ctx.storage_buffer_zeroed(
+            "compute count drawn faces",
+            mesh.exterior_face_count.max(1) as u64 * 4,
+        );
+        let drawn_status = ctx.storage_buffer_zeroed("compute count drawn status", 12);
         let grid_group = ctx.bind_group(
             "compute count grid",
             &grid_pipeline,
@@ -341,8 +351,15 @@ impl ComputeCount {
                 visible.ids(),
                 &mesh.exterior_faces,
                 &mesh.points,
-                &draw_grid,
+                &counts,
+                &drawn,
+                &drawn_status,
             ],
+        );
+        let dispatch_group = ctx.bind_group(
+            "compute count dispatch",
+            &dispatch_pipeline,
+            &[&params, &drawn_status, &draw_grid],
         );
         let group = ctx.bind_group(
             "compute count",
@@ -350,8 +367,8 @@ impl ComputeCount {
             &[
                 &camera,
                 &params,
-                visible.total(),
-                visible.ids(),
+                &drawn_status,
+                &drawn,
                 &mesh.exterior_faces,
                 &mesh.points,
                 &counts,
@@ -359,13 +376,16 @@ impl ComputeCount {
         );
         Ok(Self {
             grid_pipeline,
+            dispatch_pipeline,
             pipeline,
             width,
             height,
             camera,
             counts,
             draw_grid,
+            drawn_status,
             grid_group,
+            dispatch_group,
             group,
             grid,
         })
@@ -378,10 +398,11 @@ impl ComputeCount {
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(camera));
     }
 
-    /// Records zeroing the counts and the grid.
+    /// Records zeroing the counts, the grid and the drawn list's status.
     pub fn encode_clear(&self, encoder: &mut wgpu::CommandEncoder) {
         encoder.clear_buffer(&self.counts, 0, None);
         encoder.clear_buffer(&self.draw_grid, 0, None);
+        encoder.clear_buffer(&self.drawn_status, 0, None);
     }
 
     /// Records the grid pass and the count dispatched on it, as the renderer's raster
@@ -394,6 +415,9 @@ impl ComputeCount {
         pass.set_pipeline(&self.grid_pipeline);
         pass.set_bind_group(0, &self.grid_group, &[]);
         pass.dispatch_workgroups(self.grid[0], self.grid[1], 1);
+        pass.set_pipeline(&self.dispatch_pipeline);
+        pass.set_bind_group(0, &self.dispatch_group, &[]);
+        pass.dispatch_workgroups(1, 1, 1);
         pass.set_pipeline(&self.pipeline);
         pass.set_bind_group(0, &self.group, &[]);
         pass.dispatch_workgroups_indirect(&self.draw_grid, 0);

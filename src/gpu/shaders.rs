@@ -78,6 +78,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../shaders/raster_grid.wgsl"),
     ),
     (
+        "raster_dispatch.wgsl",
+        include_str!("../../shaders/raster_dispatch.wgsl"),
+    ),
+    (
         "raster_count.wgsl",
         include_str!("../../shaders/raster_count.wgsl"),
     ),
@@ -115,6 +119,7 @@ pub const ENTRY_POINTS: &[&str] = &[
     "skip_dispatch.wgsl",
     "march.wgsl",
     "raster_grid.wgsl",
+    "raster_dispatch.wgsl",
     "raster_count.wgsl",
     "entry_blocks.wgsl",
     "entry_offsets.wgsl",

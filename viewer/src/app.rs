@@ -26,7 +26,8 @@ use tetcast::gpu::GpuContext;
 /// While interacting, images are rendered at 1 / PREVIEW_DIVISOR of the size each way
 /// (8: about 0.15 s a frame for the forebody in a 1280×800 window on lavapipe).
 pub const PREVIEW_DIVISOR: u32 = 8;
-/// The user counts as interacting this long after the last drag, scroll or key.
+/// The user counts as interacting this long after the last scroll or key, or until a
+/// drag's button is let go.
 const IDLE_AFTER: Duration = Duration::from_millis(250);
 
 /// What the command line (or a test) asks the viewer to open.
@@ -71,7 +72,9 @@ pub struct ViewerApp {
     last_sent: Option<FrameRequest>,
     serial: u64,
     last_interaction: Option<Instant>,
-    /// When the user stopped interacting (for the time to full quality).
+    /// The last drag ended with its button let go: full quality at once.
+    released: bool,
+    /// The last input of an interaction that ended (for the time to full quality).
     idle_since: Option<Instant>,
     pub(crate) time_to_full: Option<f64>,
     pub(crate) message: Option<String>,
@@ -139,6 +142,7 @@ impl ViewerApp {
             last_sent: None,
             serial: 0,
             last_interaction: None,
+            released: false,
             idle_since: None,
             time_to_full: None,
             message,
@@ -616,17 +620,24 @@ impl ViewerApp {
         if moved {
             self.interacted();
         }
+        if response.drag_stopped() {
+            self.released = true;
+        }
     }
 
     /// Marks the user as interacting now (previews until idle).
     pub(crate) fn interacted(&mut self) {
         self.last_interaction = Some(Instant::now());
+        self.released = false;
         self.idle_since = None;
+        self.log(|| "input".into());
     }
 
     fn interacting(&self) -> bool {
-        self.last_interaction
-            .is_some_and(|t| t.elapsed() < IDLE_AFTER)
+        !self.released
+            && self
+                .last_interaction
+                .is_some_and(|t| t.elapsed() < IDLE_AFTER)
     }
 
     /// The frame the current settings call for at `width` × `height` pixels.
@@ -675,7 +686,7 @@ impl ViewerApp {
             // Come back when the user may have stopped.
             ctx.request_repaint_after(IDLE_AFTER);
         } else if self.last_interaction.is_some() && self.idle_since.is_none() {
-            self.idle_since = self.last_interaction.map(|t| t + IDLE_AFTER);
+            self.idle_since = self.last_interaction;
             self.last_interaction = None;
         }
         let Some(mut request) = self.desired(w, h, interacting) else {
