@@ -29,6 +29,10 @@ pub const PREVIEW_DIVISOR: u32 = 8;
 /// The user counts as interacting this long after the last scroll or key, or until a
 /// drag's button is let go.
 const IDLE_AFTER: Duration = Duration::from_millis(250);
+/// Previews are asked for at most this often: on a CPU adapter the UI draws on the same
+/// cores, and back-to-back previews starved it (forebody, 1280×800, lavapipe on 2 cores:
+/// 13.3 previews/s left the UI at 25 fps).
+const PREVIEW_INTERVAL: Duration = Duration::from_millis(80);
 
 /// What the command line (or a test) asks the viewer to open.
 #[derive(Debug, Clone, Default)]
@@ -71,6 +75,8 @@ pub struct ViewerApp {
     in_flight: Option<FrameRequest>,
     last_sent: Option<FrameRequest>,
     serial: u64,
+    /// When the last preview was asked for.
+    last_preview_sent: Option<Instant>,
     last_interaction: Option<Instant>,
     /// The last drag ended with its button let go: full quality at once.
     released: bool,
@@ -141,6 +147,7 @@ impl ViewerApp {
             in_flight: None,
             last_sent: None,
             serial: 0,
+            last_preview_sent: None,
             last_interaction: None,
             released: false,
             idle_since: None,
@@ -701,6 +708,14 @@ impl ViewerApp {
             .is_some_and(|r| same_view(r, &request));
         if unchanged {
             return;
+        }
+        if request.preview {
+            let since = self.last_preview_sent.map(|t| t.elapsed());
+            if let Some(wait) = since.and_then(|s| PREVIEW_INTERVAL.checked_sub(s)) {
+                ctx.request_repaint_after(wait);
+                return;
+            }
+            self.last_preview_sent = Some(Instant::now());
         }
         self.serial += 1;
         request.serial = self.serial;
