@@ -16,7 +16,9 @@ use tetcast::estimate::{estimate_error, ErrorEstimate, EstimateOptions, INTERVAL
 use tetcast::film::{render_metadata, write_exr, write_npy, write_png, Image, PngOptions};
 use tetcast::gpu::device::{ensure_runtime_dir, GpuContext};
 use tetcast::gpu::mesh_textures::MeshFetch;
-use tetcast::gpu::partitioned::{binding_bytes, oversized_part, parts_needed};
+use tetcast::gpu::partitioned::{
+    apply_binding_limit_var, binding_bytes, oversized_part, parts_needed,
+};
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
 use tetcast::partition::{Partition, Partitioner};
@@ -257,10 +259,6 @@ pub(crate) fn check_pieces(args: &RenderArgs) -> Result<()> {
     }
     Ok(())
 }
-
-/// Lowers the binding limit the host plans with (never what the device allows): how CI
-/// forces automatic splitting on a small mesh.
-const BINDING_LIMIT_VAR: &str = "TETCAST_MAX_BINDING_BYTES";
 
 /// What the stats report of a frame, from either backend.
 pub(crate) struct FrameCounts {
@@ -785,13 +783,7 @@ fn render_gpu(
         "no usable Vulkan adapter (install Mesa's lavapipe: apt-get install mesa-vulkan-drivers; \
          or render on the CPU with --backend cpu)",
     )?;
-    if let Ok(text) = std::env::var(BINDING_LIMIT_VAR) {
-        let bytes: u64 = text
-            .parse()
-            .with_context(|| format!("{BINDING_LIMIT_VAR}={text}: not a byte count"))?;
-        let limits = &mut ctx.limits;
-        limits.max_storage_buffer_binding_size = limits.max_storage_buffer_binding_size.min(bytes);
-    }
+    apply_binding_limit_var(&mut ctx.limits).map_err(anyhow::Error::msg)?;
     if args.verbose {
         eprintln!("adapter: {}", ctx.describe());
     }

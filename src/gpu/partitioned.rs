@@ -130,6 +130,24 @@ pub fn parts_needed(tets: usize, limits: &wgpu::Limits) -> usize {
     ((bytes as f64 * 1.1 / binding as f64).ceil() as usize).clamp(2, tets.max(2))
 }
 
+/// The variable that lowers the binding limit tetcast plans with (never what the device
+/// allows): how CI forces automatic splitting on a small mesh.
+pub const BINDING_LIMIT_VAR: &str = "TETCAST_MAX_BINDING_BYTES";
+
+/// `limits` with the binding limit lowered to [`BINDING_LIMIT_VAR`]'s bytes when it is
+/// set; an unreadable value is an error naming it.
+pub fn apply_binding_limit_var(limits: &mut wgpu::Limits) -> Result<(), String> {
+    let Ok(text) = std::env::var(BINDING_LIMIT_VAR) else {
+        return Ok(());
+    };
+    let bytes: u64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("{BINDING_LIMIT_VAR}={text}: not a byte count"))?;
+    limits.max_storage_buffer_binding_size = limits.max_storage_buffer_binding_size.min(bytes);
+    Ok(())
+}
+
 /// Whether every part of `partition` fits one binding (its planes being the largest).
 pub fn parts_fit(partition: &Partition, limits: &wgpu::Limits) -> bool {
     oversized_part(partition, limits).is_none()

@@ -123,11 +123,13 @@ impl ViewerApp {
         let installed =
             crate::image_paint::install(&mut egui_renderer.write(), &device, target_format);
         let (worker, message) = match gpu {
-            Ok(ctx) => {
+            Ok(mut ctx) => {
+                // As `tetcast render`: the variable lowers the binding limit planned with.
+                let limited = tetcast::gpu::partitioned::apply_binding_limit_var(&mut ctx.limits);
                 let wake = egui_ctx.clone();
                 (
                     Some(Worker::spawn(ctx, move || wake.request_repaint())),
-                    None,
+                    limited.err(),
                 )
             }
             Err(e) => (None, Some(e)),
@@ -403,6 +405,7 @@ impl ViewerApp {
         if !same_mesh {
             self.partitions.clear();
         }
+        self.partitions.require(scene.parts_needed);
         let open = std::mem::take(&mut self.open);
         match open.unit_distance {
             Some(d0) if d0.is_finite() && d0 > 0.0 => scene.unit_distance = d0,
@@ -535,6 +538,12 @@ impl ViewerApp {
             let text = match (&self.loading, &self.scene) {
                 (Some(p), _) => format!("opening {} …", p.display()),
                 (None, None) => "open a mesh: a path on the left, or drop a file here".into(),
+                (None, Some(s)) if s.parts_needed > 1 && self.partitions.current().is_none() => {
+                    format!(
+                        "the mesh does not fit one storage binding: partitioning it into {} parts …",
+                        self.partitions.wanted
+                    )
+                }
                 (None, Some(_)) => "rendering …".into(),
             };
             ui.painter().text(
@@ -699,6 +708,10 @@ impl ViewerApp {
         let Some(mut request) = self.desired(w, h, interacting) else {
             return;
         };
+        // A mesh beyond one binding waits for its parts (the partitions panel asks).
+        if request.in_parts.is_none() && self.partitions.required > 1 {
+            return;
+        }
         if self.in_flight.is_some() {
             return;
         }

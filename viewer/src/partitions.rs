@@ -320,6 +320,9 @@ fn inset([a, b, c]: [Pos2; 3], by: f32) -> Option<[Pos2; 3]> {
 pub struct PartitionsView {
     /// Parts asked for: 1 is off.
     pub wanted: usize,
+    /// The fewest parts the open mesh renders in (1, or more when it does not fit one
+    /// storage binding: then it always renders in the parts).
+    pub required: usize,
     pub method: Partitioner,
     /// Draw the parts over (or instead of) the volume.
     pub show: bool,
@@ -338,6 +341,7 @@ impl Default for PartitionsView {
     fn default() -> Self {
         Self {
             wanted: 1,
+            required: 1,
             method: Partitioner::Metis,
             show: true,
             render_in_parts: false,
@@ -372,8 +376,21 @@ impl PartitionsView {
     /// The partition frames are to be rendered in, if any: the one shown.
     pub fn render_in(&self) -> Option<PartsRef> {
         self.current()?;
-        let parts = self.parts.clone().filter(|_| self.render_in_parts)?;
+        let parts = self
+            .parts
+            .clone()
+            .filter(|_| self.render_in_parts || self.required > 1)?;
         Some(PartsRef(parts))
+    }
+
+    /// A mesh that renders in at least `parts` parts was opened: beyond one binding
+    /// (`parts` > 1) it is partitioned at once, shown in the volume, not coloured.
+    pub fn require(&mut self, parts: usize) {
+        self.required = parts.max(1);
+        if self.required > 1 {
+            self.wanted = self.wanted.max(self.required);
+            self.show = false;
+        }
     }
 
     /// Forgets the partition (another mesh was opened).
@@ -445,8 +462,17 @@ pub fn panel(app: &mut crate::app::ViewerApp, ui: &mut egui::Ui) {
     });
     let view = &mut app.partitions;
     let before = (view.wanted, view.method);
-    let most = MAX_PARTS.min(tets.max(1));
-    ui.add(egui::Slider::new(&mut view.wanted, 1..=most).text("parts (1: off)"));
+    let most = MAX_PARTS.min(tets.max(1)).max(view.required);
+    if view.required > 1 {
+        ui.label(format!(
+            "the mesh does not fit one storage binding of this device: it renders in at \
+             least {} parts (METIS by default), as `tetcast render` splits it",
+            view.required
+        ));
+        ui.add(egui::Slider::new(&mut view.wanted, view.required..=most).text("parts"));
+    } else {
+        ui.add(egui::Slider::new(&mut view.wanted, 1..=most).text("parts (1: off)"));
+    }
     egui::ComboBox::from_label("partitioner")
         .selected_text(view.method.name())
         .show_ui(ui, |ui| {
@@ -480,14 +506,18 @@ pub fn panel(app: &mut crate::app::ViewerApp, ui: &mut egui::Ui) {
         view.show,
         egui::Slider::new(&mut view.settings.opacity, 0.0..=1.0).text("opacity"),
     );
-    ui.checkbox(
-        &mut view.render_in_parts,
-        "render in the parts (each part's tet steps)",
+    let mut in_parts = view.render_in_parts || view.required > 1;
+    ui.add_enabled(
+        view.required <= 1,
+        egui::Checkbox::new(&mut in_parts, "render in the parts (each part's tet steps)"),
     )
     .on_hover_text(
         "as tetcast render --partitions P: each part ray-cast into segments, all \
              composited by depth on the host; slower than the whole mesh",
     );
+    if view.required <= 1 {
+        view.render_in_parts = in_parts;
+    }
     let Some(parts) = view.current() else { return };
     let steps = shown_steps
         .filter(|(k, steps)| std::ptr::eq(&*k.0, parts) && steps.len() == parts.count())

@@ -51,6 +51,9 @@ pub struct Scene {
     /// The CLI's default TF for this field (the cool-warm preset on its range).
     pub default_tf: TransferFunction,
     pub load_seconds: f64,
+    /// The fewest parts it renders in on this device: 1 when it fits one storage
+    /// binding, else what `tetcast render` would split it into (set by the worker).
+    pub parts_needed: usize,
 }
 
 impl Scene {
@@ -73,6 +76,7 @@ impl Scene {
                 tau: vec![(0.0, 0.0)],
             },
             load_seconds: start.elapsed().as_secs_f64(),
+            parts_needed: 1,
         };
         let name = match field {
             Some(name) => name.to_string(),

@@ -13,7 +13,7 @@ use std::time::Instant;
 use tetcast::camera::Camera;
 use tetcast::gpu::display::{upload_image, DisplayPass};
 use tetcast::gpu::layout::PixelEntryGpu;
-use tetcast::gpu::partitioned::PartitionedRenderer;
+use tetcast::gpu::partitioned::{parts_needed, PartitionedRenderer};
 use tetcast::gpu::renderer::GpuRenderError;
 use tetcast::gpu::renderer::{GpuFrameStats, GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::GpuContext;
@@ -160,7 +160,9 @@ pub const WINDOWS_PER_FRAME: u64 = 4;
 struct State {
     ctx: GpuContext,
     display: Option<DisplayPass>,
-    scene: Option<(Scene, GpuRenderer)>,
+    /// The open scene and its whole-mesh renderer (none when the mesh does not fit one
+    /// storage binding: it renders in parts, [`Scene::parts_needed`]).
+    scene: Option<(Scene, Option<GpuRenderer>)>,
     /// The TF the renderer holds, so an unchanged TF is not uploaded again.
     tf: Option<TransferFunction>,
     /// Per image size, the entry limit set for [`WINDOWS_PER_FRAME`] windows.
@@ -234,8 +236,18 @@ impl State {
         })
     }
 
-    /// The renderer of `scene`, replacing the open one only once it is built.
-    fn build(&mut self, scene: Scene) -> Reply {
+    /// The renderer of `scene`, replacing the open one only once it is built. A mesh
+    /// beyond one storage binding gets none: its frames render in the parts the UI asks
+    /// for, at least [`Scene::parts_needed`], as `tetcast render` splits it.
+    fn build(&mut self, mut scene: Scene) -> Reply {
+        scene.parts_needed = parts_needed(scene.mesh.tets.len(), &self.ctx.limits);
+        if scene.parts_needed > 1 {
+            self.entry_limits.clear();
+            self.in_parts = None;
+            self.tf = Some(scene.default_tf.clone());
+            self.scene = Some((scene.clone(), None));
+            return Reply::Opened(Box::new(scene));
+        }
         let renderer = GpuRenderer::new(
             self.ctx.clone(),
             &scene.mesh,
@@ -250,7 +262,7 @@ impl State {
                 // The parts' renderer holds the old field (or mesh).
                 self.in_parts = None;
                 self.tf = Some(scene.default_tf.clone());
-                self.scene = Some((scene.clone(), renderer));
+                self.scene = Some((scene.clone(), Some(renderer)));
                 Reply::Opened(Box::new(scene))
             }
             Err(e) => Reply::Failed(SceneError::new(&scene.path, e.to_string())),
@@ -275,18 +287,38 @@ impl State {
     }
 
     fn save(&mut self, path: PathBuf, request: FrameRequest) -> Option<Reply> {
-        let (_, renderer) = with_tf(&mut self.scene, &mut self.tf, &request.tf)?;
-        let result = renderer
-            .render(
-                &request.camera,
-                request.width,
-                request.height,
-                &request.options,
-            )
-            .map_err(|e| e.to_string())
-            .and_then(|(image, _)| {
-                crate::save::write_image(&path, &image, &request).map_err(|e| e.to_string())
-            });
+        let image = match request.in_parts.clone() {
+            Some(parts) => self
+                .parts_renderer(&request, parts)
+                .and_then(|r| {
+                    r.render(
+                        &request.camera,
+                        request.width,
+                        request.height,
+                        &request.options,
+                    )
+                    .map_err(|e| e.to_string())
+                })
+                .map(|(image, _)| image),
+            None => {
+                let (scene, renderer) = with_tf(&mut self.scene, &mut self.tf, &request.tf)?;
+                match renderer {
+                    Some(r) => r
+                        .render(
+                            &request.camera,
+                            request.width,
+                            request.height,
+                            &request.options,
+                        )
+                        .map(|(image, _)| image)
+                        .map_err(|e| e.to_string()),
+                    None => Err(whole_refused(scene)),
+                }
+            }
+        };
+        let result = image.and_then(|image| {
+            crate::save::write_image(&path, &image, &request).map_err(|e| e.to_string())
+        });
         Some(match result {
             Ok(()) => Reply::Saved(path),
             Err(e) => Reply::Failed(SceneError::new(&path, e)),
@@ -302,6 +334,9 @@ impl State {
         self.in_parts = None;
         let (scene, renderer) = with_tf(&mut self.scene, &mut self.tf, &request.tf)?;
         let failed = |e: String| Some(Reply::Failed(SceneError::new(&scene.path, e)));
+        let Some(renderer) = renderer else {
+            return failed(whole_refused(scene));
+        };
         let stats = match renderer.render_on_device(
             &request.camera,
             request.width,
@@ -348,21 +383,20 @@ impl State {
         })))
     }
 
-    /// A frame rendered in `parts` (its renderer built on first use), composited on the
-    /// host and uploaded as the display texture: the partitioned renderer reads its
-    /// image back anyway, so the display pass has nothing to start from.
-    fn frame_in_parts(
+    /// The renderer in `parts` (built on first use, again when the parts change) with
+    /// the request's TF.
+    fn parts_renderer(
         &mut self,
-        request: FrameRequest,
+        request: &FrameRequest,
         parts: PartsRef,
-        start: Instant,
-    ) -> Option<Reply> {
-        let (scene, _) = self.scene.as_ref()?;
-        let failed = |e: String| Some(Reply::Failed(SceneError::new(&scene.path, e)));
+    ) -> Result<&mut PartitionedRenderer, String> {
+        let Some((scene, _)) = self.scene.as_ref() else {
+            return Err("no mesh open".into());
+        };
         let count = parts.0.count();
         // The library's split asserts that the partition is of this mesh.
         if parts.0.path != scene.path || parts.0.partition.part_of.len() != scene.mesh.tets.len() {
-            return failed(format!("the {count} parts are of another mesh"));
+            return Err(format!("the {count} parts are of another mesh"));
         }
         if self.in_parts.as_ref().is_none_or(|p| p.parts != parts) {
             // The old parts' buffers go before the new ones are made.
@@ -374,24 +408,39 @@ impl State {
                 &scene.field().values,
                 &request.tf,
                 &parts.0.partition,
-            );
-            match renderer {
-                Ok(renderer) => {
-                    self.in_parts = Some(InParts {
-                        parts,
-                        renderer,
-                        tf: request.tf.clone(),
-                    })
-                }
-                Err(e) => return failed(format!("rendering in {count} parts: {e}")),
-            }
+            )
+            .map_err(|e| format!("rendering in {count} parts: {e}"))?;
+            self.in_parts = Some(InParts {
+                parts,
+                renderer,
+                tf: request.tf.clone(),
+            });
         }
-        let in_parts = self.in_parts.as_mut()?;
+        let in_parts = self.in_parts.as_mut().expect("made above");
         if in_parts.tf != request.tf {
             in_parts.renderer.set_transfer_function(&request.tf);
             in_parts.tf = request.tf.clone();
         }
-        let (image, parted) = match in_parts.renderer.render(
+        Ok(&mut in_parts.renderer)
+    }
+
+    /// A frame rendered in `parts` (its renderer built on first use), composited on the
+    /// host and uploaded as the display texture: the partitioned renderer reads its
+    /// image back anyway, so the display pass has nothing to start from.
+    fn frame_in_parts(
+        &mut self,
+        request: FrameRequest,
+        parts: PartsRef,
+        start: Instant,
+    ) -> Option<Reply> {
+        let path = self.scene.as_ref()?.0.path.clone();
+        let failed = |e: String| Some(Reply::Failed(SceneError::new(&path, e)));
+        let count = parts.0.count();
+        let renderer = match self.parts_renderer(&request, parts) {
+            Ok(r) => r,
+            Err(e) => return failed(e),
+        };
+        let (image, parted) = match renderer.render(
             &request.camera,
             request.width,
             request.height,
@@ -415,19 +464,31 @@ impl State {
     }
 }
 
-/// The open scene's renderer with `tf` set (uploaded only when it differs from `held`,
-/// the TF it holds).
+/// The open scene and its whole-mesh renderer, if any, with `tf` set (uploaded only
+/// when it differs from `held`, the TF it holds).
 fn with_tf<'a>(
-    scene: &'a mut Option<(Scene, GpuRenderer)>,
+    scene: &'a mut Option<(Scene, Option<GpuRenderer>)>,
     held: &mut Option<TransferFunction>,
     tf: &TransferFunction,
-) -> Option<(&'a Scene, &'a mut GpuRenderer)> {
+) -> Option<(&'a Scene, Option<&'a mut GpuRenderer>)> {
     let (scene, renderer) = scene.as_mut()?;
-    if held.as_ref() != Some(tf) {
-        renderer.set_transfer_function(tf);
-        *held = Some(tf.clone());
+    let mut renderer = renderer.as_mut();
+    if let Some(r) = renderer.as_deref_mut() {
+        if held.as_ref() != Some(tf) {
+            r.set_transfer_function(tf);
+            *held = Some(tf.clone());
+        }
     }
     Some((scene, renderer))
+}
+
+/// Why `scene` cannot render whole.
+fn whole_refused(scene: &Scene) -> String {
+    format!(
+        "{} tets do not fit one storage binding: the mesh renders in at least {} parts",
+        scene.mesh.tets.len(),
+        scene.parts_needed
+    )
 }
 
 /// Sets the entry limit of `size` frames so that the next one of `entries` entries

@@ -167,25 +167,7 @@ impl Headless {
     pub fn settle_unpainted(&self, app: &mut ViewerApp, what: &str) -> Vec<u8> {
         let deadline = Instant::now() + Duration::from_secs(120);
         loop {
-            let input = egui::RawInput {
-                screen_rect: Some(egui::Rect::from_min_size(
-                    egui::Pos2::ZERO,
-                    egui::vec2(WIDTH as f32, HEIGHT as f32),
-                )),
-                time: Some(self.start.elapsed().as_secs_f64()),
-                ..Default::default()
-            };
-            let mut output = self.egui.run_ui(input, |ui| app.ui(ui));
-            let mut renderer = self.renderer.write();
-            for (id, deltas) in output.textures_delta.set.drain() {
-                for delta in &deltas {
-                    renderer.update_texture(&self.gpu.device, &self.gpu.queue, id, delta);
-                }
-            }
-            for id in output.textures_delta.free.drain() {
-                renderer.free_texture(&id);
-            }
-            drop(renderer);
+            self.frame_unpainted(app);
             if app.settled() {
                 return self.frame(app);
             }
@@ -195,6 +177,21 @@ impl Headless {
                 app.message()
             );
             std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// One UI frame of `app`, not painted (texture updates are applied): see
+    /// [`Headless::settle_unpainted`].
+    pub fn frame_unpainted(&self, app: &mut ViewerApp) {
+        let mut output = self.egui.run_ui(self.input(Vec::new()), |ui| app.ui(ui));
+        let mut renderer = self.renderer.write();
+        for (id, deltas) in output.textures_delta.set.drain() {
+            for delta in &deltas {
+                renderer.update_texture(&self.gpu.device, &self.gpu.queue, id, delta);
+            }
+        }
+        for id in output.textures_delta.free.drain() {
+            renderer.free_texture(&id);
         }
     }
 
@@ -398,9 +395,20 @@ pub fn wait_for_message(h: &Headless, app: &mut ViewerApp, what: &str) -> String
 
 /// Draws frames until the save in flight has finished (60 s at most).
 pub fn wait_saved(h: &Headless, app: &mut ViewerApp) {
+    wait_saved_with(app, |app| {
+        h.frame(app);
+    });
+}
+
+/// [`wait_saved`] with unpainted frames ([`Headless::settle_unpainted`] says why).
+pub fn wait_saved_unpainted(h: &Headless, app: &mut ViewerApp) {
+    wait_saved_with(app, |app| h.frame_unpainted(app));
+}
+
+fn wait_saved_with(app: &mut ViewerApp, mut frame: impl FnMut(&mut ViewerApp)) {
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
     while app.saving() {
-        h.frame(app);
+        frame(app);
         assert!(
             std::time::Instant::now() < deadline,
             "the save did not finish"
