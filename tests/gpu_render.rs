@@ -343,3 +343,74 @@ fn lists_beyond_the_entry_buffer_render_in_tiles_identically() {
     let err = err.to_string();
     assert!(err.contains("one pixel's entry list"), "{err}");
 }
+
+/// A tiled frame waited for window by window is given up after a window when its cancel
+/// check says so (a viewer's newer request), asked once per window but the last; the
+/// next frame is the whole frame, bit for bit. A window marched in slices is the same
+/// frame, and is given up between slices too.
+#[test]
+fn a_tiled_frame_is_given_up_between_windows_and_the_next_is_whole() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Arc;
+    use tetcast::gpu::renderer::GpuRenderError;
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let size = 64;
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    let (whole, whole_stats) = renderer.render(&s.camera, size, size, &OFF).expect("whole");
+    renderer.set_wait_between_windows(true);
+    renderer
+        .set_entry_limit(size, size, whole_stats.entries / 4 * 8)
+        .expect("limit");
+    let asked = Arc::new(AtomicUsize::new(0));
+    let give_up_after = |windows: usize| {
+        let asked = asked.clone();
+        asked.store(0, Ordering::SeqCst);
+        Arc::new(move || asked.fetch_add(1, Ordering::SeqCst) + 1 >= windows)
+    };
+    // Never given up: asked once between each two windows.
+    renderer.set_cancel(Some(give_up_after(usize::MAX)));
+    let (tiled, stats) = renderer.render(&s.camera, size, size, &OFF).expect("tiled");
+    assert!(stats.entry_tiles >= 4, "{stats:?}");
+    assert_eq!(asked.load(Ordering::SeqCst) as u64, stats.entry_tiles - 1);
+    assert_eq!(tiled.rgba, whole.rgba);
+    // Given up after the second window.
+    renderer.set_cancel(Some(give_up_after(2)));
+    match renderer.render(&s.camera, size, size, &OFF) {
+        Err(GpuRenderError::Cancelled) => {}
+        other => panic!("not given up: {:?}", other.map(|(_, s)| s)),
+    }
+    assert_eq!(asked.load(Ordering::SeqCst), 2);
+    // The next frame starts afresh.
+    renderer.set_cancel(None);
+    let (again, again_stats) = renderer.render(&s.camera, size, size, &OFF).expect("again");
+    assert_eq!(again.rgba, whole.rgba, "the given-up frame left a trace");
+    assert_eq!(again.depth, whole.depth);
+    assert_eq!(again_stats.tet_steps, whole_stats.tet_steps);
+
+    // One window marched in 5 slices: the same frame, the check asked between slices.
+    renderer
+        .set_entry_limit(size, size, u64::MAX)
+        .expect("no limit");
+    renderer.set_march_slices(5);
+    renderer.set_cancel(Some(give_up_after(usize::MAX)));
+    let (sliced, sliced_stats) = renderer
+        .render(&s.camera, size, size, &OFF)
+        .expect("sliced");
+    assert_eq!(sliced_stats.entry_tiles, 1);
+    assert_eq!(asked.load(Ordering::SeqCst), 4);
+    assert_eq!(sliced.rgba, whole.rgba, "slices changed the image");
+    assert_eq!(sliced.depth, whole.depth);
+    assert_eq!(
+        (sliced_stats.tet_steps, sliced_stats.starts),
+        (whole_stats.tet_steps, whole_stats.starts)
+    );
+    renderer.set_cancel(Some(give_up_after(3)));
+    assert!(matches!(
+        renderer.render(&s.camera, size, size, &OFF),
+        Err(GpuRenderError::Cancelled)
+    ));
+    renderer.set_cancel(None);
+    let (again, _) = renderer.render(&s.camera, size, size, &OFF).expect("again");
+    assert_eq!(again.rgba, whole.rgba);
+}

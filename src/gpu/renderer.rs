@@ -49,7 +49,14 @@ pub enum GpuRenderError {
         width = MESH_TEXTURE_WIDTH
     )]
     TexturesTooLarge { tets: u32, points: u32, max: u32 },
+    /// The frame was given up between two windows ([`GpuRenderer::set_cancel`]).
+    #[error("the frame was given up for a newer one")]
+    Cancelled,
 }
+
+/// Asked between the windows of a frame whether to give it up
+/// ([`GpuRenderer::set_cancel`]).
+pub type CancelCheck = std::sync::Arc<dyn Fn() -> bool + Send + Sync>;
 
 /// Settings of one GPU frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -290,6 +297,10 @@ pub struct GpuRenderer {
     /// Wait for each window of a tiled frame before submitting the next
     /// ([`GpuRenderer::set_wait_between_windows`]).
     wait_between_windows: bool,
+    /// Asked after each window waited for: give the frame up?
+    cancel: Option<CancelCheck>,
+    /// With `wait_between_windows`: slices each window's march is cut into.
+    march_slices: u32,
     /// Part frames: the frame whose tasks march one set of entry lists
     /// ([`GpuRenderer::share_lists`]), and those lists once its first task built them.
     share_frame: Option<u64>,
@@ -382,6 +393,8 @@ impl GpuRenderer {
             segment_mode,
             radius: globals.radius,
             wait_between_windows: false,
+            cancel: None,
+            march_slices: 1,
             share_frame: None,
             shared_lists: None,
         };
@@ -468,6 +481,23 @@ impl GpuRenderer {
     /// device waits for one window, not the whole frame.
     pub fn set_wait_between_windows(&mut self, on: bool) {
         self.wait_between_windows = on;
+    }
+
+    /// With [`GpuRenderer::set_wait_between_windows`], asks `check` after each window
+    /// but the last whether to give the frame up: a viewer's newer request, so that a
+    /// full-quality frame does not hold the device for its whole time once the user
+    /// moves again. A given-up frame returns [`GpuRenderError::Cancelled`]; the next
+    /// frame starts afresh (its first window resets the march's image and counters).
+    pub fn set_cancel(&mut self, check: Option<CancelCheck>) {
+        self.cancel = check;
+    }
+
+    /// With [`GpuRenderer::set_wait_between_windows`], cuts each window's march into
+    /// `slices` runs of its pixels, each submitted and waited for (and the cancel check
+    /// asked between them); the lists are filled once a window, so this costs only the
+    /// waits, where more windows fill their lists again. 1 (the default): whole windows.
+    pub fn set_march_slices(&mut self, slices: u32) {
+        self.march_slices = slices.max(1);
     }
 
     /// Turns culling of part frames on or off (on by default): a part whose box lies
@@ -807,6 +837,9 @@ impl GpuRenderer {
             if tile > 0 {
                 if self.wait_between_windows {
                     ctx.submit_and_wait(enc)?;
+                    if self.cancel.as_ref().is_some_and(|give_up| give_up()) {
+                        return Err(GpuRenderError::Cancelled);
+                    }
                 } else {
                     ctx.queue.submit([enc.finish()]);
                 }
@@ -819,16 +852,35 @@ impl GpuRenderer {
                 lap_add(&mut seconds.raster, &mut stage_start);
                 enc = encoder("march");
             }
-            let window_pixels = frame.entries.windows()[tile].pixels();
-            frame.march.encode_window(
-                ctx,
-                &mut enc,
-                march_mesh,
-                &self.tf,
-                &lists,
-                tile == 0,
-                window_pixels,
-            );
+            // The march in slices of the window's pixels, each waited for, the lists
+            // filled once: a UI on the same queue waits for a slice, not a window.
+            let window = frame.entries.windows()[tile];
+            let slices = if self.wait_between_windows {
+                self.march_slices.max(1)
+            } else {
+                1
+            };
+            for k in 0..slices {
+                let slice = slice_window(&window, k, slices);
+                if slices > 1 {
+                    // The fill, or the slice before: the window uniform then changes.
+                    ctx.submit_and_wait(enc)?;
+                    if k > 0 && self.cancel.as_ref().is_some_and(|give_up| give_up()) {
+                        return Err(GpuRenderError::Cancelled);
+                    }
+                    frame.entries.write_window(ctx, &slice);
+                    enc = encoder("march slice");
+                }
+                frame.march.encode_window(
+                    ctx,
+                    &mut enc,
+                    march_mesh,
+                    &self.tf,
+                    &lists,
+                    tile == 0 && k == 0,
+                    slice.pixels(),
+                );
+            }
             if instrument {
                 ctx.submit_and_wait(enc)?;
                 lap_add(&mut seconds.march, &mut stage_start);
@@ -949,4 +1001,15 @@ fn measure_submit_overhead(ctx: &GpuContext) -> Result<f64, GpuError> {
         times.push(start.elapsed().as_secs_f64());
     }
     Ok(crate::stats::median(&times).unwrap_or(0.0))
+}
+
+/// Slice `k` of `n` of `window`'s pixels (the same entry base).
+fn slice_window(window: &EntryWindowGpu, k: u32, n: u32) -> EntryWindowGpu {
+    let len = (window.pixel_end - window.pixel_begin) as u64;
+    let at = |k: u32| window.pixel_begin + (len * k as u64 / n as u64) as u32;
+    EntryWindowGpu {
+        pixel_begin: at(k),
+        pixel_end: at(k + 1),
+        ..*window
+    }
 }

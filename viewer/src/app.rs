@@ -712,7 +712,13 @@ impl ViewerApp {
         if request.in_parts.is_none() && self.partitions.required > 1 {
             return;
         }
-        if self.in_flight.is_some() {
+        // One frame in flight, except that a preview (the user moves again) may follow a
+        // full-quality frame, which the worker then gives up at its next slice.
+        if self
+            .in_flight
+            .as_ref()
+            .is_some_and(|f| f.preview || !request.preview)
+        {
             return;
         }
         let unchanged = self

@@ -5,14 +5,13 @@
 
 use crate::partitions::{Parts, PartsRef};
 use crate::scene::{Scene, SceneError};
-use std::collections::HashMap;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
 use std::sync::Arc;
 use std::time::Instant;
 use tetcast::camera::Camera;
 use tetcast::gpu::display::{upload_image, DisplayPass};
-use tetcast::gpu::layout::PixelEntryGpu;
 use tetcast::gpu::partitioned::{parts_needed, PartitionedRenderer};
 use tetcast::gpu::renderer::GpuRenderError;
 use tetcast::gpu::renderer::{GpuFrameStats, GpuRenderOptions, GpuRenderer};
@@ -89,6 +88,9 @@ pub struct Frame {
 /// device at exit crashed lavapipe under load: SIGSEGV after a passing test).
 pub struct Worker {
     sender: Option<Sender<Request>>,
+    /// The serial of the newest frame request sent (a frame being rendered for an
+    /// older one is given up at its next slice).
+    newest: Arc<AtomicU64>,
     receiver: Receiver<Reply>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
@@ -108,6 +110,8 @@ impl Worker {
     pub fn spawn(ctx: GpuContext, wake: impl Fn() + Send + 'static) -> Self {
         let (sender, requests) = mpsc::channel();
         let (replies, receiver) = mpsc::channel();
+        let newest = Arc::new(AtomicU64::new(0));
+        let newest_sent = newest.clone();
         let thread = std::thread::Builder::new()
             .name("tetcast render".into())
             .spawn(move || {
@@ -116,7 +120,7 @@ impl Worker {
                 // told, with the panic's text.
                 let told = replies.clone();
                 let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    run(ctx, requests, replies, &wake)
+                    run(ctx, requests, replies, newest_sent, &wake)
                 }));
                 if let Err(payload) = ran {
                     let text = payload
@@ -131,12 +135,16 @@ impl Worker {
             .expect("spawning the render thread");
         Self {
             sender: Some(sender),
+            newest,
             receiver,
             thread: Some(thread),
         }
     }
 
     pub fn send(&self, request: Request) {
+        if let Request::Frame(frame) = &request {
+            self.newest.fetch_max(frame.serial, Ordering::SeqCst);
+        }
         // The thread ends only when this sender is dropped.
         if let Some(sender) = &self.sender {
             let _ = sender.send(request);
@@ -149,24 +157,27 @@ impl Worker {
     }
 }
 
-/// A frame's entry lists are marched in about this many windows, each waited for before
-/// the next: lavapipe runs one queue, and the UI's submit waits for everything queued
-/// before it, so the UI waits one window instead of a whole frame. Each window fills
-/// its lists again, so more windows cost frame time: measured on the forebody at
-/// 1280×800 (2 cores), 4 gave the best UI rate with full quality within 2× the CLI's
-/// frame time, 8 doubled the full frame's time.
-pub const WINDOWS_PER_FRAME: u64 = 4;
+/// A full-quality frame's march is cut into this many slices of its pixels, each waited
+/// for before the next (the lists are filled once; previews are one slice): a frame
+/// given up for a newer request (the user moves again) stops at the next slice, and the
+/// UI's submits, which on lavapipe wait for everything queued before them, get in
+/// between. Before, a frame came in 4 windows whose lists were each filled again: on the
+/// forebody at 1280×800 (2 cores) full quality came 1.37–1.46 s after the last input,
+/// with slices 1.03–1.09 s; 8 and 16 slices measured no better for the UI than 1.
+pub const MARCH_SLICES: u32 = 4;
 
 struct State {
     ctx: GpuContext,
+    /// The newest frame request's serial ([`Worker::send`]) and the one being rendered
+    /// (u64::MAX while saving: a save is never given up).
+    newest: Arc<AtomicU64>,
+    rendering: Arc<AtomicU64>,
     display: Option<DisplayPass>,
     /// The open scene and its whole-mesh renderer (none when the mesh does not fit one
     /// storage binding: it renders in parts, [`Scene::parts_needed`]).
     scene: Option<(Scene, Option<GpuRenderer>)>,
     /// The TF the renderer holds, so an unchanged TF is not uploaded again.
     tf: Option<TransferFunction>,
-    /// Per image size, the entry limit set for [`WINDOWS_PER_FRAME`] windows.
-    entry_limits: HashMap<(u32, u32), u64>,
     /// The open scene's renderer in parts, once a frame asked for it.
     in_parts: Option<InParts>,
 }
@@ -179,13 +190,20 @@ struct InParts {
     tf: TransferFunction,
 }
 
-fn run(ctx: GpuContext, requests: Receiver<Request>, replies: Sender<Reply>, wake: impl Fn()) {
+fn run(
+    ctx: GpuContext,
+    requests: Receiver<Request>,
+    replies: Sender<Reply>,
+    newest: Arc<AtomicU64>,
+    wake: impl Fn(),
+) {
     let mut state = State {
+        newest,
+        rendering: Arc::new(AtomicU64::new(u64::MAX)),
         ctx,
         display: None,
         scene: None,
         tf: None,
-        entry_limits: HashMap::new(),
         in_parts: None,
     };
     while let Ok(first) = requests.recv() {
@@ -242,7 +260,6 @@ impl State {
     fn build(&mut self, mut scene: Scene) -> Reply {
         scene.parts_needed = parts_needed(scene.mesh.tets.len(), &self.ctx.limits);
         if scene.parts_needed > 1 {
-            self.entry_limits.clear();
             self.in_parts = None;
             self.tf = Some(scene.default_tf.clone());
             self.scene = Some((scene.clone(), None));
@@ -258,7 +275,12 @@ impl State {
         match renderer {
             Ok(mut renderer) => {
                 renderer.set_wait_between_windows(true);
-                self.entry_limits.clear();
+                // A frame for an older request than the newest is given up at its next
+                // slice: once the user moves again, previews need not wait for it.
+                let (newest, rendering) = (self.newest.clone(), self.rendering.clone());
+                renderer.set_cancel(Some(Arc::new(move || {
+                    newest.load(Ordering::SeqCst) > rendering.load(Ordering::SeqCst)
+                })));
                 // The parts' renderer holds the old field (or mesh).
                 self.in_parts = None;
                 self.tf = Some(scene.default_tf.clone());
@@ -287,6 +309,7 @@ impl State {
     }
 
     fn save(&mut self, path: PathBuf, request: FrameRequest) -> Option<Reply> {
+        self.rendering.store(u64::MAX, Ordering::SeqCst);
         let image = match request.in_parts.clone() {
             Some(parts) => self
                 .parts_renderer(&request, parts)
@@ -337,6 +360,9 @@ impl State {
         let Some(renderer) = renderer else {
             return failed(whole_refused(scene));
         };
+        self.rendering.store(request.serial, Ordering::SeqCst);
+        // Previews are small: slices would only add waits.
+        renderer.set_march_slices(if request.preview { 1 } else { MARCH_SLICES });
         let stats = match renderer.render_on_device(
             &request.camera,
             request.width,
@@ -345,6 +371,8 @@ impl State {
             request.instrument,
         ) {
             Ok(stats) => stats,
+            // A newer request waits: it is next, and this one gets no reply.
+            Err(GpuRenderError::Cancelled) => return None,
             Err(e) => return failed(format!("rendering: {e}")),
         };
         let display = match &mut self.display {
@@ -354,10 +382,6 @@ impl State {
                 Err(e) => return failed(format!("display pass: {e}")),
             },
         };
-        let size = (request.width, request.height);
-        if let Err(e) = plan_windows(renderer, &mut self.entry_limits, size, stats.entries) {
-            return failed(format!("rendering: {e}"));
-        }
         let (rgba, width, height) = renderer.frame_rgba()?;
         let mut encoder = self
             .ctx
@@ -489,25 +513,4 @@ fn whole_refused(scene: &Scene) -> String {
         scene.mesh.tets.len(),
         scene.parts_needed
     )
-}
-
-/// Sets the entry limit of `size` frames so that the next one of `entries` entries
-/// comes in about [`WINDOWS_PER_FRAME`] windows; left alone while within a factor 2.
-fn plan_windows(
-    renderer: &mut GpuRenderer,
-    limits: &mut HashMap<(u32, u32), u64>,
-    size: (u32, u32),
-    entries: u64,
-) -> Result<(), GpuRenderError> {
-    let entry_bytes = std::mem::size_of::<PixelEntryGpu>() as u64;
-    // Tiny frames stay whole: a window costs a wait and a readback of row offsets.
-    let wanted = (entries.div_ceil(WINDOWS_PER_FRAME) * entry_bytes).max(1 << 16);
-    let current = limits.get(&size).copied();
-    if current.is_some_and(|c| c <= 2 * wanted && wanted <= 2 * c) {
-        return Ok(());
-    }
-    // The frame just rendered is `size`'s, so this changes no other size's buffers.
-    renderer.set_entry_limit(size.0, size.1, wanted)?;
-    limits.insert(size, wanted);
-    Ok(())
 }
