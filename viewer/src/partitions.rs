@@ -384,12 +384,19 @@ impl PartitionsView {
     }
 
     /// A mesh that renders in at least `parts` parts was opened: beyond one binding
-    /// (`parts` > 1) it is partitioned at once, shown in the volume, not coloured.
+    /// (`parts` > 1) it is partitioned at once, shown in the volume, not coloured; a
+    /// mesh that fits after one that did not gets the panel's defaults back (the P and
+    /// view the automatic split chose were not the user's).
     pub fn require(&mut self, parts: usize) {
+        let was_split = self.required > 1;
         self.required = parts.max(1);
         if self.required > 1 {
             self.wanted = self.wanted.max(self.required);
             self.show = false;
+        } else if was_split {
+            let defaults = Self::default();
+            self.wanted = defaults.wanted;
+            self.show = defaults.show;
         }
     }
 
@@ -591,6 +598,20 @@ fn parts_table(ui: &mut egui::Ui, parts: &Parts, faces: &[usize], steps: Option<
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_mesh_that_fits_after_one_that_did_not_gets_the_defaults_back() {
+        let mut view = PartitionsView::default();
+        view.require(3);
+        assert_eq!((view.required, view.wanted, view.show), (3, 3, false));
+        view.require(1);
+        assert_eq!((view.required, view.wanted, view.show), (1, 1, true));
+        assert!(view.next_request().is_none(), "no partition asked for");
+        // The user's own P stays when nothing was split.
+        view.wanted = 4;
+        view.require(1);
+        assert_eq!(view.wanted, 4);
+    }
 
     #[test]
     fn part_colours_are_distinct_and_not_black() {

@@ -158,12 +158,12 @@ impl Worker {
 }
 
 /// A full-quality frame's march is cut into this many slices of its pixels, each waited
-/// for before the next (the lists are filled once; previews are one slice): a frame
-/// given up for a newer request (the user moves again) stops at the next slice, and the
-/// UI's submits, which on lavapipe wait for everything queued before them, get in
-/// between. Before, a frame came in 4 windows whose lists were each filled again: on the
+/// for before the next (the lists are filled once; previews are one slice), so that a
+/// frame given up for a newer request (the user moves again) stops at the next slice.
+/// Before, a frame came in 4 windows whose lists were each filled again: on the
 /// forebody at 1280×800 (2 cores) full quality came 1.37–1.46 s after the last input,
-/// with slices 1.03–1.09 s; 8 and 16 slices measured no better for the UI than 1.
+/// with slices 1.03–1.09 s. The UI still draws only about 4 frames a second while a
+/// full frame renders, with 1, 8 or 16 slices alike: its hold is elsewhere.
 pub const MARCH_SLICES: u32 = 4;
 
 struct State {
@@ -261,7 +261,8 @@ impl State {
         scene.parts_needed = parts_needed(scene.mesh.tets.len(), &self.ctx.limits);
         if scene.parts_needed > 1 {
             self.in_parts = None;
-            self.tf = Some(scene.default_tf.clone());
+            // No whole-mesh renderer holds a TF (the parts' renderer keeps its own).
+            self.tf = None;
             self.scene = Some((scene.clone(), None));
             return Reply::Opened(Box::new(scene));
         }

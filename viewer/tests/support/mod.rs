@@ -165,19 +165,7 @@ impl Headless {
     /// the wait submission index", fixed upstream by gfx-rs/wgpu#9958), and a frame in
     /// parts polls once per part.
     pub fn settle_unpainted(&self, app: &mut ViewerApp, what: &str) -> Vec<u8> {
-        let deadline = Instant::now() + Duration::from_secs(120);
-        loop {
-            self.frame_unpainted(app);
-            if app.settled() {
-                return self.frame(app);
-            }
-            assert!(
-                Instant::now() < deadline,
-                "{what}: no full-quality frame within 120 s (viewer says: {:?})",
-                app.message()
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        self.settle_with(app, what, |h, app| h.frame_unpainted(app))
     }
 
     /// One UI frame of `app`, not painted (texture updates are applied): see
@@ -197,11 +185,23 @@ impl Headless {
 
     /// Runs UI frames until the viewer shows a full-quality frame of its settings.
     pub fn settle(&self, app: &mut ViewerApp, what: &str) -> Vec<u8> {
+        self.settle_with(app, what, |h, app| {
+            h.frame(app);
+        })
+    }
+
+    /// Runs `step` until the viewer has settled (120 s at most), then one painted frame
+    /// that draws what the last replies brought.
+    fn settle_with(
+        &self,
+        app: &mut ViewerApp,
+        what: &str,
+        step: impl Fn(&Self, &mut ViewerApp),
+    ) -> Vec<u8> {
         let deadline = Instant::now() + Duration::from_secs(120);
         loop {
-            let pixels = self.frame(app);
+            step(self, app);
             if app.settled() {
-                // One more frame draws what the last replies brought.
                 return self.frame(app);
             }
             assert!(
@@ -209,7 +209,6 @@ impl Headless {
                 "{what}: no full-quality frame within 120 s (viewer says: {:?})",
                 app.message()
             );
-            drop(pixels);
             std::thread::sleep(Duration::from_millis(20));
         }
     }
