@@ -48,12 +48,12 @@
 /// them (src/composite/mod.rs merges them, sorted by depth).
 const MARCH_SEGMENTS: bool = false;
 
-/// The integrator this pipeline is built for: MARCH_EXACT or MARCH_FIXED, or
-/// MARCH_ANY_INTEGRATOR for `params.integrator`'s. src/gpu/march.rs rewrites this line
-/// per pipeline, so that only one integrator's code is compiled in (llvmpipe runs both
-/// sides of a branch, uniform or not).
-const MARCH_PIPELINE_INTEGRATOR: u32 = 2u;
-const MARCH_ANY_INTEGRATOR: u32 = 2u;
+/// The integrator this pipeline is built for: MARCH_EXACT, MARCH_FIXED or
+/// MARCH_ADAPTIVE, or MARCH_ANY_INTEGRATOR for `params.integrator`'s. src/gpu/march.rs
+/// rewrites this line per pipeline, so that only one integrator's code is compiled in
+/// (llvmpipe runs both sides of a branch, uniform or not).
+const MARCH_PIPELINE_INTEGRATOR: u32 = 15u;
+const MARCH_ANY_INTEGRATOR: u32 = 15u;
 
 /// Whether the mesh is read by texel fetches (src/gpu/march.rs rewrites this line per
 /// pipeline; the branch not taken is compiled out): llvmpipe turns a storage-buffer
@@ -264,6 +264,39 @@ fn fixed_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, 
             break;
         }
         t_prev = t;
+        q_prev = q;
+    }
+}
+
+/// Adaptive's cumulative TF variation W(s), interpolated like tf_lut (integrate.rs
+/// TfLut::variation_at): after the LUT in `tf`, W in .x.
+fn tf_variation(s: f32) -> f32 {
+    let last = f32(params.lut_count - 1u);
+    var x = (s - params.lut_s0) * params.lut_per_unit;
+    x = select(clamp(x, 0.0, last), 0.0, x != x);
+    let i = min(u32(floor(x)), params.lut_count - 2u);
+    let w = x - f32(i);
+    let base = 2u * params.tf_count + params.lut_count;
+    let a = tf[base + i].x;
+    let b = tf[base + i + 1u].x;
+    return a + w * (b - a);
+}
+
+/// Adaptive (integrate.rs adaptive_segment): n = ⌈√(L · |ΔW| / ε)⌉ equal trapezoid
+/// steps, 1 to MARCH_ADAPTIVE_MAX_STEPS; ε is params.dt.
+fn adaptive_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, s1: f32) {
+    let length = t1 - t0;
+    if !(length > 0.0) {
+        return;
+    }
+    let dw = abs(tf_variation(s1) - tf_variation(s0));
+    let raw = ceil(sqrt(length * dw / params.dt));
+    let n = select(clamp(raw, 1.0, MARCH_ADAPTIVE_MAX_STEPS), 1.0, raw != raw);
+    let h = length / n;
+    var q_prev = tf_lut(s0);
+    for (var k = 1.0; k <= n; k = k + 1.0) {
+        let q = tf_lut(select(s0 + (s1 - s0) * (k / n), s1, k == n));
+        march_trapezoid(acc, h, q_prev, q);
         q_prev = q;
     }
 }
@@ -652,12 +685,12 @@ fn segment(px: ptr<function, Pixel>, ray: ptr<function, Ray>, t0: f32, t1: f32, 
     }
     // Whole variables to point at (WGSL passes no pointers into structs).
     var acc = (*px).acc;
-    let fixed_dt = select(
+    let integrator = select(
         params.integrator,
         MARCH_PIPELINE_INTEGRATOR,
         MARCH_PIPELINE_INTEGRATOR != MARCH_ANY_INTEGRATOR,
-    ) == MARCH_FIXED;
-    if fixed_dt {
+    );
+    if integrator == MARCH_FIXED || integrator == MARCH_ADAPTIVE {
         if live {
             var sa = s0;
             var sb = s0;
@@ -666,7 +699,11 @@ fn segment(px: ptr<function, Pixel>, ray: ptr<function, Ray>, t0: f32, t1: f32, 
                 sa = select(s0 + (s1 - s0) * ((a - t0) / (t1 - t0)), s0, a == t0);
                 sb = select(s0 + (s1 - s0) * ((b - t0) / (t1 - t0)), s1, b == t1);
             }
-            fixed_segment(&acc, a, b, sa, sb);
+            if integrator == MARCH_FIXED {
+                fixed_segment(&acc, a, b, sa, sb);
+            } else {
+                adaptive_segment(&acc, a, b, sa, sb);
+            }
         }
     } else {
         var cursor = (*px).cursor;
@@ -782,7 +819,7 @@ fn march_stretch(
         mesh_point(ids.z),
         mesh_point(ids.w),
     );
-    if MARCH_PIPELINE_INTEGRATOR != MARCH_FIXED {
+    if MARCH_PIPELINE_INTEGRATOR == MARCH_EXACT || MARCH_PIPELINE_INTEGRATOR == MARCH_ANY_INTEGRATOR {
         (*px).cursor = tf_cursor(start_s);
     }
     // The steps run without the tie-break code (llvmpipe would run it every step, it

@@ -7,6 +7,10 @@
 const MARCH_EXACT: u32 = 0u;
 /// `MarchParams.integrator` of the paper's fixed Δt.
 const MARCH_FIXED: u32 = 1u;
+/// `MarchParams.integrator` of the paper's adaptive per-tet rate.
+const MARCH_ADAPTIVE: u32 = 2u;
+/// Most trapezoid steps of MARCH_ADAPTIVE per tet (integrate.rs ADAPTIVE_MAX_STEPS).
+const MARCH_ADAPTIVE_MAX_STEPS: f32 = 16.0;
 /// "No tet" (topology NO_NEIGHBOR): also `MarchParams.eye_tet` when the eye is outside.
 const MARCH_NO_TET: u32 = 0xffffffffu;
 /// The march's scalar counters (src/gpu/march.rs SCALAR_COUNTERS), then its steps by
@@ -32,14 +36,15 @@ struct MarchParams {
     eye_tet: u32,
     /// The field at the eye.
     eye_s: f32,
-    /// MARCH_EXACT or MARCH_FIXED.
+    /// MARCH_EXACT, MARCH_FIXED or MARCH_ADAPTIVE.
     integrator: u32,
-    /// Δt of MARCH_FIXED, world units.
+    /// Δt of MARCH_FIXED (world units); the per-step error bound ε of MARCH_ADAPTIVE.
     dt: f32,
     /// Workgroups along x of the 2-D dispatch.
     workgroups_x: u32,
-    /// The fixed integrator's TF lookup table, after the control points in `tf`: s of its
-    /// entry 0, entries per unit s, entries.
+    /// The sampling integrators' TF lookup table, after the control points in `tf`
+    /// (then Adaptive's variation W, one vec4 per entry): s of its entry 0, entries per
+    /// unit s, entries.
     lut_s0: f32,
     lut_per_unit: f32,
     lut_count: u32,
@@ -155,7 +160,7 @@ fn march_piece(acc: ptr<function, MarchComposite>, length: f32, q0: vec4<f32>, q
     }
 }
 
-/// One trapezoid step of MARCH_FIXED between samples qa and qb, h apart.
+/// One trapezoid step of MARCH_FIXED and MARCH_ADAPTIVE between samples qa and qb, h apart.
 fn march_trapezoid(acc: ptr<function, MarchComposite>, h: f32, qa: vec4<f32>, qb: vec4<f32>) {
     let tau_sum = qa.w + qb.w;
     let depth = 0.5 * h * tau_sum;

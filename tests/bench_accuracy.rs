@@ -24,7 +24,7 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
             .args([
                 "bench", "accuracy", "--scene", &scene, "--sizes", "24", "--frames", "1",
             ])
-            .args(["--dt-scales", "1,4", "--peers"])
+            .args(["--dt-scales", "1,4", "--adaptive-scales", "1", "--peers"])
             .arg(dir.join("peers"))
             .arg("--json")
             .arg(&json)
@@ -44,6 +44,7 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
             "tetcast exact",
             "tetcast fixed",
             "tetcast fixed",
+            "tetcast adaptive",
             "VTK raycast (linear)"
         ],
         "{rows:?}"
@@ -53,12 +54,13 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
         rows[0]["knob"].is_null() && rows[2]["knob"] == 4.0,
         "{rows:?}"
     );
-    // The fixed lattice is coarser than the exact segments.
+    // The fixed lattice and the adaptive steps are coarser than the exact segments.
     assert!(
-        rows[1]["rmse"].as_f64() > rows[0]["rmse"].as_f64(),
+        rows[1]["rmse"].as_f64() > rows[0]["rmse"].as_f64()
+            && rows[3]["rmse"].as_f64() > rows[0]["rmse"].as_f64(),
         "{rows:?}"
     );
-    assert_eq!(rows[3]["ms_per_frame"], 500.0);
+    assert_eq!(rows[4]["ms_per_frame"], 500.0);
     assert!(rows
         .iter()
         .all(|r| r["ms_per_frame"].as_f64().unwrap() > 0.0));
@@ -68,7 +70,9 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
         "{svg:.200}"
     );
     assert!(
-        svg.contains("tetcast fixed") && svg.contains("VTK raycast"),
+        svg.contains("tetcast fixed")
+            && svg.contains("tetcast adaptive")
+            && svg.contains("VTK raycast"),
         "legend"
     );
     // A plot that is not SVG is refused before any work.

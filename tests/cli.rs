@@ -321,6 +321,13 @@ fn render_refuses_bad_arguments_with_clear_errors() {
         !ok && err.contains("--mesh-fetch applies to --backend gpu"),
         "{err}"
     );
+    let (ok, _, err) = tetcast(&["render", m, "--dt-scale", "2"]);
+    assert!(
+        !ok && err.contains("--dt-scale applies to --integrator fixed and adaptive"),
+        "{err}"
+    );
+    let (ok, _, err) = tetcast(&["render", m, "--integrator", "adaptive", "--dt-scale=0"]);
+    assert!(!ok && err.contains("must be positive"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "0"]);
     assert!(!ok && err.contains("--send-chunks"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "8"]);

@@ -73,10 +73,7 @@ fn march(
     let frame = scene.twin.prepare(camera, size, size);
     let lists = GpuEntryLists::upload(ctx, &frame.entries);
     let textures = MeshTextures::new(ctx, &scene.mesh);
-    let dt = match opts.integrator {
-        Integrator::Exact => 0.0,
-        Integrator::Fixed { dt_scale } => scene.twin.base_dt * dt_scale,
-    };
+    let dt = opts.integrator.step_parameter(scene.twin.base_dt);
     let settings = MarchSettings {
         integrator: opts.integrator,
         dt,
@@ -89,7 +86,8 @@ fn march(
             buffers: &scene.mesh,
             textures: (fetch == MeshFetch::Texture).then_some(&textures),
         };
-        pass.set_frame(ctx, &frame.camera, &scene.tf, frame.eye, &settings);
+        pass.set_frame(ctx, &frame.camera, &scene.tf, frame.eye, &settings)
+            .expect("march pipeline");
         // Warm-up (pipeline compile on first dispatch).
         pass.run(ctx, mesh, &scene.tf, &lists).expect("march");
         pass.run(ctx, mesh, &scene.tf, &lists).expect("march");
@@ -213,11 +211,17 @@ fn eye_inside_near_cut_termination_and_fixed_match_the_twin() {
         integrator: Integrator::Fixed { dt_scale: 1.0 },
         ..OFF
     };
+    let adaptive = TwinOptions {
+        integrator: Integrator::Adaptive { dt_scale: 1.0 },
+        ..OFF
+    };
     let views = [
         ("eye-inside", &inside, OFF),
         ("near-cut", &near, OFF),
         ("termination", &s.camera, on),
         ("fixed", &s.camera, fixed),
+        ("adaptive", &s.camera, adaptive),
+        ("adaptive-eye-inside", &inside, adaptive),
     ];
     for (name, camera, opts) in views {
         let name = format!("gpu-march-forebody-{name}");

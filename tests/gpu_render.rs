@@ -300,6 +300,39 @@ fn fixed_converges_toward_exact_as_dt_shrinks() {
 }
 
 #[test]
+fn adaptive_beats_fixed_at_the_same_knob_and_converges() {
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    let size = 64;
+    let (exact, _) = renderer.render(&s.camera, size, size, &OFF).expect("exact");
+    let error = |renderer: &mut GpuRenderer, integrator| {
+        let o = GpuRenderOptions {
+            integrator,
+            termination: 1.0,
+        };
+        let (image, stats) = renderer.render(&s.camera, size, size, &o).expect("render");
+        assert_eq!(stats.step_cap_hits, 0, "{integrator:?}");
+        let c = compare(&image, &exact).unwrap();
+        eprintln!("{integrator:?} vs exact: {c}");
+        c.rmse
+    };
+    let fixed = error(&mut renderer, Integrator::Fixed { dt_scale: 1.0 });
+    let adaptive: Vec<f64> = [3.0f32, 1.0, 0.1]
+        .into_iter()
+        .map(|dt_scale| error(&mut renderer, Integrator::Adaptive { dt_scale }))
+        .collect();
+    // The lattice aliases the forebody's steep TF; steps placed by the TF's variation
+    // do not (measured here at 64²: RMSE fixed 2.1e-4, adaptive 1.1e-4 at 1, 2.3e-5 at
+    // 0.1).
+    assert!(adaptive[1] < 0.7 * fixed, "{adaptive:?} vs fixed {fixed}");
+    assert!(
+        adaptive.windows(2).all(|w| w[1] < 0.8 * w[0]),
+        "{adaptive:?}"
+    );
+}
+
+#[test]
 fn lists_beyond_the_entry_buffer_render_in_tiles_identically() {
     let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
     let size = 64;

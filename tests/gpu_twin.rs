@@ -350,6 +350,28 @@ fn fixed_converges_toward_exact_as_dt_shrinks() {
 }
 
 #[test]
+fn adaptive_converges_toward_the_reference_as_its_bound_shrinks() {
+    let s = cube();
+    let size = 48;
+    let expected = reference(s, &s.camera, size);
+    let psnr: Vec<f64> = [3.0, 1.0, 0.1]
+        .into_iter()
+        .map(|dt_scale| {
+            let opts = TwinOptions {
+                integrator: Integrator::Adaptive { dt_scale },
+                termination: 1.0,
+            };
+            let (image, stats) = twin(s, &s.camera, size, &opts);
+            assert_eq!(stats.step_cap_hits, 0);
+            compare(&image, &expected).unwrap().psnr_db
+        })
+        .collect();
+    eprintln!("adaptive PSNR at dt_scale 3, 1, 0.1: {psnr:?}");
+    assert!(psnr[0] < psnr[1] && psnr[1] < psnr[2], "{psnr:?}");
+    assert!(psnr[1] > 60.0, "{psnr:?}");
+}
+
+#[test]
 fn termination_changes_a_pixel_by_at_most_what_is_left_behind_it() {
     let s = cube();
     // Four times the cube's τ, so that many rays reach the termination opacity.

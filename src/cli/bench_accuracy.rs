@@ -1,6 +1,6 @@
 //! `tetcast bench accuracy`: run time against error. For each scene and size, every GPU
-//! integrator over a sweep of its knob — `exact` (no knob) and `fixed` over `--dt-scales`
-//! — in ms per frame and error against the f64 reference (RMSE, max abs, PSNR), as a
+//! integrator over a sweep of its knob — `exact` (no knob), `fixed` over `--dt-scales`
+//! and `adaptive` over `--adaptive-scales` — in ms per frame and error against the f64 reference (RMSE, max abs, PSNR), as a
 //! table, JSON, and a log-log SVG plot of time against RMSE. With `--peers DIR`, VTK's
 //! points from `benches/peers/run.sh` (its `DIR/<mesh>-<W>x<H>/summary.json`) join the
 //! table and the plot, so that both frontiers are drawn from one run's files.
@@ -37,6 +37,10 @@ pub struct AccuracyArgs {
     /// stops aliasing the forebody's TF and converges).
     #[arg(long, value_delimiter = ',', default_value = "0.1,0.25,0.5,1,2,4")]
     pub dt_scales: Vec<f32>,
+    /// The `adaptive` integrator's knob (`--dt-scale`): multiples of its error bound per
+    /// step.
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.3,1,3,10,30")]
+    pub adaptive_scales: Vec<f32>,
     /// VTK's points: the output folder of benches/peers/run.sh (default target/peers when
     /// it holds the scene's summary).
     #[arg(long, value_name = "DIR")]
@@ -54,9 +58,10 @@ pub struct AccuracyArgs {
 struct AccuracyRow {
     mesh: String,
     size: u32,
-    /// "tetcast exact", "tetcast fixed", or "VTK <mapper> (<integrator>)".
+    /// "tetcast exact", "tetcast fixed", "tetcast adaptive", or "VTK <mapper>
+    /// (<integrator>)".
     method: String,
-    /// `fixed`'s dt-scale; `null` for a method without a knob here.
+    /// `fixed`'s and `adaptive`'s dt-scale; `null` for a method without a knob here.
     knob: Option<f64>,
     ms_per_frame: f64,
     rmse: f64,
@@ -137,6 +142,13 @@ fn bench_size(
     let mut configs = vec![("tetcast exact", None, Integrator::Exact)];
     for &k in &args.dt_scales {
         configs.push(("tetcast fixed", Some(k), Integrator::Fixed { dt_scale: k }));
+    }
+    for &k in &args.adaptive_scales {
+        configs.push((
+            "tetcast adaptive",
+            Some(k),
+            Integrator::Adaptive { dt_scale: k },
+        ));
     }
     let mut seconds = vec![Vec::new(); configs.len()];
     let mut last = Vec::new();

@@ -71,6 +71,9 @@ pub enum IntegratorArg {
     Exact,
     /// The paper's fixed Δt lattice (GPU only), scaled by --dt-scale.
     Fixed,
+    /// The paper's adaptive per-tet rate (GPU only): trapezoid steps in each tet from the
+    /// TF's variation over its scalar range; --dt-scale scales the error bound per step.
+    Adaptive,
 }
 
 #[derive(Debug, Args)]
@@ -116,10 +119,14 @@ pub struct RenderArgs {
     /// Print the GPU adapter in use and the frame's counts.
     #[arg(short, long)]
     pub verbose: bool,
-    /// Ray integration: exact (both backends) or fixed (GPU only).
+    /// Ray integration: exact (both backends; the default: on lavapipe it is both the
+    /// fastest and the most accurate), fixed or adaptive (GPU only).
     #[arg(long, value_enum, default_value = "exact")]
     pub integrator: IntegratorArg,
-    /// fixed: multiply the paper's Δt by K.
+    /// The accuracy knob of fixed and adaptive, K > 0 (default 1; smaller is finer).
+    /// fixed: Δt = K × the paper's 0.5·min(l)/∛n_e. adaptive: each trapezoid step's
+    /// length times the TF's variation over it is at most K × 0.01 (at most 16 steps
+    /// per tet).
     #[arg(long, value_name = "K")]
     pub dt_scale: Option<f64>,
     /// Render the frame N times after one warm-up; times are medians.
@@ -326,14 +333,21 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
         bail!("--backend cpu supports only --integrator exact");
     }
     let integrator = match (args.integrator, args.dt_scale) {
-        (IntegratorArg::Exact, Some(_)) => bail!("--dt-scale applies to --integrator fixed"),
+        (IntegratorArg::Exact, Some(_)) => {
+            bail!("--dt-scale applies to --integrator fixed and adaptive, not exact")
+        }
         (IntegratorArg::Exact, None) => Integrator::Exact,
-        (IntegratorArg::Fixed, k) => {
+        (IntegratorArg::Fixed | IntegratorArg::Adaptive, k) => {
             let k = k.unwrap_or(1.0);
             if !(k > 0.0 && k.is_finite()) {
                 bail!("--dt-scale {k} must be positive");
             }
-            Integrator::Fixed { dt_scale: k as f32 }
+            let dt_scale = k as f32;
+            if args.integrator == IntegratorArg::Fixed {
+                Integrator::Fixed { dt_scale }
+            } else {
+                Integrator::Adaptive { dt_scale }
+            }
         }
     };
     let repeat = args.repeat.unwrap_or(1).max(1);
@@ -545,20 +559,15 @@ pub(crate) fn finish(
     seconds.load = Some(load_seconds);
     let frame = seconds.frame.unwrap_or(0.0);
 
-    let integrator_name = match integrator {
-        Integrator::Exact => "exact".to_string(),
-        Integrator::Fixed { dt_scale } => format!("fixed (dt-scale {dt_scale})"),
+    let integrator_name = match integrator.knob() {
+        None => integrator.name().to_string(),
+        Some(k) => format!("{} (dt-scale {k})", integrator.name()),
     };
-    let integrator_text = match (args.backend, integrator) {
-        (Backend::Cpu, _) => {
+    let integrator_text = match args.backend {
+        Backend::Cpu => {
             "exact (f64 reference: per-tet segments split at TF breakpoints)".to_string()
         }
-        (Backend::Gpu, Integrator::Exact) => {
-            "exact (GPU f32: per-tet segments split at TF breakpoints)".to_string()
-        }
-        (Backend::Gpu, Integrator::Fixed { dt_scale }) => {
-            format!("fixed (GPU f32: paper's dt x {dt_scale}, one global lattice, trapezoid rule)")
-        }
+        Backend::Gpu => integrator.description(),
     };
     let metadata = render_metadata(camera, &loaded_tf.metadata().to_string(), &integrator_text);
     match ext.as_str() {

@@ -246,6 +246,8 @@ impl ExteriorFaceGpu {
 pub const MARCH_EXACT: u32 = 0;
 /// `MarchParamsGpu::integrator` of the fixed Δt (shaders/march_common.wgsl).
 pub const MARCH_FIXED: u32 = 1;
+/// `MarchParamsGpu::integrator` of the adaptive per-tet rate (shaders/march_common.wgsl).
+pub const MARCH_ADAPTIVE: u32 = 2;
 
 /// The march's settings. Keep in sync with shaders/march_common.wgsl `MarchParams`.
 #[repr(C)]
@@ -260,9 +262,10 @@ pub struct MarchParamsGpu {
     /// The perspective eye's tet, or `NO_NEIGHBOR`.
     pub eye_tet: u32,
     pub eye_s: f32,
-    /// [`MARCH_EXACT`] or [`MARCH_FIXED`].
+    /// [`MARCH_EXACT`], [`MARCH_FIXED`] or [`MARCH_ADAPTIVE`].
     pub integrator: u32,
-    /// Δt of the fixed integrator, world units.
+    /// [`crate::gpu::twin::Integrator::step_parameter`]: Δt of the fixed integrator
+    /// (world units), ε of the adaptive one.
     pub dt: f32,
     pub workgroups_x: u32,
     /// The TF lookup table of the fixed integrator (`crate::gpu::twin::integrate::TfLut`),

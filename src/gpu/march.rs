@@ -8,7 +8,8 @@
 use crate::film::Image;
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::{
-    CameraUniform, EntryWindowGpu, MarchParamsGpu, MARCH_EXACT, MARCH_FIXED, WORKGROUP_SIZE,
+    CameraUniform, EntryWindowGpu, MarchParamsGpu, MARCH_ADAPTIVE, MARCH_EXACT, MARCH_FIXED,
+    WORKGROUP_SIZE,
 };
 use crate::gpu::mesh_buffers::GpuMesh;
 use crate::gpu::mesh_textures::{MeshFetch, MeshTextures};
@@ -18,12 +19,16 @@ use crate::gpu::twin::integrate::{termination_depth, TfLut, TfTable};
 use crate::gpu::twin::Integrator;
 use crate::topology::NO_NEIGHBOR;
 use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::OnceLock;
 
 /// The shader file of the march.
 pub const SHADER: &str = "march.wgsl";
 
 /// The line of [`SHADER`] naming the integrator its pipeline is built for (any).
-const PIPELINE_INTEGRATOR_LINE: &str = "const MARCH_PIPELINE_INTEGRATOR: u32 = 2u;";
+const PIPELINE_INTEGRATOR_LINE: &str = "const MARCH_PIPELINE_INTEGRATOR: u32 = 15u;";
+
+/// The integrators a march pipeline is built for, indexed by their `MARCH_*` code.
+const INTEGRATORS: usize = 3;
 
 /// The line of [`SHADER`] that turns segment mode on or off.
 const SEGMENTS_LINE: &str = "const MARCH_SEGMENTS: bool = false;";
@@ -34,7 +39,7 @@ const TEXTURE_FETCH_LINE: &str = "const MARCH_TEXTURE_FETCH: bool = false;";
 /// Bytes of one segment slot: (r, g, b, alpha) and (t_in, t_out, optical depth, live).
 pub const SEGMENT_BYTES: u64 = 32;
 
-/// The march pipeline with only `integrator`'s code (MARCH_EXACT or MARCH_FIXED), writing
+/// The march pipeline with only `integrator`'s code (a `MARCH_*` code), writing
 /// one segment per start when `segments`, reading the mesh as `fetch` says: llvmpipe
 /// executes both sides of every branch, so code a pipeline does not need would cost.
 fn pipeline_for(
@@ -166,7 +171,8 @@ pub struct MarchSettings {
 
 /// The transfer function on the device, one buffer: the control points of `Exact`,
 /// `(r, g, b, τ)` per breakpoint, then each breakpoint's `s` in `.x` of a second run of
-/// vec4s; then the lookup table of `Fixed` ([`TfLut`]).
+/// vec4s; then the lookup table of `Fixed` and `Adaptive` ([`TfLut`]), then its
+/// variation W in `.x` of one vec4 per entry.
 pub struct GpuTf {
     pub buffer: wgpu::Buffer,
     pub count: u32,
@@ -181,6 +187,7 @@ impl GpuTf {
         let mut data: Vec<[f32; 4]> = table.rgbt.clone();
         data.extend(table.s.iter().map(|&s| [s, 0.0, 0.0, 0.0]));
         data.extend_from_slice(&lut.values);
+        data.extend(lut.variation.iter().map(|&w| [w, 0.0, 0.0, 0.0]));
         Self {
             buffer: ctx.storage_buffer("tf table", bytemuck::cast_slice(&data)),
             count: table.s.len() as u32,
@@ -236,8 +243,9 @@ pub struct MarchMesh<'a> {
 
 /// The march pipeline and one image's output and uniforms.
 pub struct MarchPass {
-    /// Indexed by MARCH_EXACT and MARCH_FIXED.
-    pipelines: [wgpu::ComputePipeline; 2],
+    /// Indexed by the `MARCH_*` codes; the exact one built with the pass, the others
+    /// when a frame first asks for them (each costs llvmpipe a compile).
+    pipelines: [OnceLock<wgpu::ComputePipeline>; INTEGRATORS],
     /// The integrator of the last `set_frame`, which picks the pipeline.
     integrator: AtomicU32,
     camera: wgpu::Buffer,
@@ -288,10 +296,13 @@ impl MarchPass {
         segment_mode: bool,
         fetch: MeshFetch,
     ) -> Result<Self, GpuError> {
-        let pipelines = [
-            pipeline_for(ctx, MARCH_EXACT, segment_mode, fetch)?,
-            pipeline_for(ctx, MARCH_FIXED, segment_mode, fetch)?,
-        ];
+        let pipelines: [OnceLock<wgpu::ComputePipeline>; INTEGRATORS] = Default::default();
+        let _ = pipelines[MARCH_EXACT as usize].set(pipeline_for(
+            ctx,
+            MARCH_EXACT,
+            segment_mode,
+            fetch,
+        )?);
         let pixels = width as u64 * height as u64;
         let grid = ctx.dispatch_grid("march", pixels.div_ceil(WORKGROUP_SIZE as u64))?;
         let zero_camera = bytemuck::Zeroable::zeroed();
@@ -350,7 +361,8 @@ impl MarchPass {
         &self.segments
     }
 
-    /// Writes the uniforms of one march: `camera` must be of this pass's size.
+    /// Writes the uniforms of one march: `camera` must be of this pass's size. Builds
+    /// the integrator's pipeline the first time it is asked for (the error is that).
     pub fn set_frame(
         &self,
         ctx: &GpuContext,
@@ -358,16 +370,27 @@ impl MarchPass {
         tf: &GpuTf,
         eye: Option<EyeStart>,
         settings: &MarchSettings,
-    ) {
+    ) -> Result<(), GpuError> {
         assert_eq!(
             (camera.width, camera.height),
             (self.width, self.height),
             "camera size vs march pass size"
         );
-        let (integrator, dt) = match settings.integrator {
-            Integrator::Exact => (MARCH_EXACT, 0.0),
-            Integrator::Fixed { .. } => (MARCH_FIXED, settings.dt),
+        let integrator = match settings.integrator {
+            Integrator::Exact => MARCH_EXACT,
+            Integrator::Fixed { .. } => MARCH_FIXED,
+            Integrator::Adaptive { .. } => MARCH_ADAPTIVE,
         };
+        let slot = &self.pipelines[integrator as usize];
+        if slot.get().is_none() {
+            let _ = slot.set(pipeline_for(
+                ctx,
+                integrator,
+                self.segment_mode,
+                self.fetch,
+            )?);
+        }
+        let dt = settings.dt;
         let params = MarchParamsGpu {
             termination_depth: termination_depth(settings.termination),
             step_cap: settings.step_cap,
@@ -387,6 +410,7 @@ impl MarchPass {
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(camera));
         ctx.queue
             .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+        Ok(())
     }
 
     /// How this pass reads the mesh.
@@ -426,7 +450,9 @@ impl MarchPass {
             (self.width, self.height),
             "entry lists size vs march pass size"
         );
-        let pipeline = &self.pipelines[self.integrator.load(Ordering::Relaxed) as usize];
+        let pipeline = self.pipelines[self.integrator.load(Ordering::Relaxed) as usize]
+            .get()
+            .expect("set_frame built this integrator's pipeline");
         let textures = match self.fetch {
             MeshFetch::Texture => mesh
                 .textures

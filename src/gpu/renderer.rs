@@ -602,10 +602,7 @@ impl GpuRenderer {
     fn march_settings(&self, options: &GpuRenderOptions) -> MarchSettings {
         MarchSettings {
             integrator: options.integrator,
-            dt: match options.integrator {
-                Integrator::Exact => 0.0,
-                Integrator::Fixed { dt_scale } => self.base_dt * dt_scale,
-            },
+            dt: options.integrator.step_parameter(self.base_dt),
             termination: options.termination,
             step_cap: self.step_cap,
         }

@@ -5,16 +5,10 @@
 use crate::worker::FrameRequest;
 use std::path::Path;
 use tetcast::film::{render_metadata, write_exr, write_png, FilmError, Image, PngOptions};
-use tetcast::gpu::twin::Integrator;
 
 /// Writes `image` (rendered for `request`) by `path`'s extension, .png or .exr.
 pub fn write_image(path: &Path, image: &Image, request: &FrameRequest) -> Result<(), FilmError> {
-    let integrator = match request.options.integrator {
-        Integrator::Exact => "exact (GPU f32: per-tet segments split at TF breakpoints)".into(),
-        Integrator::Fixed { dt_scale } => {
-            format!("fixed (GPU f32: paper's dt x {dt_scale}, one global lattice, trapezoid rule)")
-        }
-    };
+    let integrator = request.options.integrator.description();
     let tf = serde_json::json!({
         "source": "tetcast-viewer",
         "transfer_function": request.tf.to_json(),

@@ -52,7 +52,7 @@ impl GpuRenderer {
         frame.entries.write_camera(ctx, &uniform);
         frame
             .march
-            .set_frame(ctx, &uniform, &self.tf, eye, &settings);
+            .set_frame(ctx, &uniform, &self.tf, eye, &settings)?;
         let overhead = self.submit_overhead;
         let mut seconds = GpuStageSeconds::default();
         let mut stage_start = Instant::now();

@@ -240,7 +240,7 @@ impl GpuRenderer {
             .set_segment_slots(ctx, eye_base, window_pixels as u64)?;
         frame
             .march
-            .set_frame(ctx, &uniform, &self.tf, eye, &settings);
+            .set_frame(ctx, &uniform, &self.tf, eye, &settings)?;
         let encoder = |label| {
             ctx.device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some(label) })

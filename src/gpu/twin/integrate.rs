@@ -1,9 +1,11 @@
-//! The two integrators of one ray–tet segment, in f32 as the march shader has them:
+//! The integrators of one ray–tet segment, in f32 as the march shader has them:
 //! `Exact` (transfer-function pieces, exact optical depth, series emission on thin
-//! sub-pieces) and
-//! `Fixed` (the paper's fixed Δt on one global lattice, trapezoid rule), over the
-//! transfer function as control-point arrays ([`TfTable`]). The optical model is
-//! `crate::optics`'s; this is its f32 port, not shared code.
+//! sub-pieces),
+//! `Fixed` (the paper's fixed Δt on one global lattice, trapezoid rule) and
+//! `Adaptive` (the paper's per-tet rate: trapezoid steps per tet from the TF's
+//! variation over the tet's scalar range), over the transfer function as
+//! control-point arrays ([`TfTable`]) and its lookup table ([`TfLut`]). The optical
+//! model is `crate::optics`'s; this is its f32 port, not shared code.
 
 use crate::transfer::TransferFunction;
 use glam::Vec3;
@@ -76,14 +78,32 @@ impl TfTable {
 /// the fixed integrator's own error.
 pub const LUT_SIZE: usize = 8192;
 
-/// The TF sampled uniformly for the sampling scheme (`Fixed`): no search per sample,
-/// two loads and a lerp. Built from the [`TfTable`] (the GPU's TF), evaluated in f64.
+/// The TF sampled uniformly for the sampling schemes (`Fixed`, `Adaptive`): no search
+/// per sample, two loads and a lerp. Built from the [`TfTable`] (the GPU's TF),
+/// evaluated in f64.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TfLut {
     /// s of entry 0 and entries per unit s.
     pub s0: f32,
     pub per_unit: f32,
     pub values: Vec<[f32; 4]>,
+    /// `Adaptive`'s cumulative variation W(s) at each entry (see [`variation_density`]):
+    /// W(s₁) − W(s₀) is the TF's variation over [s₀, s₁], in units of τ.
+    pub variation: Vec<f32>,
+}
+
+/// The density of [`TfLut::variation`] on the TF interval from breakpoint `a` to `b`
+/// (values `qa`, `qb`): |dτ/ds| + τ_max · Σ|dc/ds|, τ_max the TF's largest τ. Its
+/// integral over a tet's scalar range, times the tet's length, bounds how far a
+/// straight-line (trapezoid) sample misses the colour–opacity product there; colour
+/// only matters in proportion to the opacity it can carry, hence τ_max.
+pub fn variation_density(tau_max: f64, (a, qa): (f64, [f32; 4]), (b, qb): (f64, [f32; 4])) -> f64 {
+    let ds = b - a;
+    if ds <= 0.0 {
+        return 0.0;
+    }
+    let d = |c: usize| (qb[c] as f64 - qa[c] as f64).abs() / ds;
+    d(3) + tau_max * (d(0) + d(1) + d(2))
 }
 
 impl TfLut {
@@ -96,6 +116,22 @@ impl TfLut {
             _ => (0.0, 1.0),
         };
         let step = (hi - lo) / (LUT_SIZE - 1) as f64;
+        let tau_max = table.rgbt.iter().map(|q| q[3] as f64).fold(0.0, f64::max);
+        // W(s) = ∫ density ds from the first breakpoint: exact at each entry (the
+        // density is constant between breakpoints), accumulated in f64.
+        let variation_at = |s: f64| -> f64 {
+            let mut w = 0.0;
+            for k in 1..n {
+                let (a, b) = (table.s[k - 1] as f64, table.s[k] as f64);
+                if s <= a {
+                    break;
+                }
+                let density =
+                    variation_density(tau_max, (a, table.rgbt[k - 1]), (b, table.rgbt[k]));
+                w += density * (s.min(b) - a);
+            }
+            w
+        };
         let at = |s: f64| -> [f32; 4] {
             if n == 0 {
                 return [0.0; 4];
@@ -116,16 +152,32 @@ impl TfLut {
             s0: lo as f32,
             per_unit: (1.0 / step) as f32,
             values: (0..LUT_SIZE).map(|i| at(lo + i as f64 * step)).collect(),
+            variation: (0..LUT_SIZE)
+                .map(|i| variation_at(lo + i as f64 * step) as f32)
+                .collect(),
         }
     }
 
-    /// (r, g, b, τ) at `s`, clamped outside the table (NaN: the first entry).
-    pub fn at(&self, s: f32) -> [f32; 4] {
+    /// (fractional) entry of `s`, clamped to the table (NaN: entry 0), as the shader
+    /// computes it: the cell's first entry and the weight of the next.
+    fn cell(&self, s: f32) -> (usize, f32) {
         let last = (self.values.len() - 1) as f32;
         let x = ((s - self.s0) * self.per_unit).clamp(0.0, last);
         let x = if x.is_nan() { 0.0 } else { x };
         let i = (x.floor() as usize).min(self.values.len() - 2);
-        let w = x - i as f32;
+        (i, x - i as f32)
+    }
+
+    /// W(s), interpolated like [`TfLut::at`].
+    pub fn variation_at(&self, s: f32) -> f32 {
+        let (i, w) = self.cell(s);
+        let (a, b) = (self.variation[i], self.variation[i + 1]);
+        a + w * (b - a)
+    }
+
+    /// (r, g, b, τ) at `s`, clamped outside the table (NaN: the first entry).
+    pub fn at(&self, s: f32) -> [f32; 4] {
+        let (i, w) = self.cell(s);
         let (a, b) = (self.values[i], self.values[i + 1]);
         [0, 1, 2, 3].map(|c| a[c] + w * (b[c] - a[c]))
     }
@@ -437,6 +489,55 @@ pub fn fixed_segment(
     trapezoid(t1 - t_prev, q_prev, tf.at(s1), acc);
 }
 
+/// Most trapezoid steps `Adaptive` takes in one tet segment: llvmpipe ends all loops of
+/// an invocation after 65,535 trips, and a ray may take thousands of tet steps.
+pub const ADAPTIVE_MAX_STEPS: f32 = 16.0;
+
+/// `Adaptive`'s error bound per trapezoid step at `--dt-scale 1`: a step of length h
+/// over which the TF varies by ΔW (units of τ) is kept to h · ΔW ≤ this.
+pub const ADAPTIVE_EPSILON: f32 = 0.01;
+
+/// `Adaptive`: the paper's per-tet rate r = k · (f(b) − f(a)) / (b − a) with k from the
+/// TF's own variation there: n = ⌈√(L · |W(s₁) − W(s₀)| / ε)⌉ equal trapezoid steps
+/// (1 to [`ADAPTIVE_MAX_STEPS`]), so that each step's length times the TF's variation
+/// over it is about ε. A tet whose scalar range holds no change of colour or τ takes
+/// one step, where the trapezoid rule is exact; steps concentrate where the colour
+/// changes. `epsilon` is [`ADAPTIVE_EPSILON`] times `--dt-scale`.
+pub fn adaptive_segment(
+    tf: &TfLut,
+    epsilon: f32,
+    (t0, t1): (f32, f32),
+    (s0, s1): (f32, f32),
+    acc: &mut Composite,
+) {
+    let length = t1 - t0;
+    if length.is_nan() || length <= 0.0 {
+        return;
+    }
+    let n = adaptive_steps(tf, epsilon, length, s0, s1);
+    let h = length / n;
+    let mut q_prev = tf.at(s0);
+    let mut k = 1.0f32;
+    while k <= n {
+        let s = if k == n { s1 } else { s0 + (s1 - s0) * (k / n) };
+        let q = tf.at(s);
+        trapezoid(h, q_prev, q, acc);
+        q_prev = q;
+        k += 1.0;
+    }
+}
+
+/// The number of `Adaptive` steps of a segment (see [`adaptive_segment`]).
+pub fn adaptive_steps(tf: &TfLut, epsilon: f32, length: f32, s0: f32, s1: f32) -> f32 {
+    let dw = (tf.variation_at(s1) - tf.variation_at(s0)).abs();
+    let n = (length * dw / epsilon).sqrt().ceil();
+    if n.is_nan() {
+        1.0
+    } else {
+        n.clamp(1.0, ADAPTIVE_MAX_STEPS)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -508,6 +609,37 @@ mod tests {
             errors.push((fixed.rgb - exact.rgb).abs().max_element());
         }
         assert!(errors.windows(2).all(|w| w[1] < w[0] * 0.6), "{errors:?}");
+    }
+
+    #[test]
+    fn adaptive_steps_follow_the_tf_and_converge_to_the_exact_segment() {
+        let tf = table();
+        let lut = TfLut::new(&tf);
+        // W rises by |Δτ| + τ_max Σ|Δc| across each interval: [0, 0.5] holds
+        // 3.5 + 4 · 2 = 11.5 (within the interpolation error of the cells at 0 and 0.5).
+        let w = lut.variation_at(0.5) - lut.variation_at(0.0);
+        assert!((w - 11.5).abs() < 5e-3, "{w}");
+        // Below the first breakpoint the TF is constant: one step.
+        assert_eq!(adaptive_steps(&lut, 1e-3, 5.0, -3.0, -1.5), 1.0);
+        assert!(adaptive_steps(&lut, 1e-3, 0.1, 0.0, 0.5) > 8.0);
+        let mut exact = Composite::default();
+        let mut cursor = TfCursor::at(&tf, 0.0);
+        exact_segment(
+            &tf,
+            &mut cursor,
+            (0.2, 0.6),
+            (0.0, 1.0),
+            (0.2, 0.6),
+            &mut exact,
+        );
+        let mut errors = Vec::new();
+        // L · ΔW = 0.4 · 22.5: 3, 5 and 10 steps (below the cap).
+        for eps in [1.6f32, 0.4, 0.1] {
+            let mut adaptive = Composite::default();
+            adaptive_segment(&lut, eps, (0.2, 0.6), (0.0, 1.0), &mut adaptive);
+            errors.push((adaptive.rgb - exact.rgb).abs().max_element());
+        }
+        assert!(errors.windows(2).all(|e| e[1] < e[0] * 0.7), "{errors:?}");
     }
 
     fn table() -> TfTable {

@@ -20,7 +20,8 @@
 
 use super::entries::{entry_t, project, Entry, EyeStart};
 use super::integrate::{
-    exact_segment, fixed_segment, termination_depth, Composite, TfCursor, TfLut, TfTable,
+    adaptive_segment, exact_segment, fixed_segment, termination_depth, Composite, TfCursor, TfLut,
+    TfTable,
 };
 use super::plucker::{edge_side, DecisionLine, Side};
 use super::{pixel_ray, v3, Integrator, TwinRay};
@@ -41,10 +42,10 @@ const NO_LOCAL_FACE: usize = 4;
 pub struct MarchInputs<'a> {
     pub mesh: &'a MeshArrays,
     pub tf: &'a TfTable,
-    /// The sampled TF of `Fixed`.
+    /// The sampled TF of `Fixed` and `Adaptive`.
     pub lut: &'a TfLut,
     pub integrator: Integrator,
-    /// Δt of `Fixed` (already scaled), world units.
+    /// [`Integrator::step_parameter`]: Δt of `Fixed` (world units), ε of `Adaptive`.
     pub dt: f32,
     /// Stop once A reaches this; ≥ 1 never stops.
     pub termination: f32,
@@ -264,7 +265,7 @@ impl PixelState<'_> {
                     .get_or_insert_with(|| TfCursor::at(inputs.tf, s0));
                 exact_segment(inputs.tf, cursor, (t0, t1), (s0, s1), (a, b), &mut self.acc);
             }
-            Integrator::Fixed { .. } if live => {
+            Integrator::Fixed { .. } | Integrator::Adaptive { .. } if live => {
                 // Unclipped ends keep their s exactly (live: t1 > t0).
                 let lerp = |t: f32, end: f32, s_end: f32| {
                     if t == end {
@@ -274,9 +275,13 @@ impl PixelState<'_> {
                     }
                 };
                 let (sa, sb) = (lerp(a, t0, s0), lerp(b, t1, s1));
-                fixed_segment(inputs.lut, inputs.dt, (a, b), (sa, sb), &mut self.acc)
+                if let Integrator::Fixed { .. } = inputs.integrator {
+                    fixed_segment(inputs.lut, inputs.dt, (a, b), (sa, sb), &mut self.acc)
+                } else {
+                    adaptive_segment(inputs.lut, inputs.dt, (a, b), (sa, sb), &mut self.acc)
+                }
             }
-            Integrator::Fixed { .. } => {}
+            Integrator::Fixed { .. } | Integrator::Adaptive { .. } => {}
         }
         if live {
             self.t_done = b;

@@ -44,6 +44,56 @@ pub enum Integrator {
     Exact,
     /// The paper's fixed Δt = 0.5 · min(l_x, l_y, l_z) / ∛n_e, times `dt_scale`.
     Fixed { dt_scale: f32 },
+    /// The paper's adaptive rate: per tet, trapezoid steps from the TF's variation over
+    /// the tet's scalar range (`integrate::adaptive_segment`); error bound per step
+    /// `ADAPTIVE_EPSILON · dt_scale`.
+    Adaptive { dt_scale: f32 },
+}
+
+impl Integrator {
+    /// The march's step parameter (`MarchParams.dt`): Δt in world units for `Fixed`
+    /// (`base_dt` is the mesh's [`base_dt`]), the per-step error bound ε for
+    /// `Adaptive`, 0 for `Exact`.
+    pub fn step_parameter(&self, base_dt: f32) -> f32 {
+        match *self {
+            Integrator::Exact => 0.0,
+            Integrator::Fixed { dt_scale } => base_dt * dt_scale,
+            Integrator::Adaptive { dt_scale } => integrate::ADAPTIVE_EPSILON * dt_scale,
+        }
+    }
+
+    /// The name `--integrator` takes.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Integrator::Exact => "exact",
+            Integrator::Fixed { .. } => "fixed",
+            Integrator::Adaptive { .. } => "adaptive",
+        }
+    }
+
+    /// What the GPU path integrates with, for an image's metadata.
+    pub fn description(&self) -> String {
+        match *self {
+            Integrator::Exact => {
+                "exact (GPU f32: per-tet segments split at TF breakpoints)".to_string()
+            }
+            Integrator::Fixed { dt_scale } => format!(
+                "fixed (GPU f32: paper's dt x {dt_scale}, one global lattice, trapezoid rule)"
+            ),
+            Integrator::Adaptive { dt_scale } => format!(
+                "adaptive (GPU f32: trapezoid steps per tet from the TF's variation, \
+                 error bound x {dt_scale})"
+            ),
+        }
+    }
+
+    /// The accuracy knob's value (`--dt-scale`), if this integrator has one.
+    pub fn knob(&self) -> Option<f32> {
+        match *self {
+            Integrator::Exact => None,
+            Integrator::Fixed { dt_scale } | Integrator::Adaptive { dt_scale } => Some(dt_scale),
+        }
+    }
 }
 
 /// Settings of a twin frame.
@@ -224,10 +274,7 @@ impl TwinScene {
     /// Marches every pixel of a prepared frame, rows in parallel.
     pub fn march(&self, frame: &TwinFrame, opts: &TwinOptions) -> (Image, TwinStats) {
         let camera = &frame.camera;
-        let dt = match opts.integrator {
-            Integrator::Exact => 0.0,
-            Integrator::Fixed { dt_scale } => self.base_dt * dt_scale,
-        };
+        let dt = opts.integrator.step_parameter(self.base_dt);
         let inputs = MarchInputs {
             mesh: &self.arrays,
             tf: &self.tf,
