@@ -8,6 +8,7 @@
 
 //!include common.wgsl
 //!include march_common.wgsl
+//!include tf_exact.wgsl
 
 @group(0) @binding(0) var<uniform> camera: Camera;
 @group(0) @binding(1) var<uniform> params: MarchParams;
@@ -41,6 +42,9 @@
 @group(0) @binding(14) var points_texture: texture_2d<f32>;
 @group(0) @binding(15) var tets_texture: texture_2d<u32>;
 @group(0) @binding(16) var neighbors_texture: texture_2d<u32>;
+/// MARCH_PREINTEGRATED's table (preintegrate.wgsl builds it); a 1 × 1 × 1 placeholder
+/// for the other integrators.
+@group(0) @binding(17) var preint_table: texture_3d<f32>;
 
 /// Whether this pipeline writes segments (src/gpu/march.rs rewrites this line): each
 /// start composites from zero into its own segment, termination is per segment, and
@@ -48,8 +52,8 @@
 /// them (src/composite/mod.rs merges them, sorted by depth).
 const MARCH_SEGMENTS: bool = false;
 
-/// The integrator this pipeline is built for: MARCH_EXACT, MARCH_FIXED or
-/// MARCH_ADAPTIVE, or MARCH_ANY_INTEGRATOR for `params.integrator`'s. src/gpu/march.rs
+/// The integrator this pipeline is built for: MARCH_EXACT, MARCH_FIXED, MARCH_ADAPTIVE
+/// or MARCH_PREINTEGRATED, or MARCH_ANY_INTEGRATOR for `params.integrator`'s. src/gpu/march.rs
 /// rewrites this line per pipeline, so that only one integrator's code is compiled in
 /// (llvmpipe runs both sides of a branch, uniform or not).
 const MARCH_PIPELINE_INTEGRATOR: u32 = 15u;
@@ -100,123 +104,6 @@ fn dot3(a: vec3<f32>, b: vec3<f32>) -> f32 {
 
 fn cross3(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(a.y * b.z - b.y * a.z, a.z * b.x - b.z * a.x, a.x * b.y - b.x * a.y);
-}
-
-// ---- the transfer function (integrate.rs TfTable) ----
-
-fn tf_s(k: u32) -> f32 {
-    return tf[params.tf_count + k].x;
-}
-
-/// Where a ray is in the TF (integrate.rs TfCursor): k = the number of breakpoints
-/// below s, strictly; the breakpoints around s, s_lo = s[k − 1] < s ≤ s_hi = s[k]
-/// (±F32_MAX past the ends), and the TF there (both the end value past an end).
-struct TfCursor {
-    k: u32,
-    s_lo: f32,
-    s_hi: f32,
-    q_lo: vec4<f32>,
-    q_hi: vec4<f32>,
-}
-
-/// The cursor at s: a binary search, once per stretch.
-fn tf_cursor(s: f32) -> TfCursor {
-    let n = params.tf_count;
-    var lo = 0u;
-    var hi = n;
-    while lo < hi {
-        let mid = (lo + hi) / 2u;
-        if tf_s(mid) < s {
-            lo = mid + 1u;
-        } else {
-            hi = mid;
-        }
-    }
-    var c: TfCursor;
-    c.k = lo;
-    let below = max(lo, 1u) - 1u;
-    let above = min(lo, n - 1u);
-    c.s_lo = select(-MARCH_F32_MAX, tf_s(below), lo > 0u);
-    c.s_hi = select(MARCH_F32_MAX, tf_s(above), lo < n);
-    c.q_lo = tf[below];
-    c.q_hi = tf[above];
-    return c;
-}
-
-/// The TF at s inside the cursor's interval (integrate.rs TfTable::at exactly, no load).
-fn tf_cursor_value(c: TfCursor, s: f32) -> vec4<f32> {
-    let w = (s - c.s_lo) / (c.s_hi - c.s_lo);
-    return select(c.q_lo + w * (c.q_hi - c.q_lo), c.q_hi, c.k == 0u || s == c.s_hi);
-}
-
-/// Exact: the tet segment [t0, t1] with s running linearly s0 → s1 (the cursor at s0
-/// on entry, at s1 on return), split where s crosses a breakpoint; of each piece only
-/// its part in [a, b] is integrated. The cursor walks every segment, integrated or
-/// not, so the next tet starts from it without a search; one load per breakpoint.
-fn exact_segment(
-    acc: ptr<function, MarchComposite>,
-    cursor: ptr<function, TfCursor>,
-    t0: f32,
-    t1: f32,
-    s0: f32,
-    s1: f32,
-    a: f32,
-    b: f32,
-) {
-    let n = params.tf_count;
-    let length = t1 - t0;
-    let ds = s1 - s0;
-    let rising = ds > 0.0;
-    let falling = ds < 0.0;
-    // [a, b] as fractions of [t0, t1], exact at unclipped ends.
-    let fa = select((a - t0) / length, 0.0, a == t0);
-    let fb = select((b - t0) / length, 1.0, b == t1);
-    let live = b > a && length > 0.0;
-    var f_prev = 0.0;
-    var q_prev = tf_cursor_value(*cursor, s0);
-    loop {
-        var c = *cursor;
-        // The next breakpoint in (s0, s1) rising, in [s1, s0) falling (so that the
-        // cursor ends with s_lo < s1 ≤ s_hi).
-        let up = rising && c.k < n && c.s_hi < s1;
-        let down = falling && c.k > 0u && c.s_lo >= s1;
-        let last = !(up || down);
-        let s_cross = select(c.s_lo, c.s_hi, up);
-        let f = select(clamp((s_cross - s0) / ds, 0.0, 1.0), 1.0, last);
-        let q = select(select(c.q_lo, c.q_hi, up), tf_cursor_value(c, s1), last);
-        // This piece's part in [a, b].
-        let lo = max(f_prev, fa);
-        let hi = min(f, fb);
-        if live && hi > lo {
-            let span = f - f_prev;
-            let q_lo = select(q_prev + (q - q_prev) * ((lo - f_prev) / span), q_prev, lo == f_prev);
-            let q_hi = select(q_prev + (q - q_prev) * ((hi - f_prev) / span), q, hi == f);
-            march_piece(acc, length * (hi - lo), q_lo, q_hi);
-        }
-        if last {
-            break;
-        }
-        // Past the breakpoint: the interval beyond it, one load.
-        let k = select(c.k - 1u, c.k + 1u, up);
-        let next = select(max(k, 1u) - 1u, min(k, n - 1u), up);
-        let s_next = tf_s(next);
-        let q_next = tf[next];
-        c.k = k;
-        if up {
-            c.s_lo = c.s_hi;
-            c.q_lo = c.q_hi;
-            c.s_hi = select(MARCH_F32_MAX, s_next, k < n);
-            c.q_hi = q_next;
-        } else {
-            c.s_hi = c.s_lo;
-            c.q_hi = c.q_lo;
-            c.s_lo = select(-MARCH_F32_MAX, s_next, k > 0u);
-            c.q_lo = q_next;
-        }
-        *cursor = c;
-        f_prev = f;
-        q_prev = q;
-    }
 }
 
 /// The fixed integrator's TF at s: the lookup table (integrate.rs TfLut::at).
@@ -299,6 +186,61 @@ fn adaptive_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f3
         march_trapezoid(acc, h, q_prev, q);
         q_prev = q;
     }
+}
+
+/// (sample, weight of the next) of x on a table axis of `count` samples, clamped
+/// (preintegrate.rs lookup's axis).
+fn preint_axis(x: f32, count: u32) -> vec2<f32> {
+    let c = select(clamp(x, 0.0, f32(count - 1u)), 0.0, x != x);
+    let i = min(floor(c), f32(count - 2u));
+    return vec2<f32>(i, c - i);
+}
+
+fn preint_lerp(a: vec4<f32>, b: vec4<f32>, w: f32) -> vec4<f32> {
+    return a + w * (b - a);
+}
+
+fn preint_plane(i: i32, j: i32, k: i32, wx: f32, wy: f32) -> vec4<f32> {
+    let near = preint_lerp(
+        textureLoad(preint_table, vec3<i32>(i, j, k), 0),
+        textureLoad(preint_table, vec3<i32>(i + 1, j, k), 0),
+        wx,
+    );
+    let far = preint_lerp(
+        textureLoad(preint_table, vec3<i32>(i, j + 1, k), 0),
+        textureLoad(preint_table, vec3<i32>(i + 1, j + 1, k), 0),
+        wx,
+    );
+    return preint_lerp(near, far, wy);
+}
+
+/// (C̄, τ̄) of a segment: trilinear in (front s, back s, √(l / l_max)).
+fn preint_lookup(sf: f32, sb: f32, l: f32) -> vec4<f32> {
+    let x = preint_axis((sf - params.preint_s0) * params.preint_per_unit, params.preint_size);
+    let y = preint_axis((sb - params.preint_s0) * params.preint_per_unit, params.preint_size);
+    let u = sqrt(clamp(l / params.preint_l_max, 0.0, 1.0));
+    let z = preint_axis(u * f32(params.preint_lengths - 1u), params.preint_lengths);
+    let i = i32(x.x);
+    let j = i32(y.x);
+    let k = i32(z.x);
+    return preint_lerp(preint_plane(i, j, k, x.y, y.y), preint_plane(i, j, k + 1, x.y, y.y), z.y);
+}
+
+/// Preintegrated (preintegrate.rs preintegrated_segment): depth τ̄ l, emission
+/// C̄ (1 − e^{−depth}).
+fn preintegrated_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, s1: f32) {
+    let length = t1 - t0;
+    if !(length > 0.0) {
+        return;
+    }
+    let q = preint_lookup(s0, s1, length);
+    let depth = q.w * length;
+    if !(depth > 0.0) {
+        return;
+    }
+    let t_piece = exp(-depth);
+    let absorbed = select(1.0 - t_piece, march_thin_absorbed(depth), depth <= MARCH_THIN_DEPTH);
+    march_add(acc, q.xyz * absorbed, depth, t_piece);
 }
 
 // ---- the ray and its decision line (twin/mod.rs pixel_ray, plucker.rs) ----
@@ -690,7 +632,7 @@ fn segment(px: ptr<function, Pixel>, ray: ptr<function, Ray>, t0: f32, t1: f32, 
         MARCH_PIPELINE_INTEGRATOR,
         MARCH_PIPELINE_INTEGRATOR != MARCH_ANY_INTEGRATOR,
     );
-    if integrator == MARCH_FIXED || integrator == MARCH_ADAPTIVE {
+    if integrator == MARCH_FIXED || integrator == MARCH_ADAPTIVE || integrator == MARCH_PREINTEGRATED {
         if live {
             var sa = s0;
             var sb = s0;
@@ -701,8 +643,10 @@ fn segment(px: ptr<function, Pixel>, ray: ptr<function, Ray>, t0: f32, t1: f32, 
             }
             if integrator == MARCH_FIXED {
                 fixed_segment(&acc, a, b, sa, sb);
-            } else {
+            } else if integrator == MARCH_ADAPTIVE {
                 adaptive_segment(&acc, a, b, sa, sb);
+            } else {
+                preintegrated_segment(&acc, a, b, sa, sb);
             }
         }
     } else {

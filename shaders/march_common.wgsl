@@ -9,6 +9,8 @@ const MARCH_EXACT: u32 = 0u;
 const MARCH_FIXED: u32 = 1u;
 /// `MarchParams.integrator` of the paper's adaptive per-tet rate.
 const MARCH_ADAPTIVE: u32 = 2u;
+/// `MarchParams.integrator` of the pre-integration table.
+const MARCH_PREINTEGRATED: u32 = 3u;
 /// Most trapezoid steps of MARCH_ADAPTIVE per tet (integrate.rs ADAPTIVE_MAX_STEPS).
 const MARCH_ADAPTIVE_MAX_STEPS: f32 = 16.0;
 /// "No tet" (topology NO_NEIGHBOR): also `MarchParams.eye_tet` when the eye is outside.
@@ -36,7 +38,7 @@ struct MarchParams {
     eye_tet: u32,
     /// The field at the eye.
     eye_s: f32,
-    /// MARCH_EXACT, MARCH_FIXED or MARCH_ADAPTIVE.
+    /// MARCH_EXACT, MARCH_FIXED, MARCH_ADAPTIVE or MARCH_PREINTEGRATED.
     integrator: u32,
     /// Δt of MARCH_FIXED (world units); the per-step error bound ε of MARCH_ADAPTIVE.
     dt: f32,
@@ -50,6 +52,17 @@ struct MarchParams {
     lut_count: u32,
     /// Segment mode: pixel p's eye segment slot is this + p − window.pixel_begin.
     segment_eye_base: u32,
+    /// MARCH_PREINTEGRATED's table (src/gpu/twin/preintegrate.rs TableLayout): samples
+    /// per s axis and along the length, s of sample 0, samples per unit s, the longest
+    /// length.
+    preint_size: u32,
+    preint_lengths: u32,
+    preint_s0: f32,
+    preint_per_unit: f32,
+    preint_l_max: f32,
+    preint_pad0: u32,
+    preint_pad1: u32,
+    preint_pad2: u32,
 }
 
 /// Front-to-back compositing state: premultiplied colour and optical depth so far.

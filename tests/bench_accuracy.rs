@@ -24,7 +24,8 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
             .args([
                 "bench", "accuracy", "--scene", &scene, "--sizes", "24", "--frames", "1",
             ])
-            .args(["--dt-scales", "1,4", "--adaptive-scales", "1", "--peers"])
+            .args(["--dt-scales", "1,4", "--adaptive-scales", "1"])
+            .args(["--table-sizes", "16,64", "--peers"])
             .arg(dir.join("peers"))
             .arg("--json")
             .arg(&json)
@@ -45,6 +46,8 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
             "tetcast fixed",
             "tetcast fixed",
             "tetcast adaptive",
+            "tetcast preintegrated",
+            "tetcast preintegrated",
             "VTK raycast (linear)"
         ],
         "{rows:?}"
@@ -60,7 +63,12 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
             && rows[3]["rmse"].as_f64() > rows[0]["rmse"].as_f64(),
         "{rows:?}"
     );
-    assert_eq!(rows[4]["ms_per_frame"], 500.0);
+    // The table converges with its size.
+    assert!(
+        rows[5]["rmse"].as_f64() < rows[4]["rmse"].as_f64() && rows[5]["knob"] == 64.0,
+        "{rows:?}"
+    );
+    assert_eq!(rows[6]["ms_per_frame"], 500.0);
     assert!(rows
         .iter()
         .all(|r| r["ms_per_frame"].as_f64().unwrap() > 0.0));

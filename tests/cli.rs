@@ -328,6 +328,33 @@ fn render_refuses_bad_arguments_with_clear_errors() {
     );
     let (ok, _, err) = tetcast(&["render", m, "--integrator", "adaptive", "--dt-scale=0"]);
     assert!(!ok && err.contains("must be positive"), "{err}");
+    let (ok, _, err) = tetcast(&["render", m, "--table-size", "64"]);
+    assert!(
+        !ok && err.contains("--table-size applies to --integrator preintegrated, not exact"),
+        "{err}"
+    );
+    let (ok, _, err) = tetcast(&[
+        "render",
+        m,
+        "--integrator",
+        "preintegrated",
+        "--dt-scale",
+        "2",
+    ]);
+    assert!(
+        !ok && err
+            .contains("--dt-scale applies to --integrator fixed and adaptive, not preintegrated"),
+        "{err}"
+    );
+    let (ok, _, err) = tetcast(&[
+        "render",
+        m,
+        "--integrator",
+        "preintegrated",
+        "--table-size",
+        "20",
+    ]);
+    assert!(!ok && err.contains("multiple of 16"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "0"]);
     assert!(!ok && err.contains("--send-chunks"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "8"]);

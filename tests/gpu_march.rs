@@ -16,6 +16,7 @@ use tetcast::gpu::march::{
     GpuEntryLists, GpuTf, MarchCounters, MarchMesh, MarchPass, MarchSettings,
 };
 use tetcast::gpu::mesh_textures::{MeshFetch, MeshTextures};
+use tetcast::gpu::preintegrate::GpuPreintegratedTable;
 use tetcast::gpu::twin::{Integrator, TwinOptions, TwinScene, TwinStats};
 use tetcast::gpu::GpuMesh;
 use tetcast::mesh::generate::{generate, GridParams, MeshKind};
@@ -196,7 +197,13 @@ fn forebody_matches_twin_and_reference() {
 fn eye_inside_near_cut_termination_and_fixed_match_the_twin() {
     let ctx = context();
     let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
-    let scene = GpuScene::new(&ctx, &s);
+    let mut scene = GpuScene::new(&ctx, &s);
+    // The preintegrated view's table, built on the device in the twin's layout.
+    let layout = scene.twin.preintegrated_table(32).layout;
+    scene
+        .tf
+        .ensure_preintegrated(&ctx, layout)
+        .expect("preintegration table");
     let inside = forebody_eye_inside();
     let near = Camera {
         clipping_range: (4.5, f64::INFINITY),
@@ -215,6 +222,10 @@ fn eye_inside_near_cut_termination_and_fixed_match_the_twin() {
         integrator: Integrator::Adaptive { dt_scale: 1.0 },
         ..OFF
     };
+    let preintegrated = TwinOptions {
+        integrator: Integrator::Preintegrated { size: 32 },
+        ..OFF
+    };
     let views = [
         ("eye-inside", &inside, OFF),
         ("near-cut", &near, OFF),
@@ -222,6 +233,7 @@ fn eye_inside_near_cut_termination_and_fixed_match_the_twin() {
         ("fixed", &s.camera, fixed),
         ("adaptive", &s.camera, adaptive),
         ("adaptive-eye-inside", &inside, adaptive),
+        ("preintegrated", &s.camera, preintegrated),
     ];
     for (name, camera, opts) in views {
         let name = format!("gpu-march-forebody-{name}");
@@ -260,4 +272,30 @@ fn eye_inside_near_cut_termination_and_fixed_match_the_twin() {
             );
         }
     }
+}
+
+#[test]
+fn the_preintegration_table_built_on_the_device_equals_its_twin() {
+    let ctx = context();
+    let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
+    let scene = GpuScene::new(&ctx, &s);
+    let twin = scene.twin.preintegrated_table(32);
+    let gpu = GpuPreintegratedTable::compute_values(&ctx, &scene.tf, twin.layout).expect("build");
+    assert_eq!(gpu.len(), twin.values.len());
+    let mut worst = (0.0f32, 0);
+    for (k, (g, t)) in gpu.iter().zip(&twin.values).enumerate() {
+        for c in 0..4 {
+            let err = (g[c] - t[c]).abs() / t[c].abs().max(1.0);
+            if err > worst.0 {
+                worst = (err, k);
+            }
+        }
+    }
+    let k = worst.1;
+    assert!(
+        worst.0 < 1e-4,
+        "entry {k}: GPU {:?} vs twin {:?}",
+        gpu[k],
+        twin.values[k]
+    );
 }

@@ -300,6 +300,57 @@ fn fixed_converges_toward_exact_as_dt_shrinks() {
 }
 
 #[test]
+fn preintegrated_converges_with_its_table_and_follows_a_tf_change() {
+    let s = load_shared("cube.vtu", "cam_cube.json", "tf_cube.json");
+    let mut renderer =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("renderer");
+    let size = 48;
+    let (exact, _) = renderer.render(&s.camera, size, size, &OFF).expect("exact");
+    let options = |size| GpuRenderOptions {
+        integrator: Integrator::Preintegrated { size },
+        termination: 1.0,
+    };
+    let errors: Vec<f64> = [16, 64]
+        .into_iter()
+        .map(|n| {
+            let (image, _) = renderer
+                .render(&s.camera, size, size, &options(n))
+                .expect("table");
+            let c = compare(&image, &exact).unwrap();
+            eprintln!("preintegrated {n} vs exact: {c}");
+            c.rmse
+        })
+        .collect();
+    assert!(errors[1] < 0.5 * errors[0], "{errors:?}");
+    // A TF change builds the table again on the device: the frame equals a new
+    // renderer's under that TF, bit for bit.
+    let denser = tetcast::transfer::TransferFunction {
+        tau: s.tf.tau.iter().map(|&(x, t)| (x, 3.0 * t)).collect(),
+        ..s.tf.clone()
+    };
+    renderer.set_transfer_function(&denser);
+    let (changed, _) = renderer
+        .render(&s.camera, size, size, &options(64))
+        .expect("changed");
+    let mut fresh =
+        GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &denser).expect("renderer");
+    let (want, _) = fresh
+        .render(&s.camera, size, size, &options(64))
+        .expect("fresh");
+    assert!(
+        changed.rgba == want.rgba,
+        "{}",
+        compare(&changed, &want).unwrap()
+    );
+    let (before, _) = fresh.render(&s.camera, size, size, &OFF).expect("exact");
+    let c = compare(&changed, &before).unwrap();
+    assert!(
+        c.psnr_db > 60.0,
+        "the denser TF's table vs its exact frame: {c}"
+    );
+}
+
+#[test]
 fn adaptive_beats_fixed_at_the_same_knob_and_converges() {
     let s = load_shared("forebody.vtu", "cam_fb.json", "tf_fb.json");
     let mut renderer =

@@ -7,8 +7,8 @@ use std::collections::BTreeSet;
 use tetcast::gpu::device::STORAGE_BUFFERS_PER_STAGE;
 use tetcast::gpu::layout::{mirrored_structs, WORKGROUP_SIZE};
 use tetcast::gpu::shaders::{
-    self, ENTRY_POINT, ENTRY_POINTS, FILES, FRAGMENT_ENTRY_POINT, RENDER_ENTRY_POINTS,
-    VERTEX_ENTRY_POINT,
+    self, BINDING_INCLUDES, ENTRY_POINT, ENTRY_POINTS, FILES, FRAGMENT_ENTRY_POINT,
+    RENDER_ENTRY_POINTS, VERTEX_ENTRY_POINT,
 };
 
 fn parse_and_validate(name: &str, text: &str) -> naga::Module {
@@ -20,11 +20,16 @@ fn parse_and_validate(name: &str, text: &str) -> naga::Module {
     module
 }
 
-/// The shared definitions as one module (common.wgsl and every shared include).
+/// The shared definitions as one module (common.wgsl and every shared include but those
+/// that read their includer's bindings, which every entry point's validation covers).
 fn shared_module() -> naga::Module {
     let text: String = FILES
         .iter()
-        .filter(|(n, _)| !ENTRY_POINTS.contains(n) && !RENDER_ENTRY_POINTS.contains(n))
+        .filter(|(n, _)| {
+            !ENTRY_POINTS.contains(n)
+                && !RENDER_ENTRY_POINTS.contains(n)
+                && !BINDING_INCLUDES.contains(n)
+        })
         .map(|(n, _)| format!("//!include {n}\n"))
         .collect();
     let resolved = shaders::resolve_source(&text).expect("known includes");
@@ -176,12 +181,19 @@ fn shared_constants_match_rust() {
         }
     };
     use naga::Literal::{F32, U32};
-    use tetcast::gpu::layout::{MARCH_EXACT, MARCH_FIXED, MODE_ORTHOGRAPHIC, MODE_PERSPECTIVE};
+    use tetcast::gpu::layout::{
+        MARCH_ADAPTIVE, MARCH_EXACT, MARCH_FIXED, MARCH_PREINTEGRATED, MODE_ORTHOGRAPHIC,
+        MODE_PERSPECTIVE,
+    };
     assert_eq!(literal("WORKGROUP_SIZE"), U32(WORKGROUP_SIZE));
     assert_eq!(literal("MODE_PERSPECTIVE"), U32(MODE_PERSPECTIVE));
     assert_eq!(literal("MODE_ORTHOGRAPHIC"), U32(MODE_ORTHOGRAPHIC));
     assert_eq!(literal("MARCH_EXACT"), U32(MARCH_EXACT));
     assert_eq!(literal("MARCH_FIXED"), U32(MARCH_FIXED));
+    assert_eq!(literal("MARCH_ADAPTIVE"), U32(MARCH_ADAPTIVE));
+    assert_eq!(literal("MARCH_PREINTEGRATED"), U32(MARCH_PREINTEGRATED));
+    use tetcast::gpu::twin::integrate::ADAPTIVE_MAX_STEPS;
+    assert_eq!(literal("MARCH_ADAPTIVE_MAX_STEPS"), F32(ADAPTIVE_MAX_STEPS));
     use tetcast::gpu::march::{COUNTERS, SCALAR_COUNTERS, STEP_BANDS};
     assert_eq!(
         literal("MARCH_SCALAR_COUNTERS"),

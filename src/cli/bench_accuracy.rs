@@ -1,6 +1,7 @@
 //! `tetcast bench accuracy`: run time against error. For each scene and size, every GPU
 //! integrator over a sweep of its knob — `exact` (no knob), `fixed` over `--dt-scales`
-//! and `adaptive` over `--adaptive-scales` — in ms per frame and error against the f64 reference (RMSE, max abs, PSNR), as a
+//! `adaptive` over `--adaptive-scales` and `preintegrated` over `--table-sizes` — in ms
+//! per frame and error against the f64 reference (RMSE, max abs, PSNR), as a
 //! table, JSON, and a log-log SVG plot of time against RMSE. With `--peers DIR`, VTK's
 //! points from `benches/peers/run.sh` (its `DIR/<mesh>-<W>x<H>/summary.json`) join the
 //! table and the plot, so that both frontiers are drawn from one run's files.
@@ -41,6 +42,10 @@ pub struct AccuracyArgs {
     /// step.
     #[arg(long, value_delimiter = ',', default_value = "0.1,0.3,1,3,10,30")]
     pub adaptive_scales: Vec<f32>,
+    /// The `preintegrated` integrator's knob (`--table-size`): samples per scalar axis
+    /// of its table.
+    #[arg(long, value_delimiter = ',', default_value = "32,64,128,256")]
+    pub table_sizes: Vec<u32>,
     /// VTK's points: the output folder of benches/peers/run.sh (default target/peers when
     /// it holds the scene's summary).
     #[arg(long, value_name = "DIR")]
@@ -58,10 +63,11 @@ pub struct AccuracyArgs {
 struct AccuracyRow {
     mesh: String,
     size: u32,
-    /// "tetcast exact", "tetcast fixed", "tetcast adaptive", or "VTK <mapper>
-    /// (<integrator>)".
+    /// "tetcast exact", "tetcast fixed", "tetcast adaptive", "tetcast preintegrated", or
+    /// "VTK <mapper> (<integrator>)".
     method: String,
-    /// `fixed`'s and `adaptive`'s dt-scale; `null` for a method without a knob here.
+    /// `fixed`'s and `adaptive`'s dt-scale, `preintegrated`'s table size; `null` for a
+    /// method without a knob here.
     knob: Option<f64>,
     ms_per_frame: f64,
     rmse: f64,
@@ -75,12 +81,17 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
     if args.frames == 0 || args.sizes.is_empty() || args.sizes.contains(&0) {
         bail!("--frames and --sizes must be at least 1");
     }
-    if let Some(k) = args
-        .dt_scales
-        .iter()
-        .find(|k| !(**k > 0.0 && k.is_finite()))
-    {
-        bail!("--dt-scales: {k} is not a positive number");
+    for (flag, knobs) in [
+        ("--dt-scales", &args.dt_scales),
+        ("--adaptive-scales", &args.adaptive_scales),
+    ] {
+        if let Some(k) = knobs.iter().find(|k| !(**k > 0.0 && k.is_finite())) {
+            bail!("{flag}: {k} is not a positive number");
+        }
+    }
+    for &n in &args.table_sizes {
+        super::render::integrator_of(super::render::IntegratorArg::Preintegrated, None, Some(n))
+            .context("--table-sizes")?;
     }
     if let Some(path) = &args.plot {
         if path.extension().and_then(|e| e.to_str()) != Some("svg") {
@@ -150,22 +161,41 @@ fn bench_size(
             Integrator::Adaptive { dt_scale: k },
         ));
     }
+    for &n in &args.table_sizes {
+        configs.push((
+            "tetcast preintegrated",
+            Some(n as f32),
+            Integrator::Preintegrated { size: n },
+        ));
+    }
     let mut seconds = vec![Vec::new(); configs.len()];
-    let mut last = Vec::new();
-    for round in 0..=args.frames {
-        last.clear();
-        for (k, &(_, _, integrator)) in configs.iter().enumerate() {
-            let options = GpuRenderOptions {
-                integrator,
-                ..GpuRenderOptions::default()
-            };
-            let (image, stats) = renderer.render(&s.camera, size, size, &options)?;
-            if round > 0 {
-                seconds[k].push(stats.seconds.frame);
-            }
-            last.push((image, stats.step_cap_hits));
+    let mut last = vec![None; configs.len()];
+    // The configurations take turns frame by frame, but each table size of
+    // `preintegrated` runs its frames together: its table is built once (in the
+    // warm-up), as a TF change builds it, and not again for every frame.
+    let mut groups: Vec<Vec<usize>> = vec![Vec::new()];
+    for (k, &(_, _, integrator)) in configs.iter().enumerate() {
+        match integrator {
+            Integrator::Preintegrated { .. } => groups.push(vec![k]),
+            _ => groups[0].push(k),
         }
     }
+    for group in &groups {
+        for round in 0..=args.frames {
+            for &k in group {
+                let options = GpuRenderOptions {
+                    integrator: configs[k].2,
+                    ..GpuRenderOptions::default()
+                };
+                let (image, stats) = renderer.render(&s.camera, size, size, &options)?;
+                if round > 0 {
+                    seconds[k].push(stats.seconds.frame);
+                }
+                last[k] = Some((image, stats.step_cap_hits));
+            }
+        }
+    }
+    let last: Vec<_> = last.into_iter().map(|l| l.expect("rendered")).collect();
     Ok(configs
         .iter()
         .zip(&seconds)

@@ -74,6 +74,9 @@ pub enum IntegratorArg {
     /// The paper's adaptive per-tet rate (GPU only): trapezoid steps in each tet from the
     /// TF's variation over its scalar range; --dt-scale scales the error bound per step.
     Adaptive,
+    /// One lookup per tet segment in a table of the exact integral over (front s, back s,
+    /// length), built on the device from the TF (GPU only); --table-size sets its size.
+    Preintegrated,
 }
 
 #[derive(Debug, Args)]
@@ -120,7 +123,7 @@ pub struct RenderArgs {
     #[arg(short, long)]
     pub verbose: bool,
     /// Ray integration: exact (both backends; the default: on lavapipe it is both the
-    /// fastest and the most accurate), fixed or adaptive (GPU only).
+    /// fastest and the most accurate), fixed, adaptive or preintegrated (GPU only).
     #[arg(long, value_enum, default_value = "exact")]
     pub integrator: IntegratorArg,
     /// The accuracy knob of fixed and adaptive, K > 0 (default 1; smaller is finer).
@@ -129,6 +132,11 @@ pub struct RenderArgs {
     /// per tet).
     #[arg(long, value_name = "K")]
     pub dt_scale: Option<f64>,
+    /// The accuracy knob of preintegrated: N samples per scalar axis of its table
+    /// (N² × max(N/4, 8) entries, 16 B each), a multiple of 16 from 16 to 256
+    /// (default 128).
+    #[arg(long, value_name = "N")]
+    pub table_size: Option<u32>,
     /// Render the frame N times after one warm-up; times are medians.
     #[arg(long)]
     pub repeat: Option<usize>,
@@ -332,24 +340,7 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     if args.backend == Backend::Cpu && args.integrator != IntegratorArg::Exact {
         bail!("--backend cpu supports only --integrator exact");
     }
-    let integrator = match (args.integrator, args.dt_scale) {
-        (IntegratorArg::Exact, Some(_)) => {
-            bail!("--dt-scale applies to --integrator fixed and adaptive, not exact")
-        }
-        (IntegratorArg::Exact, None) => Integrator::Exact,
-        (IntegratorArg::Fixed | IntegratorArg::Adaptive, k) => {
-            let k = k.unwrap_or(1.0);
-            if !(k > 0.0 && k.is_finite()) {
-                bail!("--dt-scale {k} must be positive");
-            }
-            let dt_scale = k as f32;
-            if args.integrator == IntegratorArg::Fixed {
-                Integrator::Fixed { dt_scale }
-            } else {
-                Integrator::Adaptive { dt_scale }
-            }
-        }
-    };
+    let integrator = integrator_of(args.integrator, args.dt_scale, args.table_size)?;
     let repeat = args.repeat.unwrap_or(1).max(1);
     let frames = if args.repeat.is_some() { repeat + 1 } else { 1 };
     Ok(Settings {
@@ -977,4 +968,47 @@ fn parse_rgb(s: &str) -> Result<[f64; 3], String> {
     } else {
         Err("each of R,G,B must be in [0, 1]".into())
     }
+}
+
+/// The integrator `--integrator`, `--dt-scale` and `--table-size` name; a knob the
+/// integrator does not use is refused.
+pub fn integrator_of(
+    arg: IntegratorArg,
+    dt_scale: Option<f64>,
+    table_size: Option<u32>,
+) -> Result<Integrator> {
+    use tetcast::gpu::twin::preintegrate::{DEFAULT_TABLE_SIZE, TABLE_SIZES};
+    let name = match arg {
+        IntegratorArg::Exact => "exact",
+        IntegratorArg::Fixed => "fixed",
+        IntegratorArg::Adaptive => "adaptive",
+        IntegratorArg::Preintegrated => "preintegrated",
+    };
+    if dt_scale.is_some() && !matches!(arg, IntegratorArg::Fixed | IntegratorArg::Adaptive) {
+        bail!("--dt-scale applies to --integrator fixed and adaptive, not {name}");
+    }
+    if table_size.is_some() && arg != IntegratorArg::Preintegrated {
+        bail!("--table-size applies to --integrator preintegrated, not {name}");
+    }
+    let k = dt_scale.unwrap_or(1.0);
+    if !(k > 0.0 && k.is_finite()) {
+        bail!("--dt-scale {k} must be positive");
+    }
+    let dt_scale = k as f32;
+    Ok(match arg {
+        IntegratorArg::Exact => Integrator::Exact,
+        IntegratorArg::Fixed => Integrator::Fixed { dt_scale },
+        IntegratorArg::Adaptive => Integrator::Adaptive { dt_scale },
+        IntegratorArg::Preintegrated => {
+            let size = table_size.unwrap_or(DEFAULT_TABLE_SIZE);
+            if !TABLE_SIZES.contains(&size) || size % 16 != 0 {
+                bail!(
+                    "--table-size {size} must be a multiple of 16 from {} to {}",
+                    TABLE_SIZES.start(),
+                    TABLE_SIZES.end()
+                );
+            }
+            Integrator::Preintegrated { size }
+        }
+    })
 }

@@ -248,6 +248,8 @@ pub const MARCH_EXACT: u32 = 0;
 pub const MARCH_FIXED: u32 = 1;
 /// `MarchParamsGpu::integrator` of the adaptive per-tet rate (shaders/march_common.wgsl).
 pub const MARCH_ADAPTIVE: u32 = 2;
+/// `MarchParamsGpu::integrator` of the pre-integration table (shaders/march_common.wgsl).
+pub const MARCH_PREINTEGRATED: u32 = 3;
 
 /// The march's settings. Keep in sync with shaders/march_common.wgsl `MarchParams`.
 #[repr(C)]
@@ -262,7 +264,7 @@ pub struct MarchParamsGpu {
     /// The perspective eye's tet, or `NO_NEIGHBOR`.
     pub eye_tet: u32,
     pub eye_s: f32,
-    /// [`MARCH_EXACT`], [`MARCH_FIXED`] or [`MARCH_ADAPTIVE`].
+    /// [`MARCH_EXACT`], [`MARCH_FIXED`], [`MARCH_ADAPTIVE`] or [`MARCH_PREINTEGRATED`].
     pub integrator: u32,
     /// [`crate::gpu::twin::Integrator::step_parameter`]: Δt of the fixed integrator
     /// (world units), ε of the adaptive one.
@@ -277,6 +279,16 @@ pub struct MarchParamsGpu {
     /// Segment mode: the slot of pixel `p`'s eye-start segment is this plus
     /// `p − window.pixel_begin` (the entries' slots come first).
     pub segment_eye_base: u32,
+    /// The pre-integration table's layout
+    /// ([`crate::gpu::twin::preintegrate::TableLayout`]); zero for other integrators.
+    pub preint_size: u32,
+    pub preint_lengths: u32,
+    pub preint_s0: f32,
+    pub preint_per_unit: f32,
+    pub preint_l_max: f32,
+    pub preint_pad0: u32,
+    pub preint_pad1: u32,
+    pub preint_pad2: u32,
 }
 
 /// The march's compositing state (function-local in WGSL; mirrored because it is a
@@ -372,7 +384,15 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
                 lut_s0,
                 lut_per_unit,
                 lut_count,
-                segment_eye_base
+                segment_eye_base,
+                preint_size,
+                preint_lengths,
+                preint_s0,
+                preint_per_unit,
+                preint_l_max,
+                preint_pad0,
+                preint_pad1,
+                preint_pad2
             ]
         ),
         mirrored!(

@@ -9,13 +9,15 @@ use crate::film::Image;
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::{
     CameraUniform, EntryWindowGpu, MarchParamsGpu, MARCH_ADAPTIVE, MARCH_EXACT, MARCH_FIXED,
-    WORKGROUP_SIZE,
+    MARCH_PREINTEGRATED, WORKGROUP_SIZE,
 };
 use crate::gpu::mesh_buffers::GpuMesh;
 use crate::gpu::mesh_textures::{MeshFetch, MeshTextures};
+use crate::gpu::preintegrate::GpuPreintegratedTable;
 use crate::gpu::shaders;
 use crate::gpu::twin::entries::{EntryLists, EyeStart};
 use crate::gpu::twin::integrate::{termination_depth, TfLut, TfTable};
+use crate::gpu::twin::preintegrate::TableLayout;
 use crate::gpu::twin::Integrator;
 use crate::topology::NO_NEIGHBOR;
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -28,7 +30,7 @@ pub const SHADER: &str = "march.wgsl";
 const PIPELINE_INTEGRATOR_LINE: &str = "const MARCH_PIPELINE_INTEGRATOR: u32 = 15u;";
 
 /// The integrators a march pipeline is built for, indexed by their `MARCH_*` code.
-const INTEGRATORS: usize = 3;
+const INTEGRATORS: usize = 4;
 
 /// The line of [`SHADER`] that turns segment mode on or off.
 const SEGMENTS_LINE: &str = "const MARCH_SEGMENTS: bool = false;";
@@ -172,13 +174,15 @@ pub struct MarchSettings {
 /// The transfer function on the device, one buffer: the control points of `Exact`,
 /// `(r, g, b, τ)` per breakpoint, then each breakpoint's `s` in `.x` of a second run of
 /// vec4s; then the lookup table of `Fixed` and `Adaptive` ([`TfLut`]), then its
-/// variation W in `.x` of one vec4 per entry.
+/// variation W in `.x` of one vec4 per entry. `Preintegrated`'s table, made from this
+/// buffer on the device, comes with it ([`GpuTf::ensure_preintegrated`]).
 pub struct GpuTf {
     pub buffer: wgpu::Buffer,
     pub count: u32,
     pub lut_s0: f32,
     pub lut_per_unit: f32,
     pub lut_count: u32,
+    pub preintegrated: Option<GpuPreintegratedTable>,
 }
 
 impl GpuTf {
@@ -194,7 +198,21 @@ impl GpuTf {
             lut_s0: lut.s0,
             lut_per_unit: lut.per_unit,
             lut_count: lut.values.len() as u32,
+            preintegrated: None,
         }
+    }
+
+    /// Builds `Preintegrated`'s table of `layout` from this TF unless it is built.
+    pub fn ensure_preintegrated(
+        &mut self,
+        ctx: &GpuContext,
+        layout: TableLayout,
+    ) -> Result<(), GpuError> {
+        if self.preintegrated.as_ref().map(|t| t.layout) != Some(layout) {
+            self.preintegrated = None;
+            self.preintegrated = Some(GpuPreintegratedTable::build(ctx, self, layout)?);
+        }
+        Ok(())
     }
 }
 
@@ -260,6 +278,8 @@ pub struct MarchPass {
     /// buffer-reading pass.
     fetch: MeshFetch,
     placeholder: Option<MeshTextures>,
+    /// The table binding of a pass that does not preintegrate.
+    table_placeholder: wgpu::TextureView,
     segment_eye_base: AtomicU32,
     width: u32,
     height: u32,
@@ -322,6 +342,7 @@ impl MarchPass {
             segment_mode,
             fetch,
             placeholder: (fetch == MeshFetch::Buffer).then(|| MeshTextures::placeholder(ctx)),
+            table_placeholder: GpuPreintegratedTable::placeholder(ctx),
             segment_eye_base: AtomicU32::new(0),
             width,
             height,
@@ -380,6 +401,23 @@ impl MarchPass {
             Integrator::Exact => MARCH_EXACT,
             Integrator::Fixed { .. } => MARCH_FIXED,
             Integrator::Adaptive { .. } => MARCH_ADAPTIVE,
+            Integrator::Preintegrated { .. } => MARCH_PREINTEGRATED,
+        };
+        let table = match settings.integrator {
+            Integrator::Preintegrated { size } => {
+                let table = tf.preintegrated.as_ref().map(|t| t.layout);
+                let Some(layout) = table.filter(|l| l.size == size) else {
+                    return Err(GpuError::Pipeline {
+                        label: SHADER.into(),
+                        message: format!(
+                            "a preintegrated march needs the TF's {size}² table \
+                             (GpuTf::ensure_preintegrated)"
+                        ),
+                    });
+                };
+                Some(layout)
+            }
+            _ => None,
         };
         let slot = &self.pipelines[integrator as usize];
         if slot.get().is_none() {
@@ -404,6 +442,14 @@ impl MarchPass {
             lut_per_unit: tf.lut_per_unit,
             lut_count: tf.lut_count,
             segment_eye_base: self.segment_eye_base.load(Ordering::Relaxed),
+            preint_size: table.map_or(0, |t| t.size),
+            preint_lengths: table.map_or(0, |t| t.lengths),
+            preint_s0: table.map_or(0.0, |t| t.s0),
+            preint_per_unit: table.map_or(0.0, |t| t.per_unit),
+            preint_l_max: table.map_or(0.0, |t| t.l_max),
+            preint_pad0: 0,
+            preint_pad1: 0,
+            preint_pad2: 0,
         };
         self.integrator.store(integrator, Ordering::Relaxed);
         ctx.queue
@@ -450,7 +496,8 @@ impl MarchPass {
             (self.width, self.height),
             "entry lists size vs march pass size"
         );
-        let pipeline = self.pipelines[self.integrator.load(Ordering::Relaxed) as usize]
+        let integrator = self.integrator.load(Ordering::Relaxed);
+        let pipeline = self.pipelines[integrator as usize]
             .get()
             .expect("set_frame built this integrator's pipeline");
         let textures = match self.fetch {
@@ -460,6 +507,7 @@ impl MarchPass {
             MeshFetch::Buffer => self.placeholder.as_ref().expect("made with the pass"),
         };
         let mesh = mesh.buffers;
+        let views = textures.views();
         let bind_group = ctx.bind_group_with_textures(
             "march",
             pipeline,
@@ -479,7 +527,15 @@ impl MarchPass {
                 &lists.window,
                 &self.segments,
             ],
-            &textures.views(),
+            &[
+                views[0],
+                views[1],
+                views[2],
+                tf.preintegrated
+                    .as_ref()
+                    .filter(|_| integrator == MARCH_PREINTEGRATED)
+                    .map_or(&self.table_placeholder, |t| &t.view),
+            ],
         );
         if clear_counters {
             encoder.clear_buffer(&self.counters, 0, None);

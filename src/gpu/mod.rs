@@ -12,6 +12,7 @@ pub mod march;
 pub mod mesh_buffers;
 pub mod mesh_textures;
 pub mod partitioned;
+pub mod preintegrate;
 /// The measured alternative to the compute count pass (hardware raster, fragment-stage
 /// atomics), not used by the renderer: benches/raster_compare.rs times it.
 pub mod raster_hw;

@@ -21,6 +21,7 @@ use crate::gpu::mesh_textures::{MeshFetch, MeshTextures, MESH_TEXTURE_WIDTH};
 use crate::gpu::skip::{ActiveSet, SkipPipelines};
 use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::integrate::TfTable;
+use crate::gpu::twin::preintegrate::TableLayout;
 use crate::gpu::twin::skip::{active_arrays, active_tets, ZeroIntervals};
 use crate::gpu::twin::{base_dt_of, step_cap, v3, Integrator, DEFAULT_TERMINATION};
 use crate::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
@@ -280,6 +281,8 @@ pub struct GpuRenderer {
     /// once per TF.
     zero: ZeroIntervals,
     tf: GpuTf,
+    /// The TF's breakpoints as `tf` holds them (`Preintegrated`'s table spans them).
+    tf_table: TfTable,
     base_dt: f32,
     step_cap: u32,
     entries_pipelines: EntriesPipelines,
@@ -383,6 +386,7 @@ impl GpuRenderer {
             visible_pipelines,
             zero,
             tf: gpu_tf,
+            tf_table,
             base_dt: globals.base_dt,
             step_cap: globals.step_cap,
             entries_pipelines,
@@ -581,6 +585,7 @@ impl GpuRenderer {
         let table = TfTable::new(tf);
         self.tf = GpuTf::new(&self.ctx, &table);
         self.zero = ZeroIntervals::of(&table);
+        self.tf_table = table;
         self.update_any_active();
         if let Some(skip) = &self.skip {
             skip.update(&self.ctx, &self.base_mesh, &self.zero);
@@ -598,14 +603,19 @@ impl GpuRenderer {
         }
     }
 
-    /// The march's settings for `options`, with this mesh's Δt and step cap.
-    fn march_settings(&self, options: &GpuRenderOptions) -> MarchSettings {
-        MarchSettings {
+    /// The march's settings for `options`, with this mesh's Δt and step cap; builds
+    /// `Preintegrated`'s table on the device when this TF lacks one of its size.
+    fn march_settings(&mut self, options: &GpuRenderOptions) -> Result<MarchSettings, GpuError> {
+        if let Integrator::Preintegrated { size } = options.integrator {
+            let layout = TableLayout::new(&self.arrays, &self.tf_table, size);
+            self.tf.ensure_preintegrated(&self.ctx, layout)?;
+        }
+        Ok(MarchSettings {
             integrator: options.integrator,
             dt: options.integrator.step_parameter(self.base_dt),
             termination: options.termination,
             step_cap: self.step_cap,
-        }
+        })
     }
 
     /// The host's copy of the arrays (mesh-local f32, as uploaded).

@@ -52,7 +52,12 @@ pub const FILES: &[(&str, &str)] = &[
         "march_common.wgsl",
         include_str!("../../shaders/march_common.wgsl"),
     ),
+    ("tf_exact.wgsl", include_str!("../../shaders/tf_exact.wgsl")),
     ("march.wgsl", include_str!("../../shaders/march.wgsl")),
+    (
+        "preintegrate.wgsl",
+        include_str!("../../shaders/preintegrate.wgsl"),
+    ),
     (
         "segments_common.wgsl",
         include_str!("../../shaders/segments_common.wgsl"),
@@ -118,6 +123,7 @@ pub const ENTRY_POINTS: &[&str] = &[
     "skip_compact.wgsl",
     "skip_dispatch.wgsl",
     "march.wgsl",
+    "preintegrate.wgsl",
     "raster_grid.wgsl",
     "raster_dispatch.wgsl",
     "raster_count.wgsl",
@@ -130,6 +136,10 @@ pub const ENTRY_POINTS: &[&str] = &[
     "segments_composite.wgsl",
     "display_rgba8.wgsl",
 ];
+
+/// Shared includes that read their includer's bindings (`params`, `tf`): they validate
+/// only inside the entry points that include them, not on their own.
+pub const BINDING_INCLUDES: &[&str] = &["tf_exact.wgsl"];
 
 /// The entry point every tetcast compute shader uses.
 pub const ENTRY_POINT: &str = "main";

@@ -59,6 +59,7 @@ impl TraceScene {
             mesh: &twin.arrays,
             tf: &twin.tf,
             lut: &twin.lut,
+            preintegrated: None,
             integrator: Integrator::Exact,
             dt: 0.0,
             // Off: work counters depend on termination.

@@ -41,7 +41,7 @@ impl GpuRenderer {
                     .get_or_insert_with(|| EyeLocator::new(arrays))
                     .locate(arrays, eye_at)
             };
-        let settings = self.march_settings(options);
+        let settings = self.march_settings(options)?;
         let ctx = &self.ctx;
         let frame = self.frame.as_mut().expect("prepared above");
         let march_mesh = MarchMesh {

@@ -142,7 +142,7 @@ impl GpuRenderer {
         let start = Instant::now();
         let whole = CameraUniform::rebased(camera, width, height, self.mesh.origin, self.radius);
         let uniform = whole.with_rows(rows);
-        let settings = self.march_settings(options);
+        let settings = self.march_settings(options)?;
         let pixels = width as u64 * height as u64;
         let cast_pixels = rows_pixels(rows, width, height);
         let reused = match self.share_frame {

@@ -298,7 +298,7 @@ impl Composite {
 }
 
 /// 1 − e^{−d} for d ≤ [`THIN_DEPTH`]: its Taylor series to d⁷ (no cancellation).
-fn thin_absorbed(d: f32) -> f32 {
+pub(crate) fn thin_absorbed(d: f32) -> f32 {
     d * (1.0
         - d / 2.0
             * (1.0

@@ -24,6 +24,7 @@ use super::integrate::{
     TfTable,
 };
 use super::plucker::{edge_side, DecisionLine, Side};
+use super::preintegrate::{preintegrated_segment, PreintegratedTable};
 use super::{pixel_ray, v3, Integrator, TwinRay};
 use crate::gpu::layout::CameraUniform;
 use crate::gpu::mesh_buffers::MeshArrays;
@@ -44,6 +45,8 @@ pub struct MarchInputs<'a> {
     pub tf: &'a TfTable,
     /// The sampled TF of `Fixed` and `Adaptive`.
     pub lut: &'a TfLut,
+    /// `Preintegrated`'s table (`None` for the other integrators).
+    pub preintegrated: Option<&'a PreintegratedTable>,
     pub integrator: Integrator,
     /// [`Integrator::step_parameter`]: Δt of `Fixed` (world units), ε of `Adaptive`.
     pub dt: f32,
@@ -282,6 +285,21 @@ impl PixelState<'_> {
                 }
             }
             Integrator::Fixed { .. } | Integrator::Adaptive { .. } => {}
+            Integrator::Preintegrated { .. } if live => {
+                let table = inputs
+                    .preintegrated
+                    .expect("a preintegrated march has its table");
+                let lerp = |t: f32, end: f32, s_end: f32| {
+                    if t == end {
+                        s_end
+                    } else {
+                        s0 + (s1 - s0) * ((t - t0) / (t1 - t0))
+                    }
+                };
+                let (sa, sb) = (lerp(a, t0, s0), lerp(b, t1, s1));
+                preintegrated_segment(table, (a, b), (sa, sb), &mut self.acc)
+            }
+            Integrator::Preintegrated { .. } => {}
         }
         if live {
             self.t_done = b;

@@ -14,6 +14,7 @@ pub mod entries;
 pub mod integrate;
 pub mod march;
 pub mod plucker;
+pub mod preintegrate;
 pub mod skip;
 
 use crate::camera::Camera;
@@ -29,6 +30,7 @@ use glam::Vec3;
 use integrate::{TfLut, TfTable};
 use march::{march_pixel, MarchInputs, PixelResult};
 use plucker::DecisionLine;
+use preintegrate::{PreintegratedTable, TableLayout};
 use rayon::prelude::*;
 
 /// Early ray termination by default: stop at this opacity. A terminated pixel's error is
@@ -48,6 +50,9 @@ pub enum Integrator {
     /// the tet's scalar range (`integrate::adaptive_segment`); error bound per step
     /// `ADAPTIVE_EPSILON · dt_scale`.
     Adaptive { dt_scale: f32 },
+    /// One lookup per tet segment in a table of the exact integral over (front s, back
+    /// s, length), `size` samples per s axis (`preintegrate.rs`).
+    Preintegrated { size: u32 },
 }
 
 impl Integrator {
@@ -56,7 +61,7 @@ impl Integrator {
     /// `Adaptive`, 0 for `Exact`.
     pub fn step_parameter(&self, base_dt: f32) -> f32 {
         match *self {
-            Integrator::Exact => 0.0,
+            Integrator::Exact | Integrator::Preintegrated { .. } => 0.0,
             Integrator::Fixed { dt_scale } => base_dt * dt_scale,
             Integrator::Adaptive { dt_scale } => integrate::ADAPTIVE_EPSILON * dt_scale,
         }
@@ -68,6 +73,7 @@ impl Integrator {
             Integrator::Exact => "exact",
             Integrator::Fixed { .. } => "fixed",
             Integrator::Adaptive { .. } => "adaptive",
+            Integrator::Preintegrated { .. } => "preintegrated",
         }
     }
 
@@ -84,14 +90,21 @@ impl Integrator {
                 "adaptive (GPU f32: trapezoid steps per tet from the TF's variation, \
                  error bound x {dt_scale})"
             ),
+            Integrator::Preintegrated { size } => format!(
+                "preintegrated (GPU f32: one lookup per tet segment in a {size}^2 x {} table \
+                 of the exact integral over front s, back s and length)",
+                (size / 4).max(8)
+            ),
         }
     }
 
-    /// The accuracy knob's value (`--dt-scale`), if this integrator has one.
+    /// The accuracy knob's value (`--dt-scale`, `--table-size`), if this integrator
+    /// has one.
     pub fn knob(&self) -> Option<f32> {
         match *self {
             Integrator::Exact => None,
             Integrator::Fixed { dt_scale } | Integrator::Adaptive { dt_scale } => Some(dt_scale),
+            Integrator::Preintegrated { size } => Some(size as f32),
         }
     }
 }
@@ -225,6 +238,8 @@ pub struct TwinScene {
     pub step_cap: u32,
     /// Rays start on the sphere of this radius about the arrays' origin (as the GPU's).
     pub radius: f64,
+    /// `Preintegrated`'s table, built for the last size asked for.
+    preintegrated: std::sync::Mutex<Option<std::sync::Arc<PreintegratedTable>>>,
 }
 
 /// One twin frame's intermediate products, for the tests.
@@ -249,6 +264,21 @@ impl TwinScene {
             base_dt: base_dt(mesh),
             step_cap: step_cap(mesh.tets.len()),
             radius: crate::gpu::renderer::PartGlobals::of(mesh).radius,
+            preintegrated: Default::default(),
+        }
+    }
+
+    /// `Preintegrated`'s table of `size` samples per s axis (built once per size).
+    pub fn preintegrated_table(&self, size: u32) -> std::sync::Arc<PreintegratedTable> {
+        let mut slot = self.preintegrated.lock().unwrap_or_else(|e| e.into_inner());
+        match slot.as_ref() {
+            Some(table) if table.layout.size == size => table.clone(),
+            _ => {
+                let layout = TableLayout::new(&self.arrays, &self.tf, size);
+                let table = std::sync::Arc::new(PreintegratedTable::new(&self.tf, layout));
+                *slot = Some(table.clone());
+                table
+            }
         }
     }
 
@@ -275,10 +305,15 @@ impl TwinScene {
     pub fn march(&self, frame: &TwinFrame, opts: &TwinOptions) -> (Image, TwinStats) {
         let camera = &frame.camera;
         let dt = opts.integrator.step_parameter(self.base_dt);
+        let table = match opts.integrator {
+            Integrator::Preintegrated { size } => Some(self.preintegrated_table(size)),
+            _ => None,
+        };
         let inputs = MarchInputs {
             mesh: &self.arrays,
             tf: &self.tf,
             lut: &self.lut,
+            preintegrated: table.as_deref(),
             integrator: opts.integrator,
             dt,
             termination: opts.termination,
