@@ -15,6 +15,7 @@ pub mod estimate;
 pub mod film;
 pub mod gpu;
 pub mod info;
+pub mod integrator_choice;
 pub mod mesh;
 pub mod optics;
 pub mod partition;

@@ -18,6 +18,8 @@ pub struct StageSeconds {
     pub frame: Option<f64>,
     /// `--estimate-error`: tracing the sample again and the interval, outside `frame`.
     pub error_estimate: Option<f64>,
+    /// `--target-psnr`: the pilot frames and the choice, outside `frame`.
+    pub integrator_choice: Option<f64>,
 }
 
 /// `--estimate-error` (src/estimate.rs): the image's estimated PSNR against the f64
@@ -77,8 +79,11 @@ pub struct RenderStatsJson {
     /// (src/gpu/mesh_textures.rs).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mesh_fetch: Option<&'static str>,
-    /// `null` unless `--estimate-error`.
+    /// `null` unless `--estimate-error` (or `--target-psnr`).
     pub error_estimate: Option<ErrorEstimateStats>,
+    /// `null` unless `--target-psnr`: {integrator, knob, predicted_db, target_db,
+    /// refined, pilots} (src/cli/integrator_flags.rs `IntegratorChoiceStats`).
+    pub integrator_choice: Option<serde_json::Value>,
     /// Partitioned frames (`--partitions P`, or the parts `render` chose): the distributed
     /// algorithm's keys. Top-level counts are then sums over the parts.
     #[serde(flatten, skip_serializing_if = "Option::is_none")]

@@ -27,7 +27,12 @@ fn the_interval_holds_the_true_psnr_on_the_shared_views() {
         let scene = Scene::new(&s.mesh, &s.topology, &s.field, &s.tf);
         let mut renderer =
             GpuRenderer::new(context(), &s.mesh, &s.topology, &s.field, &s.tf).expect("gpu");
-        for integrator in [Integrator::Exact, Integrator::Fixed { dt_scale: 1.0 }] {
+        for integrator in [
+            Integrator::Exact,
+            Integrator::Fixed { dt_scale: 1.0 },
+            Integrator::Adaptive { dt_scale: 1.0 },
+            Integrator::Preintegrated { size: 64 },
+        ] {
             let options = GpuRenderOptions {
                 integrator,
                 termination: 1.0,

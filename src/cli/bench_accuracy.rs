@@ -90,8 +90,12 @@ pub fn run(args: &AccuracyArgs) -> Result<()> {
         }
     }
     for &n in &args.table_sizes {
-        super::render::integrator_of(super::render::IntegratorArg::Preintegrated, None, Some(n))
-            .context("--table-sizes")?;
+        super::integrator_flags::integrator_of(
+            super::integrator_flags::IntegratorArg::Preintegrated,
+            None,
+            Some(n),
+        )
+        .context("--table-sizes")?;
     }
     if let Some(path) = &args.plot {
         if path.extension().and_then(|e| e.to_str()) != Some("svg") {

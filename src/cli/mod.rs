@@ -7,6 +7,7 @@ mod bench_mpi;
 mod bench_scale;
 mod bench_scale_report;
 mod bench_skip;
+mod integrator_flags;
 pub mod partition;
 mod plot;
 pub mod render;

@@ -32,6 +32,9 @@ use tetcast::transfer::{
     TransferFunction, DEFAULT_PRESET,
 };
 
+use super::integrator_flags::{
+    check_target, choose_integrator, integrator_of, IntegratorArg, IntegratorChoiceStats,
+};
 use super::load_with_progress;
 use super::render_parts::{render_partitioned, PartitionedSetup, Parts};
 
@@ -63,20 +66,6 @@ impl MeshFetchArg {
             MeshFetchArg::Texture => Some(MeshFetch::Texture),
         }
     }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum IntegratorArg {
-    /// Per-tet segments, TF pieces split at breakpoints, exact optical depth.
-    Exact,
-    /// The paper's fixed Δt lattice (GPU only), scaled by --dt-scale.
-    Fixed,
-    /// The paper's adaptive per-tet rate (GPU only): trapezoid steps in each tet from the
-    /// TF's variation over its scalar range; --dt-scale scales the error bound per step.
-    Adaptive,
-    /// One lookup per tet segment in a table of the exact integral over (front s, back s,
-    /// length), built on the device from the TF (GPU only); --table-size sets its size.
-    Preintegrated,
 }
 
 #[derive(Debug, Args)]
@@ -124,8 +113,9 @@ pub struct RenderArgs {
     pub verbose: bool,
     /// Ray integration: exact (both backends; the default: on lavapipe it is both the
     /// fastest and the most accurate), fixed, adaptive or preintegrated (GPU only).
-    #[arg(long, value_enum, default_value = "exact")]
-    pub integrator: IntegratorArg,
+    /// Default exact; --target-psnr picks one itself.
+    #[arg(long, value_enum)]
+    pub integrator: Option<IntegratorArg>,
     /// The accuracy knob of fixed and adaptive, K > 0 (default 1; smaller is finer).
     /// fixed: Δt = K × the paper's 0.5·min(l)/∛n_e. adaptive: each trapezoid step's
     /// length times the TF's variation over it is at most K × 0.01 (at most 16 steps
@@ -137,6 +127,13 @@ pub struct RenderArgs {
     /// (default 128).
     #[arg(long, value_name = "N")]
     pub table_size: Option<u32>,
+    /// GPU: pick the fastest integrator and knob that meets DB dB of PSNR against the f64
+    /// reference on this mesh and view, from pilot frames (96 px on the longer side) of
+    /// each integrator over its knob; the frame is then checked by the error estimate
+    /// (as --estimate-error) and rendered once more, more accurately, if it fell short.
+    /// The stats name the choice in "integrator_choice".
+    #[arg(long, value_name = "DB")]
+    pub target_psnr: Option<f64>,
     /// Render the frame N times after one warm-up; times are medians.
     #[arg(long)]
     pub repeat: Option<usize>,
@@ -337,10 +334,14 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     if args.backend == Backend::Cpu && args.estimate_error {
         bail!("--estimate-error applies to --backend gpu (the reference is what it estimates against)");
     }
-    if args.backend == Backend::Cpu && args.integrator != IntegratorArg::Exact {
+    let chosen_integrator = args.integrator.unwrap_or(IntegratorArg::Exact);
+    if args.backend == Backend::Cpu && chosen_integrator != IntegratorArg::Exact {
         bail!("--backend cpu supports only --integrator exact");
     }
-    let integrator = integrator_of(args.integrator, args.dt_scale, args.table_size)?;
+    if let Some(db) = args.target_psnr {
+        check_target(args, db, under_mpi)?;
+    }
+    let integrator = integrator_of(chosen_integrator, args.dt_scale, args.table_size)?;
     let repeat = args.repeat.unwrap_or(1).max(1);
     let frames = if args.repeat.is_some() { repeat + 1 } else { 1 };
     Ok(Settings {
@@ -464,7 +465,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             args.send_chunks
         );
     }
-    let settings = settings(args)?;
+    let mut settings = settings(args)?;
     let (mesh, pieces, load_seconds) = if args.partitions == Some(Partitions::Pieces) {
         check_pieces(args)?;
         let start = Instant::now();
@@ -480,40 +481,96 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     for w in &loaded_tf.warnings {
         eprintln!("warning: {w}");
     }
-    let mut rendered = match args.backend {
-        Backend::Cpu => render_cpu(
+    let topology =
+        (args.estimate_error || args.target_psnr.is_some()).then(|| Topology::build(&mesh));
+    let mut choice = None;
+    if let (Some(target), Some(topology)) = (args.target_psnr, &topology) {
+        let start = Instant::now();
+        let c = choose_integrator(
+            args.adapter.as_deref(),
             &mesh,
+            topology,
             &field.values,
             &loaded_tf.tf,
             &camera,
             args.size,
-            settings.termination,
-            settings.frames,
-        )?,
-        Backend::Gpu => render_gpu(
-            args,
-            &mesh,
-            &field.values,
-            &loaded_tf.tf,
-            &camera,
-            GpuRenderOptions {
-                integrator: settings.integrator,
-                termination: settings.termination as f32,
-            },
-            settings.frames,
-            pieces,
-        )?,
+            target,
+            settings.termination as f32,
+        )?;
+        if args.verbose {
+            for p in &c.pilots {
+                eprintln!(
+                    "pilot {}: {:.2} dB, {:.1} ms",
+                    p.integrator.description(),
+                    p.psnr_db,
+                    1e3 * p.seconds
+                );
+            }
+        }
+        settings.integrator = c.integrator;
+        choice = Some((c, start.elapsed().as_secs_f64()));
+    }
+    let render = |integrator: Integrator| -> Result<Rendered> {
+        let mut rendered = match args.backend {
+            Backend::Cpu => render_cpu(
+                &mesh,
+                &field.values,
+                &loaded_tf.tf,
+                &camera,
+                args.size,
+                settings.termination,
+                settings.frames,
+            )?,
+            Backend::Gpu => render_gpu(
+                args,
+                &mesh,
+                &field.values,
+                &loaded_tf.tf,
+                &camera,
+                GpuRenderOptions {
+                    integrator,
+                    termination: settings.termination as f32,
+                },
+                settings.frames,
+                pieces.clone(),
+            )?,
+        };
+        if let Some(topology) = &topology {
+            estimate_rendered(
+                &mut rendered,
+                &mesh,
+                topology,
+                &field.values,
+                &loaded_tf.tf,
+                &camera,
+            );
+        }
+        Ok(rendered)
     };
-    if args.estimate_error {
-        let topology = Topology::build(&mesh);
-        estimate_rendered(
-            &mut rendered,
-            &mesh,
-            &topology,
-            &field.values,
-            &loaded_tf.tf,
-            &camera,
-        );
+    let mut rendered = render(settings.integrator)?;
+    if let (Some((c, seconds)), Some(target)) = (&choice, args.target_psnr) {
+        let mut predicted = c.predicted_db;
+        let estimated = rendered.error_estimate.map_or(f64::INFINITY, |e| e.psnr_db);
+        if estimated < target {
+            let (refined, db) = tetcast::integrator_choice::refine(c, target, estimated);
+            if refined != settings.integrator {
+                eprintln!(
+                    "--target-psnr {target}: {} estimated {estimated:.1} dB, rendering again with {}",
+                    settings.integrator.name(),
+                    refined.description()
+                );
+                settings.integrator = refined;
+                predicted = db;
+                rendered = render(refined)?;
+            }
+        }
+        rendered.seconds.integrator_choice = Some(*seconds);
+        rendered.integrator_choice = Some(IntegratorChoiceStats::of(
+            c,
+            settings.integrator,
+            predicted,
+            target,
+        ));
     }
     finish(
         args,
@@ -546,13 +603,14 @@ pub(crate) fn finish(
         adapter,
         distributed,
         error_estimate,
+        integrator_choice,
     } = rendered;
     seconds.load = Some(load_seconds);
     let frame = seconds.frame.unwrap_or(0.0);
 
-    let integrator_name = match integrator.knob() {
-        None => integrator.name().to_string(),
-        Some(k) => format!("{} (dt-scale {k})", integrator.name()),
+    let integrator_name = match (integrator.knob(), integrator.knob_flag()) {
+        (Some(k), Some(flag)) => format!("{} ({flag} {k})", integrator.name()),
+        _ => integrator.name().to_string(),
     };
     let integrator_text = match args.backend {
         Backend::Cpu => {
@@ -629,6 +687,8 @@ pub(crate) fn finish(
             entry_tiles: stats.entry_tiles,
             mesh_fetch: stats.mesh_fetch,
             error_estimate: error_estimate.as_ref().map(ErrorEstimateStats::of),
+            integrator_choice: integrator_choice
+                .map(|c| serde_json::to_value(c).expect("plain data")),
             distributed,
         };
         std::fs::write(path, serde_json::to_string_pretty(&json)?)
@@ -686,6 +746,8 @@ pub(crate) struct Rendered {
     pub distributed: Option<DistributedStats>,
     /// `--estimate-error`.
     pub error_estimate: Option<ErrorEstimate>,
+    /// `--target-psnr`.
+    pub integrator_choice: Option<IntegratorChoiceStats>,
 }
 
 /// The f64 reference: topology and scene once, then `frames` frames (the first a
@@ -756,6 +818,7 @@ fn render_cpu(
         adapter: None,
         distributed: None,
         error_estimate: None,
+        integrator_choice: None,
     })
 }
 
@@ -934,6 +997,7 @@ fn render_gpu(
         adapter: Some(adapter),
         distributed: None,
         error_estimate: None,
+        integrator_choice: None,
     })
 }
 
@@ -968,47 +1032,4 @@ fn parse_rgb(s: &str) -> Result<[f64; 3], String> {
     } else {
         Err("each of R,G,B must be in [0, 1]".into())
     }
-}
-
-/// The integrator `--integrator`, `--dt-scale` and `--table-size` name; a knob the
-/// integrator does not use is refused.
-pub fn integrator_of(
-    arg: IntegratorArg,
-    dt_scale: Option<f64>,
-    table_size: Option<u32>,
-) -> Result<Integrator> {
-    use tetcast::gpu::twin::preintegrate::{DEFAULT_TABLE_SIZE, TABLE_SIZES};
-    let name = match arg {
-        IntegratorArg::Exact => "exact",
-        IntegratorArg::Fixed => "fixed",
-        IntegratorArg::Adaptive => "adaptive",
-        IntegratorArg::Preintegrated => "preintegrated",
-    };
-    if dt_scale.is_some() && !matches!(arg, IntegratorArg::Fixed | IntegratorArg::Adaptive) {
-        bail!("--dt-scale applies to --integrator fixed and adaptive, not {name}");
-    }
-    if table_size.is_some() && arg != IntegratorArg::Preintegrated {
-        bail!("--table-size applies to --integrator preintegrated, not {name}");
-    }
-    let k = dt_scale.unwrap_or(1.0);
-    if !(k > 0.0 && k.is_finite()) {
-        bail!("--dt-scale {k} must be positive");
-    }
-    let dt_scale = k as f32;
-    Ok(match arg {
-        IntegratorArg::Exact => Integrator::Exact,
-        IntegratorArg::Fixed => Integrator::Fixed { dt_scale },
-        IntegratorArg::Adaptive => Integrator::Adaptive { dt_scale },
-        IntegratorArg::Preintegrated => {
-            let size = table_size.unwrap_or(DEFAULT_TABLE_SIZE);
-            if !TABLE_SIZES.contains(&size) || size % 16 != 0 {
-                bail!(
-                    "--table-size {size} must be a multiple of 16 from {} to {}",
-                    TABLE_SIZES.start(),
-                    TABLE_SIZES.end()
-                );
-            }
-            Integrator::Preintegrated { size }
-        }
-    })
 }

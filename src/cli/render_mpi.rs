@@ -816,6 +816,7 @@ mod with_mpi {
                 frames: (dynamic || sequence).then_some(loads),
             }),
             error_estimate: None,
+            integrator_choice: None,
         };
         let mut rendered = rendered;
         if let Some(whole) = &start.whole {

@@ -280,6 +280,7 @@ pub(crate) fn render_partitioned(
             summary: sequence.map(|_| summary.clone()),
         }),
         error_estimate: None,
+        integrator_choice: None,
     })
 }
 

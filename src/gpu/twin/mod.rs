@@ -98,6 +98,15 @@ impl Integrator {
         }
     }
 
+    /// The flag of this integrator's accuracy knob, if it has one.
+    pub fn knob_flag(&self) -> Option<&'static str> {
+        match self {
+            Integrator::Exact => None,
+            Integrator::Fixed { .. } | Integrator::Adaptive { .. } => Some("dt-scale"),
+            Integrator::Preintegrated { .. } => Some("table-size"),
+        }
+    }
+
     /// The accuracy knob's value (`--dt-scale`, `--table-size`), if this integrator
     /// has one.
     pub fn knob(&self) -> Option<f32> {
