@@ -60,8 +60,14 @@ MAPPERS = {
     "raycast-partial": ("raycast", "vtkUnstructuredGridPartialPreIntegration"),
     "raycast-preint": ("raycast", "vtkUnstructuredGridPreIntegration"),
     "projected-tetra": ("pt", None),
+    # Resampled to an N³ grid over the mesh's box (one-off, timed apart as resample_s),
+    # then VTK's GPU ray caster on the grid (here OpenGL through OSMesa's llvmpipe).
+    "resample-64": ("resample", 64),
+    "resample-128": ("resample", 128),
+    "resample-256": ("resample", 256),
 }
-DEFAULT_MAPPERS = "raycast,raycast-linear,raycast-partial,projected-tetra"
+DEFAULT_MAPPERS = ("raycast,raycast-linear,raycast-partial,projected-tetra,"
+                   "resample-64,resample-128,resample-256")
 
 
 def default_tetcast():
@@ -286,9 +292,83 @@ def raycast_pixel_transform(w, h):
     return t
 
 
+def resample(grid, field, n):
+    """`grid`'s field on an n³ grid over its bounding box, and the seconds it took.
+
+    Points outside the mesh (vtkValidPointMask 0) get a scalar below the TF's range, where
+    the TF is made transparent (`resample_property`): VTK has no mask in its grid mapper,
+    and the interpolation between such a point and the mesh is the method's own error.
+    """
+    from vtkmodules.vtkFiltersCore import vtkResampleToImage
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    t0 = time.perf_counter()
+    r = vtkResampleToImage()
+    r.SetInputDataObject(grid)
+    r.SetUseInputBounds(True)
+    r.SetSamplingDimensions(n, n, n)
+    r.Update()
+    img = r.GetOutput()
+    pd = img.GetPointData()
+    values = vtk_to_numpy(pd.GetArray(field))
+    mask = vtk_to_numpy(pd.GetArray("vtkValidPointMask"))
+    lo, hi = grid.GetPointData().GetArray(field).GetRange()
+    outside = lo - max(hi - lo, 1e-12)
+    values[mask == 0] = outside
+    pd.GetArray(field).Modified()
+    pd.SetActiveScalars(field)
+    return img, outside, time.perf_counter() - t0
+
+
+def resample_property(tf_path, outside, spacing):
+    """The TF for VTK's grid ray caster, whose opacity per sample of length dt is
+    1 - (1 - a)^(dt / d0): a(s) = 1 - exp(-tau(s) d0) gives exactly exp(-tau dt), at
+    breakpoints refined 16-fold so that the curve follows tau's lines. Transparent at
+    `outside` (the points off the mesh)."""
+    from vtkmodules.vtkRenderingCore import vtkColorTransferFunction, vtkVolumeProperty
+    from vtkmodules.vtkCommonDataModel import vtkPiecewiseFunction
+    tf = json.loads(Path(tf_path).read_text())
+    color = sorted(tf["color"], key=lambda p: p[0])
+    opacity = sorted(tf["opacity"], key=lambda p: p[0])
+    knots = sorted({float(p[0]) for p in color} | {float(p[0]) for p in opacity})
+    fine = []
+    for k0, k1 in zip(knots, knots[1:]):
+        fine.extend(k0 + (k1 - k0) * i / 16 for i in range(16))
+    fine.append(knots[-1])
+    d0 = spacing
+    ctf, otf = vtkColorTransferFunction(), vtkPiecewiseFunction()
+    ctf.AddRGBPoint(outside, 0.0, 0.0, 0.0)
+    otf.AddPoint(outside, 0.0)
+    # Below the TF's first breakpoint the TF is constant (tetcast clamps); the step up
+    # from the outside value sits just under it.
+    first = fine[0] - 1e-6 * max(abs(fine[0]), 1.0)
+    r, g, b = piecewise(color, fine[0])
+    ctf.AddRGBPoint(first, r, g, b)
+    otf.AddPoint(first, 1.0 - float(np.exp(-piecewise(opacity, fine[0])[0] * d0)))
+    for x in fine:
+        r, g, b = piecewise(color, x)
+        ctf.AddRGBPoint(x, r, g, b)
+        otf.AddPoint(x, 1.0 - float(np.exp(-piecewise(opacity, x)[0] * d0)))
+    prop = vtkVolumeProperty()
+    prop.SetColor(ctf)
+    prop.SetScalarOpacity(otf)
+    prop.SetScalarOpacityUnitDistance(d0)
+    prop.SetInterpolationTypeToLinear()
+    prop.ShadeOff()
+    return prop
+
+
 def make_mapper(name, grid):
     import vtkmodules.vtkRenderingVolume as rv
     kind, integrator = MAPPERS[name]
+    if kind == "resample":
+        from vtkmodules.vtkRenderingVolumeOpenGL2 import vtkOpenGLGPUVolumeRayCastMapper
+        m = vtkOpenGLGPUVolumeRayCastMapper()
+        spacing = min(grid.GetSpacing())
+        m.SetAutoAdjustSampleDistances(0)
+        m.SetSampleDistance(spacing / 2.0)
+        m.SetImageSampleDistance(1.0)
+        m.SetInputData(grid)
+        return m
     if kind == "pt":
         from vtkmodules.vtkRenderingVolumeOpenGL2 import vtkOpenGLProjectedTetrahedraMapper
         m = vtkOpenGLProjectedTetrahedraMapper()
@@ -328,10 +408,17 @@ def render_mapper(a, scene, name, out):
         cam.SetWindowCenter(1.0 / a.width, 1.0 / a.height)
     elif kind == "raycast" and a.pixel_map == "full":
         cam.SetUserTransform(raycast_pixel_transform(a.width, a.height))
-    mapper = make_mapper(name, scene["grid"])
+    resample_s = None
+    prop = scene["prop"]
+    if kind == "resample":
+        img, outside, resample_s = resample(scene["grid"], scene["field"], integrator)
+        mapper = make_mapper(name, img)
+        prop = resample_property(a.tf, outside, min(img.GetSpacing()))
+    else:
+        mapper = make_mapper(name, scene["grid"])
     vol = vtkVolume()
     vol.SetMapper(mapper)
-    vol.SetProperty(scene["prop"])
+    vol.SetProperty(prop)
     ren.RemoveAllViewProps()
     ren.AddVolume(vol)
 
@@ -360,7 +447,9 @@ def render_mapper(a, scene, name, out):
         img = raw  # OpenGL rounds to 8 bits: /255 is already unbiased
     np.save(npy, img)
     ren.RemoveAllViewProps()
-    return dict(mapper=name, integrator=integrator or "(mapper default)", warmup_s=warm_s,
+    label = (f"GPU ray cast of {integrator}³, resampled in {resample_s:.1f} s"
+             if kind == "resample" else integrator or "(mapper default)")
+    return dict(mapper=name, integrator=label, resample_s=resample_s, warmup_s=warm_s,
                 frames_s=frames, mean_s=statistics.fmean(frames),
                 median_s=statistics.median(frames), image=str(npy),
                 raw_image=(str(raw_npy) if raw_npy else None),
