@@ -16,6 +16,8 @@ pub struct StageSeconds {
     pub readback: Option<f64>,
     /// One whole frame: view-dependent work through the finished image.
     pub frame: Option<f64>,
+    /// `--image-sample-distance` > 1: interpolating the rays to every pixel (in `frame`).
+    pub upsample: Option<f64>,
     /// `--estimate-error`: tracing the sample again and the interval, outside `frame`.
     pub error_estimate: Option<f64>,
     /// `--target-psnr`: the pilot frames and the choice, outside `frame`.
@@ -60,6 +62,8 @@ pub struct RenderStatsJson {
     pub field: String,
     pub size: [u32; 2],
     pub integrator: String,
+    /// Pixels per ray along each axis (`--image-sample-distance`; 1 = a ray per pixel).
+    pub image_sample_distance: u32,
     pub termination: f64,
     pub repeat: usize,
     pub seconds: StageSeconds,

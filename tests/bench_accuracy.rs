@@ -43,6 +43,7 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
         methods,
         [
             "tetcast exact",
+            "tetcast exact, a ray per K² pixels",
             "tetcast fixed",
             "tetcast fixed",
             "tetcast adaptive",
@@ -54,21 +55,26 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
     );
     assert!(rows[0]["psnr_db"].as_f64().unwrap() > 100.0, "{rows:?}");
     assert!(
-        rows[0]["knob"].is_null() && rows[2]["knob"] == 4.0,
+        rows[0]["knob"].is_null() && rows[3]["knob"] == 4.0,
         "{rows:?}"
     );
     // The fixed lattice and the adaptive steps are coarser than the exact segments.
     assert!(
-        rows[1]["rmse"].as_f64() > rows[0]["rmse"].as_f64()
-            && rows[3]["rmse"].as_f64() > rows[0]["rmse"].as_f64(),
+        rows[2]["rmse"].as_f64() > rows[0]["rmse"].as_f64()
+            && rows[4]["rmse"].as_f64() > rows[0]["rmse"].as_f64(),
         "{rows:?}"
     );
     // The table converges with its size.
     assert!(
-        rows[5]["rmse"].as_f64() < rows[4]["rmse"].as_f64() && rows[5]["knob"] == 64.0,
+        rows[6]["rmse"].as_f64() < rows[5]["rmse"].as_f64() && rows[6]["knob"] == 64.0,
         "{rows:?}"
     );
-    assert_eq!(rows[6]["ms_per_frame"], 500.0);
+    assert_eq!(rows[7]["ms_per_frame"], 500.0);
+    // Interpolated between a quarter of the rays: coarser than a ray per pixel.
+    assert!(
+        rows[1]["rmse"].as_f64() > rows[0]["rmse"].as_f64() && rows[1]["knob"] == 2.0,
+        "{rows:?}"
+    );
     assert!(rows
         .iter()
         .all(|r| r["ms_per_frame"].as_f64().unwrap() > 0.0));

@@ -355,6 +355,15 @@ fn render_refuses_bad_arguments_with_clear_errors() {
         "20",
     ]);
     assert!(!ok && err.contains("multiple of 16"), "{err}");
+    let (ok, _, err) = tetcast(&[
+        "render",
+        m,
+        "--size",
+        "33x32",
+        "--image-sample-distance",
+        "2",
+    ]);
+    assert!(!ok && err.contains("divisible by 2"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "0"]);
     assert!(!ok && err.contains("--send-chunks"), "{err}");
     let (ok, _, err) = tetcast(&["render", m, "--send-chunks", "8"]);
@@ -364,6 +373,58 @@ fn render_refuses_bad_arguments_with_clear_errors() {
         !ok && err.contains("cool-warm"),
         "unknown preset lists the known ones: {err}"
     );
+}
+
+#[test]
+fn image_sample_distance_casts_a_ray_per_block_and_interpolates_the_rest() {
+    let mesh = generated("kuhn", "4", "render-isd.vtu");
+    let m = mesh.to_str().unwrap();
+    let render = |k: &str| {
+        let (exr, stats) = (
+            scratch(&format!("isd-{k}.exr")),
+            scratch(&format!("isd-{k}.json")),
+        );
+        let (ok, _, err) = tetcast(&[
+            "render",
+            m,
+            "--size",
+            "64x48",
+            "--image-sample-distance",
+            k,
+            "-o",
+            exr.to_str().unwrap(),
+            "--stats",
+            stats.to_str().unwrap(),
+        ]);
+        assert!(ok, "{err}");
+        let stats: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        (tetcast::film::read_exr(&exr).unwrap().0, stats)
+    };
+    let (full, full_stats) = render("1");
+    let (coarse, stats) = render("2");
+    assert_eq!((coarse.width, coarse.height), (64, 48));
+    assert_eq!(
+        (
+            stats["image_sample_distance"].as_u64(),
+            stats["pixels"].as_u64()
+        ),
+        (Some(2), Some(64 * 48))
+    );
+    assert!(
+        stats["seconds"]["upsample"].as_f64().unwrap() > 0.0,
+        "{stats}"
+    );
+    // A ray per 2 × 2 pixels: a quarter of the rays.
+    let (rays, full_rays) = (
+        stats["rays"].as_u64().unwrap(),
+        full_stats["rays"].as_u64().unwrap(),
+    );
+    assert!(
+        4 * rays <= full_rays + 64 && 4 * rays + 200 >= full_rays,
+        "{rays} vs {full_rays}"
+    );
+    let diff = tetcast::film::compare(&coarse, &full).unwrap();
+    assert!(diff.psnr_db > 30.0 && diff.psnr_db < 100.0, "{diff}");
 }
 
 #[test]

@@ -67,7 +67,8 @@ MAPPERS = {
     "resample-256": ("resample", 256),
 }
 DEFAULT_MAPPERS = ("raycast,raycast-linear,raycast-partial,projected-tetra,"
-                   "resample-64,resample-128,resample-256")
+                   "resample-64,resample-128,resample-256,raycast@2,resample-64@2,"
+                   "resample-128@2")
 
 
 def default_tetcast():
@@ -115,8 +116,11 @@ def parse_args():
     a.width, a.height = w, h
     a.mappers = [m.strip() for m in a.mappers.split(",") if m.strip()]
     for m in a.mappers:
-        if m not in MAPPERS:
+        base, _, isd = m.partition("@")
+        if base not in MAPPERS:
             p.error(f"unknown mapper {m!r}; known: {', '.join(MAPPERS)}")
+        if isd and (not isd.isdigit() or int(isd) < 1 or MAPPERS[base][0] == "pt"):
+            p.error(f"{m!r}: @K is an image sample distance >= 1 of a ray-cast or resample mapper")
     if a.frames < 1:
         p.error("--frames must be >= 1")
     return a
@@ -357,16 +361,24 @@ def resample_property(tf_path, outside, spacing):
     return prop
 
 
+def mapper_kind(name):
+    """(kind, integrator or grid size, image sample distance) of a mapper name; `NAME@K`
+    casts one ray per K x K pixels (VTK's ImageSampleDistance, interpolated by VTK)."""
+    base, _, isd = name.partition("@")
+    kind, integrator = MAPPERS[base]
+    return kind, integrator, int(isd) if isd else 1
+
+
 def make_mapper(name, grid):
     import vtkmodules.vtkRenderingVolume as rv
-    kind, integrator = MAPPERS[name]
+    kind, integrator, isd = mapper_kind(name)
     if kind == "resample":
         from vtkmodules.vtkRenderingVolumeOpenGL2 import vtkOpenGLGPUVolumeRayCastMapper
         m = vtkOpenGLGPUVolumeRayCastMapper()
         spacing = min(grid.GetSpacing())
         m.SetAutoAdjustSampleDistances(0)
         m.SetSampleDistance(spacing / 2.0)
-        m.SetImageSampleDistance(1.0)
+        m.SetImageSampleDistance(float(isd))
         m.SetInputData(grid)
         return m
     if kind == "pt":
@@ -374,8 +386,8 @@ def make_mapper(name, grid):
         m = vtkOpenGLProjectedTetrahedraMapper()
     else:
         m = rv.vtkUnstructuredGridVolumeRayCastMapper()
-        m.SetAutoAdjustSampleDistances(0)  # one ray per pixel, whatever the frame time
-        m.SetImageSampleDistance(1.0)
+        m.SetAutoAdjustSampleDistances(0)  # rays per pixel fixed, whatever the frame time
+        m.SetImageSampleDistance(float(isd))
         if integrator:
             m.SetRayIntegrator(getattr(rv, integrator)())
     m.SetInputData(grid)
@@ -400,14 +412,15 @@ def grab(win):
 def render_mapper(a, scene, name, out):
     from vtkmodules.vtkRenderingCore import vtkVolume
     ren, win, cam = scene["ren"], scene["win"], scene["cam"]
-    kind, integrator = MAPPERS[name]
+    kind, integrator, isd = mapper_kind(name)
     # Pixel centres: only VTK's ray caster samples pixel corners.
     cam.SetWindowCenter(0.0, 0.0)
     cam.SetUserTransform(None)
     if kind == "raycast" and a.pixel_map == "centre":
         cam.SetWindowCenter(1.0 / a.width, 1.0 / a.height)
     elif kind == "raycast" and a.pixel_map == "full":
-        cam.SetUserTransform(raycast_pixel_transform(a.width, a.height))
+        # The ray image is W/K rays wide at image sample distance K.
+        cam.SetUserTransform(raycast_pixel_transform(a.width // isd, a.height // isd))
     resample_s = None
     prop = scene["prop"]
     if kind == "resample":
@@ -449,6 +462,8 @@ def render_mapper(a, scene, name, out):
     ren.RemoveAllViewProps()
     label = (f"GPU ray cast of {integrator}³, resampled in {resample_s:.1f} s"
              if kind == "resample" else integrator or "(mapper default)")
+    if isd > 1:
+        label += f", image sample distance {isd}"
     return dict(mapper=name, integrator=label, resample_s=resample_s, warmup_s=warm_s,
                 frames_s=frames, mean_s=statistics.fmean(frames),
                 median_s=statistics.median(frames), image=str(npy),
@@ -495,9 +510,9 @@ def main():
     base = next((r for r in results if r["mapper"] == "raycast"), None)
     if base is not None:
         for r in results:
-            if r is not base and MAPPERS[r["mapper"]][0] == "raycast" \
+            if r is not base and mapper_kind(r["mapper"])[:3:2] == ("raycast", 1) \
                     and np.array_equal(r["img"], base["img"]):
-                base["integrator"] = f"(default = {MAPPERS[r['mapper']][1]})"
+                base["integrator"] = f"(default = {mapper_kind(r['mapper'])[1]})"
     for r in results:
         del r["img"]
 

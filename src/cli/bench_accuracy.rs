@@ -46,6 +46,11 @@ pub struct AccuracyArgs {
     /// of its table.
     #[arg(long, value_delimiter = ',', default_value = "32,64,128,256")]
     pub table_sizes: Vec<u32>,
+    /// `exact` also at these image sample distances K (`render
+    /// --image-sample-distance`: a ray per K × K pixels, interpolated), where they
+    /// divide the size.
+    #[arg(long, value_delimiter = ',', default_value = "2")]
+    pub image_sample_distances: Vec<u32>,
     /// VTK's points: the output folder of benches/peers/run.sh (default target/peers when
     /// it holds the scene's summary).
     #[arg(long, value_name = "DIR")]
@@ -66,8 +71,8 @@ struct AccuracyRow {
     /// "tetcast exact", "tetcast fixed", "tetcast adaptive", "tetcast preintegrated", or
     /// "VTK <mapper> (<integrator>)".
     method: String,
-    /// `fixed`'s and `adaptive`'s dt-scale, `preintegrated`'s table size; `null` for a
-    /// method without a knob here.
+    /// `fixed`'s and `adaptive`'s dt-scale, `preintegrated`'s table size, the image
+    /// sample distance of "a ray per K² pixels"; `null` for a method without a knob.
     knob: Option<f64>,
     ms_per_frame: f64,
     rmse: f64,
@@ -154,15 +159,32 @@ fn bench_size(
         &RenderOptions::new(size, size),
     );
     let mut renderer = GpuRenderer::new(ctx.clone(), &s.mesh, &s.topology, &s.field, &s.tf)?;
-    let mut configs = vec![("tetcast exact", None, Integrator::Exact)];
+    // (method, knob, integrator, image sample distance)
+    let mut configs = vec![("tetcast exact", None, Integrator::Exact, 1)];
+    for &k in &args.image_sample_distances {
+        if k > 1 && size % k == 0 {
+            configs.push((
+                "tetcast exact, a ray per K² pixels",
+                Some(k as f32),
+                Integrator::Exact,
+                k,
+            ));
+        }
+    }
     for &k in &args.dt_scales {
-        configs.push(("tetcast fixed", Some(k), Integrator::Fixed { dt_scale: k }));
+        configs.push((
+            "tetcast fixed",
+            Some(k),
+            Integrator::Fixed { dt_scale: k },
+            1,
+        ));
     }
     for &k in &args.adaptive_scales {
         configs.push((
             "tetcast adaptive",
             Some(k),
             Integrator::Adaptive { dt_scale: k },
+            1,
         ));
     }
     for &n in &args.table_sizes {
@@ -170,6 +192,7 @@ fn bench_size(
             "tetcast preintegrated",
             Some(n as f32),
             Integrator::Preintegrated { size: n },
+            1,
         ));
     }
     let mut seconds = vec![Vec::new(); configs.len()];
@@ -178,7 +201,7 @@ fn bench_size(
     // `preintegrated` runs its frames together: its table is built once (in the
     // warm-up), as a TF change builds it, and not again for every frame.
     let mut groups: Vec<Vec<usize>> = vec![Vec::new()];
-    for (k, &(_, _, integrator)) in configs.iter().enumerate() {
+    for (k, &(_, _, integrator, _)) in configs.iter().enumerate() {
         match integrator {
             Integrator::Preintegrated { .. } => groups.push(vec![k]),
             _ => groups[0].push(k),
@@ -191,9 +214,15 @@ fn bench_size(
                     integrator: configs[k].2,
                     ..GpuRenderOptions::default()
                 };
-                let (image, stats) = renderer.render(&s.camera, size, size, &options)?;
+                let isd = configs[k].3;
+                let (image, stats) =
+                    renderer.render(&s.camera, size / isd, size / isd, &options)?;
+                // A ray per isd² pixels: interpolated to every pixel, inside the frame.
+                let start = std::time::Instant::now();
+                let image = tetcast::film::upsample(&image, isd);
+                let frame = stats.seconds.frame + start.elapsed().as_secs_f64();
                 if round > 0 {
-                    seconds[k].push(stats.seconds.frame);
+                    seconds[k].push(frame);
                 }
                 last[k] = Some((image, stats.step_cap_hits));
             }
@@ -204,7 +233,7 @@ fn bench_size(
         .iter()
         .zip(&seconds)
         .zip(&last)
-        .map(|((&(method, knob, _), secs), (image, cap_hits))| {
+        .map(|((&(method, knob, _, _), secs), (image, cap_hits))| {
             let diff = compare(image, &reference).expect("same size");
             AccuracyRow {
                 mesh: mesh_name.to_string(),

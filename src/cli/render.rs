@@ -68,7 +68,7 @@ impl MeshFetchArg {
     }
 }
 
-#[derive(Debug, Args)]
+#[derive(Debug, Clone, Args)]
 pub struct RenderArgs {
     /// Mesh file: .vtk, .vtu, .pvtu, .msh (Gmsh 4.1) or .off.
     pub mesh: PathBuf,
@@ -134,6 +134,11 @@ pub struct RenderArgs {
     /// The stats name the choice in "integrator_choice".
     #[arg(long, value_name = "DB")]
     pub target_psnr: Option<f64>,
+    /// Cast one ray per K × K block of pixels and interpolate bilinearly between them
+    /// (VTK's ImageSampleDistance; 1 = a ray per pixel). The size must be divisible by K;
+    /// the frame's time includes the interpolation.
+    #[arg(long, value_name = "K", default_value = "1")]
+    pub image_sample_distance: u32,
     /// Render the frame N times after one warm-up; times are medians.
     #[arg(long)]
     pub repeat: Option<usize>,
@@ -341,6 +346,23 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     if let Some(db) = args.target_psnr {
         check_target(args, db, under_mpi)?;
     }
+    let k = args.image_sample_distance;
+    if !(1..=16).contains(&k) {
+        bail!("--image-sample-distance {k} must be from 1 to 16");
+    }
+    if k > 1 && (args.size.0 % k != 0 || args.size.1 % k != 0) {
+        bail!(
+            "--image-sample-distance {k} needs a --size divisible by {k} (not {}x{})",
+            args.size.0,
+            args.size.1
+        );
+    }
+    if k > 1 && (under_mpi || args.backend == Backend::Cpu || args.target_psnr.is_some()) {
+        bail!(
+            "--image-sample-distance applies to GPU frames in one process without \
+             --target-psnr"
+        );
+    }
     let integrator = integrator_of(chosen_integrator, args.dt_scale, args.table_size)?;
     let repeat = args.repeat.unwrap_or(1).max(1);
     let frames = if args.repeat.is_some() { repeat + 1 } else { 1 };
@@ -510,7 +532,14 @@ pub fn run(args: &RenderArgs) -> Result<()> {
         settings.integrator = c.integrator;
         choice = Some((c, start.elapsed().as_secs_f64()));
     }
+    // --image-sample-distance: the frame is cast at 1/K the size, then interpolated.
+    let k = args.image_sample_distance;
+    let cast_args = RenderArgs {
+        size: (args.size.0 / k, args.size.1 / k),
+        ..args.clone()
+    };
     let render = |integrator: Integrator| -> Result<Rendered> {
+        let args = &cast_args;
         let mut rendered = match args.backend {
             Backend::Cpu => render_cpu(
                 &mesh,
@@ -535,6 +564,14 @@ pub fn run(args: &RenderArgs) -> Result<()> {
                 pieces.clone(),
             )?,
         };
+        if k > 1 {
+            let start = Instant::now();
+            rendered.image = tetcast::film::upsample(&rendered.image, k);
+            let seconds = start.elapsed().as_secs_f64();
+            rendered.seconds.upsample = Some(seconds);
+            rendered.seconds.frame = rendered.seconds.frame.map(|f| f + seconds);
+            rendered.counts.pixels = rendered.image.rgba.len() as u64;
+        }
         if let Some(topology) = &topology {
             estimate_rendered(
                 &mut rendered,
@@ -675,6 +712,7 @@ pub(crate) fn finish(
             field: summary.field_name.clone(),
             size: [width, height],
             integrator: integrator_name,
+            image_sample_distance: args.image_sample_distance,
             termination,
             repeat,
             seconds,

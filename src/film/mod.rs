@@ -15,6 +15,7 @@ mod compare;
 mod exr;
 mod npy;
 mod png;
+mod resample;
 
 pub use compare::{
     assert_images_close, channel_diff, compare, compare_files, psnr_of_mse, test_output_dir,
@@ -23,6 +24,7 @@ pub use compare::{
 pub use exr::{read_exr, write_exr};
 pub use npy::{read_npy, write_npy};
 pub use png::{read_png, write_png, PngOptions};
+pub use resample::upsample;
 
 use crate::camera::Camera;
 use std::path::Path;
