@@ -13,10 +13,15 @@
 //! at least the target plus [`MARGIN_DB`]; `exact` (123–131 dB on the shared views) is
 //! the fallback when none is.
 //!
+//! The bench's figures help where they exist (`--accuracy-figures`, the JSON of `tetcast
+//! bench accuracy` for this mesh): a candidate that the bench measured more than
+//! [`HOPELESS_DB`] short of the target on this mesh, at every size it measured, gets no
+//! pilot frame. They only prune: the bench's view is not this view, so the pilots decide.
+//!
 //! The frame is then rendered with the choice and checked with the error estimate
 //! (`crate::estimate`); when the estimate falls short of the target, the choice is
 //! refined once: the fastest candidate that met the target by the shortfall more, else
-//! `exact`. The bench's figures are not used: they come from other views.
+//! `exact`.
 
 use crate::camera::Camera;
 use crate::film::{compare, Image};
@@ -30,6 +35,29 @@ pub const PILOT_SIDE: u32 = 96;
 /// How far above the target a candidate's pilot PSNR must be: the pilot's error differs
 /// from the full frame's by its pixels (measured within 1.5 dB on the shared views).
 pub const MARGIN_DB: f64 = 2.0;
+
+/// How far short of the target a bench figure must be for its candidate to get no pilot.
+pub const HOPELESS_DB: f64 = 10.0;
+
+/// A bench figure: the PSNR an integrator and knob reached on this mesh.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BenchFigure {
+    pub integrator: Integrator,
+    pub psnr_db: f64,
+}
+
+/// Whether the bench's figures show `integrator` more than [`HOPELESS_DB`] short of
+/// `target_db` at every size they measured (and measured it at all).
+pub fn hopeless(figures: &[BenchFigure], integrator: Integrator, target_db: f64) -> bool {
+    let mut seen = false;
+    for f in figures.iter().filter(|f| f.integrator == integrator) {
+        if f.psnr_db >= target_db - HOPELESS_DB {
+            return false;
+        }
+        seen = true;
+    }
+    seen
+}
 
 /// The integrators and knobs a choice is made among, cheapest settings first within
 /// each integrator.
@@ -91,8 +119,10 @@ pub fn pick(pilots: &[Pilot], needed_db: f64) -> (Integrator, f64) {
     }
 }
 
-/// Renders the pilot frames of every candidate and picks the fastest that meets
-/// `target_db` + [`MARGIN_DB`]. `termination` is the frame's.
+/// Renders the pilot frames of every candidate (but those `figures` show hopeless) and
+/// picks the fastest that meets `target_db` + [`MARGIN_DB`]. `termination` is the
+/// frame's.
+#[allow(clippy::too_many_arguments)]
 pub fn choose(
     renderer: &mut GpuRenderer,
     scene: &Scene,
@@ -100,11 +130,15 @@ pub fn choose(
     (width, height): (u32, u32),
     target_db: f64,
     termination: f32,
+    figures: &[BenchFigure],
 ) -> Result<Choice, GpuRenderError> {
     let (pw, ph) = pilot_size(width, height);
     let (reference, _) = scene.render(camera, &RenderOptions::new(pw, ph), &|| {});
     let mut pilots = Vec::new();
     for integrator in candidates() {
+        if integrator != Integrator::Exact && hopeless(figures, integrator, target_db) {
+            continue;
+        }
         let options = GpuRenderOptions {
             integrator,
             termination,
@@ -185,6 +219,27 @@ mod tests {
         assert_eq!(
             refine(&choice, 62.0, 57.0).0,
             Integrator::Adaptive { dt_scale: 1.0 }
+        );
+    }
+
+    #[test]
+    fn bench_figures_prune_only_candidates_far_short_at_every_size() {
+        let fixed = Integrator::Fixed { dt_scale: 1.0 };
+        let figures = [
+            BenchFigure {
+                integrator: fixed,
+                psnr_db: 45.0,
+            },
+            BenchFigure {
+                integrator: fixed,
+                psnr_db: 48.0,
+            },
+        ];
+        assert!(hopeless(&figures, fixed, 60.0));
+        assert!(!hopeless(&figures, fixed, 55.0));
+        assert!(
+            !hopeless(&figures, Integrator::Exact, 60.0),
+            "no figure: a pilot"
         );
     }
 

@@ -24,7 +24,14 @@ fn bench_accuracy_writes_the_frontier_with_peers_and_a_plot() {
             .args([
                 "bench", "accuracy", "--scene", &scene, "--sizes", "24", "--frames", "1",
             ])
-            .args(["--dt-scales", "1,4", "--adaptive-scales", "1"])
+            .args([
+                "--dt-scales",
+                "1,4",
+                "--adaptive-scales",
+                "1",
+                "--image-sample-distances",
+                "2",
+            ])
             .args(["--table-sizes", "16,64", "--peers"])
             .arg(dir.join("peers"))
             .arg("--json")

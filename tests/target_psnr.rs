@@ -71,6 +71,63 @@ fn target_60_db_is_met_on_every_shared_view() {
 }
 
 #[test]
+fn bench_figures_spare_the_pilots_of_hopeless_candidates() {
+    let dir = std::env::temp_dir().join(format!("tetcast-figures-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // As `bench accuracy --json` writes them: the fixed lattice far short on this mesh
+    // (any folder), adaptive close enough, and another mesh's rows ignored.
+    let rows: Vec<Value> = [4.0, 2.0, 1.0, 0.5, 0.25, 0.1]
+        .iter()
+        .map(|k| {
+            serde_json::json!({"mesh": "elsewhere/cube.vtu", "size": 512,
+            "method": "tetcast fixed", "knob": k, "psnr_db": 30.0})
+        })
+        .chain([
+            serde_json::json!({"mesh": "data/cube.vtu", "size": 512,
+                "method": "tetcast adaptive", "knob": 1.0, "psnr_db": 55.0}),
+            serde_json::json!({"mesh": "data/forebody.vtu", "size": 512,
+                "method": "tetcast preintegrated", "knob": 32.0, "psnr_db": 10.0}),
+            serde_json::json!({"mesh": "data/cube.vtu", "size": 512,
+                "method": "VTK raycast (linear)", "knob": null, "psnr_db": 10.0}),
+        ])
+        .collect();
+    let figures = dir.join("figures.json");
+    std::fs::write(&figures, serde_json::to_string(&rows).unwrap()).unwrap();
+    let stats = dir.join("stats.json");
+    let d = data_dir();
+    let (ok, _, err) = tetcast(&[
+        "render",
+        d.join("cube.vtu").to_str().unwrap(),
+        "--camera",
+        d.join("cam_cube.json").to_str().unwrap(),
+        "--tf",
+        d.join("tf_cube.json").to_str().unwrap(),
+        "--size",
+        "48x48",
+        "--target-psnr",
+        "60",
+        "--accuracy-figures",
+        figures.to_str().unwrap(),
+        "-o",
+        dir.join("x.png").to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let stats: Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    // 17 candidates less the six fixed ones.
+    assert_eq!(stats["integrator_choice"]["pilots"], 11, "{stats}");
+    let (ok, _, err) = tetcast(&[
+        "render",
+        d.join("cube.vtu").to_str().unwrap(),
+        "--accuracy-figures",
+        "f.json",
+    ]);
+    assert!(!ok && err.contains("applies to --target-psnr"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn target_psnr_is_refused_where_it_cannot_work() {
     let m = data_dir().join("cube.vtu");
     let m = m.to_str().unwrap();

@@ -66,7 +66,7 @@ MAPPERS = {
     "resample-128": ("resample", 128),
     "resample-256": ("resample", 256),
 }
-DEFAULT_MAPPERS = ("raycast,raycast-linear,raycast-partial,projected-tetra,"
+DEFAULT_MAPPERS = ("raycast,raycast-homogeneous,raycast-linear,raycast-partial,projected-tetra,"
                    "resample-64,resample-128,resample-256,raycast@2,resample-64@2,"
                    "resample-128@2")
 

@@ -7,7 +7,7 @@ use anyhow::{bail, Result};
 use clap::ValueEnum;
 use serde::Serialize;
 use tetcast::gpu::twin::Integrator;
-use tetcast::integrator_choice::Choice;
+use tetcast::integrator_choice::{BenchFigure, Choice};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum IntegratorArg {
@@ -126,6 +126,7 @@ pub fn choose_integrator(
     size: (u32, u32),
     target_db: f64,
     termination: f32,
+    figures: &[BenchFigure],
 ) -> Result<Choice> {
     use anyhow::Context;
     tetcast::gpu::device::ensure_runtime_dir();
@@ -141,5 +142,51 @@ pub fn choose_integrator(
         size,
         target_db,
         termination,
+        figures,
     )?)
+}
+
+/// `--accuracy-figures F`: the rows of `tetcast bench accuracy --json` for the mesh named
+/// like `mesh` (its file name), as figures per integrator and knob.
+pub fn load_figures(path: &std::path::Path, mesh: &std::path::Path) -> Result<Vec<BenchFigure>> {
+    use anyhow::Context;
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("--accuracy-figures {}: cannot read it", path.display()))?;
+    let rows: serde_json::Value = serde_json::from_str(&text)
+        .with_context(|| format!("--accuracy-figures {}: not JSON", path.display()))?;
+    let Some(rows) = rows.as_array() else {
+        bail!(
+            "--accuracy-figures {}: not the list `tetcast bench accuracy --json` writes",
+            path.display()
+        );
+    };
+    let name = mesh.file_name();
+    let mut figures = Vec::new();
+    for (k, row) in rows.iter().enumerate() {
+        let (Some(method), Some(row_mesh)) = (row["method"].as_str(), row["mesh"].as_str()) else {
+            bail!(
+                "--accuracy-figures {}: row {k} lacks \"method\" or \"mesh\"",
+                path.display()
+            );
+        };
+        if std::path::Path::new(row_mesh).file_name() != name {
+            continue;
+        }
+        let knob = row["knob"].as_f64().map(|k| k as f32);
+        let integrator = match (method, knob) {
+            ("tetcast exact", None) => Integrator::Exact,
+            ("tetcast fixed", Some(dt_scale)) => Integrator::Fixed { dt_scale },
+            ("tetcast adaptive", Some(dt_scale)) => Integrator::Adaptive { dt_scale },
+            ("tetcast preintegrated", Some(n)) => Integrator::Preintegrated { size: n as u32 },
+            // VTK's rows and other settings are not candidates.
+            _ => continue,
+        };
+        // A row without error (PSNR +∞ is written as null) is no reason to prune.
+        let psnr_db = row["psnr_db"].as_f64().unwrap_or(f64::INFINITY);
+        figures.push(BenchFigure {
+            integrator,
+            psnr_db,
+        });
+    }
+    Ok(figures)
 }

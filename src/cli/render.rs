@@ -33,7 +33,8 @@ use tetcast::transfer::{
 };
 
 use super::integrator_flags::{
-    check_target, choose_integrator, integrator_of, IntegratorArg, IntegratorChoiceStats,
+    check_target, choose_integrator, integrator_of, load_figures, IntegratorArg,
+    IntegratorChoiceStats,
 };
 use super::load_with_progress;
 use super::render_parts::{render_partitioned, PartitionedSetup, Parts};
@@ -134,6 +135,11 @@ pub struct RenderArgs {
     /// The stats name the choice in "integrator_choice".
     #[arg(long, value_name = "DB")]
     pub target_psnr: Option<f64>,
+    /// With --target-psnr: the JSON of `tetcast bench accuracy --json` run on this mesh;
+    /// integrators and knobs it measured more than 10 dB short of the target (at every
+    /// size) get no pilot frame.
+    #[arg(long, value_name = "F.json")]
+    pub accuracy_figures: Option<PathBuf>,
     /// Cast one ray per K × K block of pixels and interpolate bilinearly between them
     /// (VTK's ImageSampleDistance; 1 = a ray per pixel). The size must be divisible by K;
     /// the frame's time includes the interpolation.
@@ -346,6 +352,9 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     if let Some(db) = args.target_psnr {
         check_target(args, db, under_mpi)?;
     }
+    if args.accuracy_figures.is_some() && args.target_psnr.is_none() {
+        bail!("--accuracy-figures applies to --target-psnr");
+    }
     let k = args.image_sample_distance;
     if !(1..=16).contains(&k) {
         bail!("--image-sample-distance {k} must be from 1 to 16");
@@ -508,6 +517,10 @@ pub fn run(args: &RenderArgs) -> Result<()> {
     let mut choice = None;
     if let (Some(target), Some(topology)) = (args.target_psnr, &topology) {
         let start = Instant::now();
+        let figures = match &args.accuracy_figures {
+            Some(path) => load_figures(path, &args.mesh)?,
+            None => Vec::new(),
+        };
         let c = choose_integrator(
             args.adapter.as_deref(),
             &mesh,
@@ -518,6 +531,7 @@ pub fn run(args: &RenderArgs) -> Result<()> {
             args.size,
             target,
             settings.termination as f32,
+            &figures,
         )?;
         if args.verbose {
             for p in &c.pilots {
