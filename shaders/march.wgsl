@@ -45,6 +45,11 @@
 /// MARCH_PREINTEGRATED's table (preintegrate.wgsl builds it); a 1 × 1 × 1 placeholder
 /// for the other integrators.
 @group(0) @binding(17) var preint_table: texture_3d<f32>;
+/// The sampling integrators' TF lookup table (src/gpu/march.rs GpuTf): its entries, then
+/// Adaptive's variation W in .x of as many more, texel k at (k % 4096, k / 4096). A texel
+/// fetch, because llvmpipe turns a storage-buffer load with per-lane indices into a loop
+/// over the lanes (src/gpu/mesh_textures.rs).
+@group(0) @binding(18) var tf_lut_texture: texture_2d<f32>;
 
 /// Whether this pipeline writes segments (src/gpu/march.rs rewrites this line): each
 /// start composites from zero into its own segment, termination is per segment, and
@@ -106,7 +111,7 @@ fn cross3(a: vec3<f32>, b: vec3<f32>) -> vec3<f32> {
     return vec3<f32>(a.y * b.z - b.y * a.z, a.z * b.x - b.z * a.x, a.x * b.y - b.x * a.y);
 }
 
-/// The fixed integrator's TF at s: the lookup table (integrate.rs TfLut::at).
+/// The sampling integrators' TF at s: the lookup table (integrate.rs TfLut::at).
 fn tf_lut(s: f32) -> vec4<f32> {
     let last = f32(params.lut_count - 1u);
     // clamp() passes NaN on; max(NaN, 0) may not, so NaN is caught first.
@@ -114,10 +119,14 @@ fn tf_lut(s: f32) -> vec4<f32> {
     x = select(clamp(x, 0.0, last), 0.0, x != x);
     let i = min(u32(floor(x)), params.lut_count - 2u);
     let w = x - f32(i);
-    let base = 2u * params.tf_count;
-    let a = tf[base + i];
-    let b = tf[base + i + 1u];
+    let a = lut_texel(i);
+    let b = lut_texel(i + 1u);
     return a + w * (b - a);
+}
+
+/// Texel k of tf_lut_texture.
+fn lut_texel(k: u32) -> vec4<f32> {
+    return textureLoad(tf_lut_texture, vec2<u32>(k & 4095u, k >> 12u), 0);
 }
 
 /// Fixed: samples at the ends, at the lattice points k·dt inside, the midpoint when none.
@@ -156,16 +165,15 @@ fn fixed_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, 
 }
 
 /// Adaptive's cumulative TF variation W(s), interpolated like tf_lut (integrate.rs
-/// TfLut::variation_at): after the LUT in `tf`, W in .x.
+/// TfLut::variation_at): after the LUT in tf_lut_texture, W in .x.
 fn tf_variation(s: f32) -> f32 {
     let last = f32(params.lut_count - 1u);
     var x = (s - params.lut_s0) * params.lut_per_unit;
     x = select(clamp(x, 0.0, last), 0.0, x != x);
     let i = min(u32(floor(x)), params.lut_count - 2u);
     let w = x - f32(i);
-    let base = 2u * params.tf_count + params.lut_count;
-    let a = tf[base + i].x;
-    let b = tf[base + i + 1u].x;
+    let a = lut_texel(params.lut_count + i).x;
+    let b = lut_texel(params.lut_count + i + 1u).x;
     return a + w * (b - a);
 }
 

@@ -44,9 +44,9 @@ struct MarchParams {
     dt: f32,
     /// Workgroups along x of the 2-D dispatch.
     workgroups_x: u32,
-    /// The sampling integrators' TF lookup table, after the control points in `tf`
-    /// (then Adaptive's variation W, one vec4 per entry): s of its entry 0, entries per
-    /// unit s, entries.
+    /// The sampling integrators' TF lookup table (march.wgsl tf_lut_texture; then
+    /// Adaptive's variation W, one texel per entry): s of its entry 0, entries per unit
+    /// s, entries.
     lut_s0: f32,
     lut_per_unit: f32,
     lut_count: u32,

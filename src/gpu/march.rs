@@ -171,35 +171,77 @@ pub struct MarchSettings {
     pub step_cap: u32,
 }
 
-/// The transfer function on the device, one buffer: the control points of `Exact`,
+/// The transfer function on the device: one buffer of the control points of `Exact`,
 /// `(r, g, b, τ)` per breakpoint, then each breakpoint's `s` in `.x` of a second run of
-/// vec4s; then the lookup table of `Fixed` and `Adaptive` ([`TfLut`]), then its
-/// variation W in `.x` of one vec4 per entry. `Preintegrated`'s table, made from this
-/// buffer on the device, comes with it ([`GpuTf::ensure_preintegrated`]).
+/// vec4s; and a texture of the lookup table of `Fixed` and `Adaptive` ([`TfLut`]), its
+/// entries then its variation W in `.x` of one texel per entry, texel k at
+/// (k mod [`LUT_TEXTURE_WIDTH`], k / [`LUT_TEXTURE_WIDTH`]) (march.wgsl tf_lut_texture).
+/// `Preintegrated`'s table, made from the buffer on the device, comes with it
+/// ([`GpuTf::ensure_preintegrated`]).
 pub struct GpuTf {
     pub buffer: wgpu::Buffer,
     pub count: u32,
     pub lut_s0: f32,
     pub lut_per_unit: f32,
     pub lut_count: u32,
+    lut_texture: wgpu::Texture,
+    pub lut_view: wgpu::TextureView,
     pub preintegrated: Option<GpuPreintegratedTable>,
 }
+
+/// Texels per row of the lookup-table texture (march.wgsl's `& 4095u`, `>> 12u`).
+pub const LUT_TEXTURE_WIDTH: u32 = 4096;
 
 impl GpuTf {
     pub fn new(ctx: &GpuContext, table: &TfTable) -> Self {
         let lut = TfLut::new(table);
         let mut data: Vec<[f32; 4]> = table.rgbt.clone();
         data.extend(table.s.iter().map(|&s| [s, 0.0, 0.0, 0.0]));
-        data.extend_from_slice(&lut.values);
-        data.extend(lut.variation.iter().map(|&w| [w, 0.0, 0.0, 0.0]));
+        let mut texels: Vec<[f32; 4]> = lut.values.clone();
+        texels.extend(lut.variation.iter().map(|&w| [w, 0.0, 0.0, 0.0]));
+        let rows = (texels.len() as u32).div_ceil(LUT_TEXTURE_WIDTH).max(1);
+        texels.resize((rows * LUT_TEXTURE_WIDTH) as usize, [0.0; 4]);
+        let size = wgpu::Extent3d {
+            width: LUT_TEXTURE_WIDTH,
+            height: rows,
+            depth_or_array_layers: 1,
+        };
+        let lut_texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("tf lookup table"),
+            size,
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: wgpu::TextureFormat::Rgba32Float,
+            usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            view_formats: &[],
+        });
+        ctx.queue.write_texture(
+            lut_texture.as_image_copy(),
+            bytemuck::cast_slice(&texels),
+            wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(LUT_TEXTURE_WIDTH * 16),
+                rows_per_image: Some(rows),
+            },
+            size,
+        );
+        let lut_view = lut_texture.create_view(&wgpu::TextureViewDescriptor::default());
         Self {
             buffer: ctx.storage_buffer("tf table", bytemuck::cast_slice(&data)),
             count: table.s.len() as u32,
             lut_s0: lut.s0,
             lut_per_unit: lut.per_unit,
             lut_count: lut.values.len() as u32,
+            lut_texture,
+            lut_view,
             preintegrated: None,
         }
+    }
+
+    /// The lookup-table texture (kept alive with its view).
+    pub fn lut_texture(&self) -> &wgpu::Texture {
+        &self.lut_texture
     }
 
     /// Builds `Preintegrated`'s table of `layout` from this TF unless it is built.
@@ -535,6 +577,7 @@ impl MarchPass {
                     .as_ref()
                     .filter(|_| integrator == MARCH_PREINTEGRATED)
                     .map_or(&self.table_placeholder, |t| &t.view),
+                &tf.lut_view,
             ],
         );
         if clear_counters {
