@@ -220,9 +220,7 @@ def build_scene(a):
     import vtkmodules.vtkRenderingOpenGL2  # noqa: F401  (OpenGL back end, OSMesa window)
     import vtkmodules.vtkRenderingVolumeOpenGL2  # noqa: F401
     from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
-    from vtkmodules.vtkRenderingCore import (vtkColorTransferFunction, vtkRenderWindow,
-                                             vtkRenderer, vtkVolumeProperty)
-    from vtkmodules.vtkCommonDataModel import vtkPiecewiseFunction
+    from vtkmodules.vtkRenderingCore import vtkRenderWindow, vtkRenderer
 
     t0 = time.perf_counter()
     reader = vtkXMLUnstructuredGridReader()
@@ -237,16 +235,7 @@ def build_scene(a):
     load_s = time.perf_counter() - t0
 
     knots, d0, tau_max = vtk_tf(a.tf)
-    ctf, otf = vtkColorTransferFunction(), vtkPiecewiseFunction()
-    for s, r, g, b, alpha in knots:
-        ctf.AddRGBPoint(s, r, g, b)
-        otf.AddPoint(s, alpha)
-    prop = vtkVolumeProperty()
-    prop.SetColor(ctf)
-    prop.SetScalarOpacity(otf)
-    prop.SetScalarOpacityUnitDistance(d0)
-    prop.SetInterpolationTypeToLinear()
-    prop.ShadeOff()
+    prop = volume_property(knots, d0)
 
     cam_json = json.loads(Path(a.camera).read_text())
     ren = vtkRenderer()
@@ -323,13 +312,29 @@ def resample(grid, field, n):
     return img, outside, time.perf_counter() - t0
 
 
+def volume_property(knots, d0):
+    """A linear, unshaded vtkVolumeProperty of (s, r, g, b, opacity) breakpoints and unit
+    distance d0."""
+    from vtkmodules.vtkRenderingCore import vtkColorTransferFunction, vtkVolumeProperty
+    from vtkmodules.vtkCommonDataModel import vtkPiecewiseFunction
+    ctf, otf = vtkColorTransferFunction(), vtkPiecewiseFunction()
+    for s, r, g, b, alpha in knots:
+        ctf.AddRGBPoint(s, r, g, b)
+        otf.AddPoint(s, alpha)
+    prop = vtkVolumeProperty()
+    prop.SetColor(ctf)
+    prop.SetScalarOpacity(otf)
+    prop.SetScalarOpacityUnitDistance(d0)
+    prop.SetInterpolationTypeToLinear()
+    prop.ShadeOff()
+    return prop
+
+
 def resample_property(tf_path, outside, spacing):
     """The TF for VTK's grid ray caster, whose opacity per sample of length dt is
     1 - (1 - a)^(dt / d0): a(s) = 1 - exp(-tau(s) d0) gives exactly exp(-tau dt), at
     breakpoints refined 16-fold so that the curve follows tau's lines. Transparent at
     `outside` (the points off the mesh)."""
-    from vtkmodules.vtkRenderingCore import vtkColorTransferFunction, vtkVolumeProperty
-    from vtkmodules.vtkCommonDataModel import vtkPiecewiseFunction
     tf = json.loads(Path(tf_path).read_text())
     color = sorted(tf["color"], key=lambda p: p[0])
     opacity = sorted(tf["opacity"], key=lambda p: p[0])
@@ -339,26 +344,14 @@ def resample_property(tf_path, outside, spacing):
         fine.extend(k0 + (k1 - k0) * i / 16 for i in range(16))
     fine.append(knots[-1])
     d0 = spacing
-    ctf, otf = vtkColorTransferFunction(), vtkPiecewiseFunction()
-    ctf.AddRGBPoint(outside, 0.0, 0.0, 0.0)
-    otf.AddPoint(outside, 0.0)
     # Below the TF's first breakpoint the TF is constant (tetcast clamps); the step up
     # from the outside value sits just under it.
     first = fine[0] - 1e-6 * max(abs(fine[0]), 1.0)
-    r, g, b = piecewise(color, fine[0])
-    ctf.AddRGBPoint(first, r, g, b)
-    otf.AddPoint(first, 1.0 - float(np.exp(-piecewise(opacity, fine[0])[0] * d0)))
-    for x in fine:
-        r, g, b = piecewise(color, x)
-        ctf.AddRGBPoint(x, r, g, b)
-        otf.AddPoint(x, 1.0 - float(np.exp(-piecewise(opacity, x)[0] * d0)))
-    prop = vtkVolumeProperty()
-    prop.SetColor(ctf)
-    prop.SetScalarOpacity(otf)
-    prop.SetScalarOpacityUnitDistance(d0)
-    prop.SetInterpolationTypeToLinear()
-    prop.ShadeOff()
-    return prop
+    knots = [(outside, 0.0, 0.0, 0.0, 0.0)]
+    for x, at in [(first, fine[0])] + [(x, x) for x in fine]:
+        r, g, b = piecewise(color, at)
+        knots.append((x, r, g, b, 1.0 - float(np.exp(-piecewise(opacity, at)[0] * d0))))
+    return volume_property(knots, d0)
 
 
 def mapper_kind(name):

@@ -224,6 +224,18 @@ pub fn run(args: &StressArgs) -> Result<()> {
         std::fs::write(path, serde_json::to_string_pretty(&results)?)
             .with_context(|| format!("writing {}", path.display()))?;
     }
+    // What each failed check measured, so that a FAIL names its integrator and numbers.
+    for r in results.iter().filter(|r| !r.status.ok()) {
+        for c in r.checks.iter().filter(|c| !c.passed) {
+            println!(
+                "  {} on {}: {} failed: {}",
+                r.case,
+                r.backend.name(),
+                c.property.name(),
+                c.measured
+            );
+        }
+    }
     let failed: Vec<String> = results
         .iter()
         .filter(|r| !r.status.ok())

@@ -103,9 +103,10 @@ pub struct Bounds {
     /// where the chords are analytic, the Plücker error bound over the grazing |cos| of
     /// the box faces a ray enters and leaves by (`check::chord_verdict`).
     pub chord_rel: f64,
-    /// Fixed-Δt integrators against the reference: PSNR and max abs.
-    pub fixed_min_psnr_db: f64,
-    pub fixed_max_abs: f64,
+    /// The approximating integrators (fixed Δt, adaptive, preintegrated) against the
+    /// reference: PSNR and max abs.
+    pub approx_min_psnr_db: f64,
+    pub approx_max_abs: f64,
 }
 
 impl Bounds {
@@ -116,8 +117,9 @@ impl Bounds {
         chord_rel: 1e-5,
         // Fixed Δt = ½ the paper's: measured 39–80 dB on the suite's meshes (its error
         // is the lattice's, first order in Δt; tests/gpu_twin.rs shows it converging).
-        fixed_min_psnr_db: 30.0,
-        fixed_max_abs: 0.1,
+        // Adaptive (× 0.5) and preintegrated (64²) are held to the same bound.
+        approx_min_psnr_db: 30.0,
+        approx_max_abs: 0.1,
     };
 }
 
@@ -164,9 +166,9 @@ impl Case {
         if self
             .integrators
             .iter()
-            .any(|i| matches!(i, Integrator::Fixed { .. }))
+            .any(|i| !matches!(i, Integrator::Exact))
         {
-            p.push(Property::FixedMatchesReference);
+            p.push(Property::ApproxMatchesReference);
         }
         p
     }
@@ -238,8 +240,9 @@ pub enum Property {
     Deterministic,
     /// Exact integrator against the reference (twin and GPU).
     MatchesReference,
-    /// Fixed-Δt integrators against the reference (twin and GPU).
-    FixedMatchesReference,
+    /// The approximating integrators (fixed Δt, adaptive, preintegrated) against the
+    /// reference (twin and GPU).
+    ApproxMatchesReference,
 }
 
 impl Property {
@@ -250,7 +253,7 @@ impl Property {
             Property::NoCapHits => "no-cap-hits",
             Property::Deterministic => "deterministic",
             Property::MatchesReference => "matches-reference",
-            Property::FixedMatchesReference => "fixed-matches-reference",
+            Property::ApproxMatchesReference => "approx-matches-reference",
         }
     }
 }
@@ -302,9 +305,9 @@ pub struct CaseResult {
     /// reference).
     pub psnr_db: Option<f64>,
     pub max_abs: Option<f64>,
-    /// The worst fixed-Δt integrator against the reference.
-    pub fixed_psnr_db: Option<f64>,
-    pub fixed_max_abs: Option<f64>,
+    /// The worst approximating integrator against the reference.
+    pub approx_psnr_db: Option<f64>,
+    pub approx_max_abs: Option<f64>,
     /// Worst chord error (absolute alpha on the CPU, relative chord otherwise).
     pub chord_err: Option<f64>,
     pub step_cap_hits: u64,
@@ -320,7 +323,7 @@ impl CaseResult {
     pub fn header() -> String {
         format!(
             "{:<28} {:<5} {:>9} {:>9} {:>9} {:>9} {:>9} {:>4} {:>6}  status",
-            "case", "back", "PSNR dB", "max abs", "fixed dB", "fixed abs", "chord", "cap", "secs"
+            "case", "back", "PSNR dB", "max abs", "approx dB", "approx abs", "chord", "cap", "secs"
         )
     }
 
@@ -343,8 +346,8 @@ impl CaseResult {
             self.backend.name(),
             db(self.psnr_db),
             e(self.max_abs),
-            db(self.fixed_psnr_db),
-            e(self.fixed_max_abs),
+            db(self.approx_psnr_db),
+            e(self.approx_max_abs),
             e(self.chord_err),
             self.step_cap_hits,
             self.seconds,

@@ -249,7 +249,8 @@ pub(super) fn judge(
             measured,
         });
     }
-    let (mut psnr_db, mut max_abs, mut fixed_psnr_db, mut fixed_max_abs) = (None, None, None, None);
+    let (mut psnr_db, mut max_abs, mut approx_psnr_db, mut approx_max_abs) =
+        (None, None, None, None);
     if backend != Backend::Cpu {
         // A ray lying in a boundary face may be taken by either side (the chord check
         // accepts both): such pixels are left out of the image comparison.
@@ -270,12 +271,12 @@ pub(super) fn judge(
             let (min_db, max) = if exact {
                 (b.min_psnr_db, b.max_abs)
             } else {
-                (b.fixed_min_psnr_db, b.fixed_max_abs)
+                (b.approx_min_psnr_db, b.approx_max_abs)
             };
             let (db_slot, abs_slot) = if exact {
                 (&mut psnr_db, &mut max_abs)
             } else {
-                (&mut fixed_psnr_db, &mut fixed_max_abs)
+                (&mut approx_psnr_db, &mut approx_max_abs)
             };
             *db_slot = Some(db_slot.map_or(d.psnr_db, |v: f64| v.min(d.psnr_db)));
             *abs_slot = Some(abs_slot.map_or(d.max_abs, |v: f64| v.max(d.max_abs)));
@@ -283,7 +284,7 @@ pub(super) fn judge(
                 property: if exact {
                     Property::MatchesReference
                 } else {
-                    Property::FixedMatchesReference
+                    Property::ApproxMatchesReference
                 },
                 passed: d.within(min_db, max),
                 measured: format!(
@@ -323,8 +324,8 @@ pub(super) fn judge(
         backend,
         psnr_db,
         max_abs,
-        fixed_psnr_db,
-        fixed_max_abs,
+        approx_psnr_db,
+        approx_max_abs,
         chord_err,
         step_cap_hits: cap_hits,
         nonfinite,

@@ -268,8 +268,9 @@ impl PixelState<'_> {
                     .get_or_insert_with(|| TfCursor::at(inputs.tf, s0));
                 exact_segment(inputs.tf, cursor, (t0, t1), (s0, s1), (a, b), &mut self.acc);
             }
-            Integrator::Fixed { .. } | Integrator::Adaptive { .. } if live => {
-                // Unclipped ends keep their s exactly (live: t1 > t0).
+            // The sampling and table integrators see only the segment's part in
+            // [t_done, t_far]; its ends' s by interpolation, unclipped ends exactly.
+            _ if live => {
                 let lerp = |t: f32, end: f32, s_end: f32| {
                     if t == end {
                         s_end
@@ -278,28 +279,23 @@ impl PixelState<'_> {
                     }
                 };
                 let (sa, sb) = (lerp(a, t0, s0), lerp(b, t1, s1));
-                if let Integrator::Fixed { .. } = inputs.integrator {
-                    fixed_segment(inputs.lut, inputs.dt, (a, b), (sa, sb), &mut self.acc)
-                } else {
-                    adaptive_segment(inputs.lut, inputs.dt, (a, b), (sa, sb), &mut self.acc)
+                let acc = &mut self.acc;
+                match inputs.integrator {
+                    Integrator::Fixed { .. } => {
+                        fixed_segment(inputs.lut, inputs.dt, (a, b), (sa, sb), acc)
+                    }
+                    Integrator::Adaptive { .. } => {
+                        adaptive_segment(inputs.lut, inputs.dt, (a, b), (sa, sb), acc)
+                    }
+                    _ => {
+                        let table = inputs
+                            .preintegrated
+                            .expect("a preintegrated march has its table");
+                        preintegrated_segment(table, (a, b), (sa, sb), acc)
+                    }
                 }
             }
-            Integrator::Fixed { .. } | Integrator::Adaptive { .. } => {}
-            Integrator::Preintegrated { .. } if live => {
-                let table = inputs
-                    .preintegrated
-                    .expect("a preintegrated march has its table");
-                let lerp = |t: f32, end: f32, s_end: f32| {
-                    if t == end {
-                        s_end
-                    } else {
-                        s0 + (s1 - s0) * ((t - t0) / (t1 - t0))
-                    }
-                };
-                let (sa, sb) = (lerp(a, t0, s0), lerp(b, t1, s1));
-                preintegrated_segment(table, (a, b), (sa, sb), &mut self.acc)
-            }
-            Integrator::Preintegrated { .. } => {}
+            _ => {}
         }
         if live {
             self.t_done = b;

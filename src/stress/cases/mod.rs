@@ -20,6 +20,9 @@ use glam::DVec3;
 const EXACT: Integrator = Integrator::Exact;
 /// Half the paper's Δt: the fixed integrator every case with a fixed run uses.
 const FIXED: Integrator = Integrator::Fixed { dt_scale: 0.5 };
+/// Half the adaptive error bound, and a 64² table: the other approximating integrators.
+const ADAPTIVE: Integrator = Integrator::Adaptive { dt_scale: 0.5 };
+const PREINTEGRATED: Integrator = Integrator::Preintegrated { size: 64 };
 /// A τ that gives the unit cube's longest chords (√3) an alpha of 0.93: the chord
 /// −ln(1 − α)/τ stays well conditioned in f32.
 const TAU_UNIT: f64 = 1.5;
@@ -40,7 +43,7 @@ fn case(
         tf,
         width,
         height,
-        integrators: vec![EXACT, FIXED],
+        integrators: vec![EXACT, FIXED, ADAPTIVE, PREINTEGRATED],
         slabs: None,
         bounds: Bounds::DEFAULT,
         bound_note: None,

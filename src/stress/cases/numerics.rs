@@ -90,8 +90,8 @@ pub(super) fn transforms_and_tfs(c: &mut Vec<Case>) {
     );
     // Measured 24.9 dB, max abs 0.21, on twin and GPU alike, at the commit before this
     // bound was stated too: a discretisation error, not f32's.
-    jump.bounds.fixed_min_psnr_db = 20.0;
-    jump.bounds.fixed_max_abs = 0.3;
+    jump.bounds.approx_min_psnr_db = 20.0;
+    jump.bounds.approx_max_abs = 0.3;
     jump.bound_note = Some(
         "fixed Δt (half the paper's) samples τ that grows 1e6× inside the one tet a few \
          times per ray, so its error is the lattice's (24.9 dB); the exact integrator \
@@ -102,26 +102,41 @@ pub(super) fn transforms_and_tfs(c: &mut Vec<Case>) {
     let tau: Vec<(f64, f64)> = (0..1000)
         .map(|k| (k as f64 / 999.0, 4.0 * rng.unit()))
         .collect();
-    c.push(
-        case(
-            "tf-1000-breakpoints",
-            "τ with 1000 breakpoints on the field's range",
-            kuhn_unit(8),
-            view(),
-            with_tau(tau),
-            (48, 48),
-        )
-        .ci(),
+    let mut many = case(
+        "tf-1000-breakpoints",
+        "τ with 1000 breakpoints on the field's range",
+        kuhn_unit(8),
+        view(),
+        with_tau(tau),
+        (48, 48),
+    )
+    .ci();
+    // Measured 35.3 dB, max abs 0.19 (twin and GPU) when adaptive and preintegrated
+    // joined the suite.
+    many.bounds.approx_max_abs = 0.3;
+    many.bound_note = Some(
+        "a 64² pre-integration table has 64 samples for 1000 breakpoints of τ: it cannot \
+         hold them, so its error is its resolution's (35.3 dB, max abs 0.19); exact, \
+         fixed and adaptive keep well inside the default bounds",
     );
-    c.push(
-        case(
-            "tf-step-1e-9",
-            "a τ step from 0.2 to 5 over 1e-9 of field",
-            kuhn_unit(8),
-            view(),
-            with_tau(vec![(-0.2, 0.2), (0.5, 0.2), (0.5 + 1e-9, 5.0), (1.2, 5.0)]),
-            (48, 48),
-        )
-        .ci(),
+    c.push(many);
+    let mut step = case(
+        "tf-step-1e-9",
+        "a τ step from 0.2 to 5 over 1e-9 of field",
+        kuhn_unit(8),
+        view(),
+        with_tau(vec![(-0.2, 0.2), (0.5, 0.2), (0.5 + 1e-9, 5.0), (1.2, 5.0)]),
+        (48, 48),
+    )
+    .ci();
+    // Measured when adaptive and preintegrated joined the suite (twin and GPU alike):
+    // adaptive 52.3 dB, max abs 0.12; preintegrated 41.6 dB, max abs 0.24.
+    step.bounds.approx_max_abs = 0.3;
+    step.bound_note = Some(
+        "the sampling integrators' lookup table turns the step into a ramp one cell wide \
+         (1.7e-4 of the field), and a 64² pre-integration table one 1/63 of the range \
+         wide: adaptive 52.3 dB, max abs 0.12, preintegrated 41.6 dB, max abs 0.24; \
+         exact keeps the default bounds",
     );
+    c.push(step);
 }
