@@ -49,7 +49,7 @@ pub struct AccuracyArgs {
     /// `exact` also at these image sample distances K (`render
     /// --image-sample-distance`: a ray per K × K pixels, interpolated), where they
     /// divide the size.
-    #[arg(long, value_delimiter = ',', default_value = "2,4")]
+    #[arg(long, value_delimiter = ',', default_value = "2,4,8")]
     pub image_sample_distances: Vec<u32>,
     /// VTK's points: the output folder of benches/peers/run.sh (default target/peers when
     /// it holds the scene's summary).
