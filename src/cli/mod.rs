@@ -11,6 +11,7 @@ mod integrator_flags;
 pub mod partition;
 mod plot;
 pub mod render;
+pub mod render_backends;
 pub mod render_mpi;
 #[cfg(feature = "mpi")]
 mod render_mpi_dynamic;

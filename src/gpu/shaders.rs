@@ -53,6 +53,10 @@ pub const FILES: &[(&str, &str)] = &[
         include_str!("../../shaders/march_common.wgsl"),
     ),
     ("tf_exact.wgsl", include_str!("../../shaders/tf_exact.wgsl")),
+    (
+        "march_sampled.wgsl",
+        include_str!("../../shaders/march_sampled.wgsl"),
+    ),
     ("march.wgsl", include_str!("../../shaders/march.wgsl")),
     (
         "preintegrate.wgsl",
@@ -139,7 +143,7 @@ pub const ENTRY_POINTS: &[&str] = &[
 
 /// Shared includes that read their includer's bindings (`params`, `tf`): they validate
 /// only inside the entry points that include them, not on their own.
-pub const BINDING_INCLUDES: &[&str] = &["tf_exact.wgsl"];
+pub const BINDING_INCLUDES: &[&str] = &["tf_exact.wgsl", "march_sampled.wgsl"];
 
 /// The entry point every tetcast compute shader uses.
 pub const ENTRY_POINT: &str = "main";
