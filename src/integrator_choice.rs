@@ -9,9 +9,12 @@
 //! pilot's silhouette pixels are a larger share, which errs on the safe side for the
 //! sampling integrators whose errors gather inside). Its pilot time, relative to the
 //! others', predicts which is fastest at full size (the march dominates and scales with
-//! the pixels for all of them). The choice is the fastest candidate whose pilot PSNR is
-//! at least the target plus [`MARGIN_DB`]; `exact` (123–131 dB on the shared views) is
-//! the fallback when none is.
+//! the pixels for all of them). Between the pilots of a continuous knob (`fixed`'s and
+//! `adaptive`'s `--dt-scale`) the model is fitted: log MSE and log time as lines in log
+//! knob by least squares, which give the knob that just meets the target ([`fitted`]).
+//! The choice is the fastest candidate, pilot or fitted, whose (predicted) PSNR is at
+//! least the target plus [`MARGIN_DB`]; `exact` (123–131 dB on the shared views) is the
+//! fallback when none is.
 //!
 //! The bench's figures help where they exist (`--accuracy-figures`, the JSON of `tetcast
 //! bench accuracy` for this mesh): a candidate that the bench measured more than
@@ -160,12 +163,93 @@ pub fn choose(
             seconds,
         });
     }
-    let (integrator, predicted_db) = pick(&pilots, target_db + MARGIN_DB);
+    let needed = target_db + MARGIN_DB;
+    let mut points = pilots.clone();
+    points.extend(fitted(&pilots, needed));
+    let (integrator, predicted_db) = pick(&points, needed);
     Ok(Choice {
         integrator,
         predicted_db,
         pilots,
     })
+}
+
+/// Least squares y = a + b x over `points`, with R².
+fn line_fit(points: &[(f64, f64)]) -> Option<(f64, f64, f64)> {
+    let n = points.len() as f64;
+    if points.len() < 3 {
+        return None;
+    }
+    let (mx, my) = points
+        .iter()
+        .fold((0.0, 0.0), |(sx, sy), &(x, y)| (sx + x / n, sy + y / n));
+    let sxx: f64 = points.iter().map(|&(x, _)| (x - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|&(x, y)| (x - mx) * (y - my)).sum();
+    let syy: f64 = points.iter().map(|&(_, y)| (y - my).powi(2)).sum();
+    if sxx <= 0.0 {
+        return None;
+    }
+    let b = sxy / sxx;
+    let r2 = if syy > 0.0 {
+        sxy * sxy / (sxx * syy)
+    } else {
+        1.0
+    };
+    Some((my - b * mx, b, r2))
+}
+
+/// The least R² of a knob's fit for its prediction to be used.
+pub const MIN_FIT_R2: f64 = 0.8;
+
+/// The fitted part of the model: for each integrator with a continuous knob (`fixed`,
+/// `adaptive`), log MSE and log time as lines in log knob, by least squares over its
+/// pilots; where the error grows with the knob and the line fits (R² ≥
+/// [`MIN_FIT_R2`]), the knob predicted to give `needed_db` exactly (within its pilots'
+/// range), as a pilot of predicted PSNR and time. On the forebody's lattice, whose
+/// error does not fall with Δt (it aliases the TF), the line does not fit and nothing
+/// is predicted.
+pub fn fitted(pilots: &[Pilot], needed_db: f64) -> Vec<Pilot> {
+    let mut out = Vec::new();
+    for make in [
+        (|k| Integrator::Fixed { dt_scale: k }) as fn(f32) -> Integrator,
+        |k| Integrator::Adaptive { dt_scale: k },
+    ] {
+        let family = make(1.0).name();
+        let points: Vec<(f64, f64, f64)> = pilots
+            .iter()
+            .filter(|p| p.integrator.name() == family && p.psnr_db.is_finite())
+            .filter_map(|p| {
+                let k = p.integrator.knob()? as f64;
+                Some((k.log10(), -p.psnr_db / 10.0, p.seconds.max(1e-9).log10()))
+            })
+            .collect();
+        let error: Vec<(f64, f64)> = points.iter().map(|&(x, y, _)| (x, y)).collect();
+        let time: Vec<(f64, f64)> = points.iter().map(|&(x, _, t)| (x, t)).collect();
+        let (Some((a, b, r2)), Some((c, d, _))) = (line_fit(&error), line_fit(&time)) else {
+            continue;
+        };
+        if b <= 0.0 || r2 < MIN_FIT_R2 {
+            continue;
+        }
+        let (lo, hi) = error
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &(x, _)| {
+                (lo.min(x), hi.max(x))
+            });
+        let x = ((-needed_db / 10.0 - a) / b).clamp(lo, hi);
+        // Three significant digits: a knob a user can read back and type.
+        let k = 10f64.powf(x);
+        let scale = 10f64.powf(k.log10().floor() - 2.0);
+        // (Rounded down, so never coarser than the fit; the 1e-6 keeps 30 from 29.9.)
+        let k = ((k / scale + 1e-6).floor() * scale) as f32;
+        let x = (k as f64).log10();
+        out.push(Pilot {
+            integrator: make(k),
+            psnr_db: -10.0 * (a + b * x),
+            seconds: 10f64.powf(c + d * x),
+        });
+    }
+    out
 }
 
 /// The refinement after a frame whose estimated PSNR `estimated_db` fell short of
@@ -220,6 +304,38 @@ mod tests {
             refine(&choice, 62.0, 57.0).0,
             Integrator::Adaptive { dt_scale: 1.0 }
         );
+    }
+
+    #[test]
+    fn the_fit_finds_the_knob_that_just_meets_the_target() {
+        // MSE ∝ k²: 20 dB per decade of the knob, 60 dB at k = 1; time ∝ 1/k.
+        let pilots: Vec<Pilot> = [0.1f32, 0.3, 1.0, 3.0, 10.0]
+            .iter()
+            .map(|&k| {
+                let x = (k as f64).log10();
+                pilot(
+                    Integrator::Adaptive { dt_scale: k },
+                    60.0 - 20.0 * x,
+                    0.1 / k as f64,
+                )
+            })
+            .collect();
+        let fit = fitted(&pilots, 50.0);
+        assert_eq!(fit.len(), 1, "{fit:?}");
+        // 50 dB at k = 10^0.5 = 3.16…, read back as 3.16.
+        assert_eq!(fit[0].integrator, Integrator::Adaptive { dt_scale: 3.16 });
+        assert!((fit[0].psnr_db - 50.0).abs() < 0.02, "{fit:?}");
+        assert!((fit[0].seconds - 0.1 / 3.16).abs() < 1e-3, "{fit:?}");
+        // The fitted knob is faster than the 3.0 pilot and meets the need: it is picked.
+        let mut all = pilots.clone();
+        all.extend(fit);
+        assert_eq!(pick(&all, 50.0).0, Integrator::Adaptive { dt_scale: 3.16 });
+        // An error that does not follow the knob fits no line: no prediction.
+        let noisy: Vec<Pilot> = [(0.5f32, 72.0), (1.0, 71.0), (2.0, 73.0), (4.0, 74.0)]
+            .iter()
+            .map(|&(k, db)| pilot(Integrator::Fixed { dt_scale: k }, db, 0.05))
+            .collect();
+        assert!(fitted(&noisy, 60.0).is_empty());
     }
 
     #[test]
