@@ -6,12 +6,9 @@
 
 /// The sampling integrators' TF at s: the lookup table (integrate.rs TfLut::at).
 fn tf_lut(s: f32) -> vec4<f32> {
-    let last = f32(params.lut_count - 1u);
-    // clamp() passes NaN on; max(NaN, 0) may not, so NaN is caught first.
-    var x = (s - params.lut_s0) * params.lut_per_unit;
-    x = select(clamp(x, 0.0, last), 0.0, x != x);
-    let i = min(u32(floor(x)), params.lut_count - 2u);
-    let w = x - f32(i);
+    let c = preint_axis((s - params.lut_s0) * params.lut_per_unit, params.lut_count);
+    let i = u32(c.x);
+    let w = c.y;
     let a = lut_texel(i);
     let b = lut_texel(i + 1u);
     return a + w * (b - a);
@@ -60,11 +57,9 @@ fn fixed_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f32, 
 /// Adaptive's cumulative TF variation W(s), interpolated like tf_lut (integrate.rs
 /// TfLut::variation_at): after the LUT in tf_lut_texture, W in .x.
 fn tf_variation(s: f32) -> f32 {
-    let last = f32(params.lut_count - 1u);
-    var x = (s - params.lut_s0) * params.lut_per_unit;
-    x = select(clamp(x, 0.0, last), 0.0, x != x);
-    let i = min(u32(floor(x)), params.lut_count - 2u);
-    let w = x - f32(i);
+    let c = preint_axis((s - params.lut_s0) * params.lut_per_unit, params.lut_count);
+    let i = u32(c.x);
+    let w = c.y;
     let a = lut_texel(params.lut_count + i).x;
     let b = lut_texel(params.lut_count + i + 1u).x;
     return a + w * (b - a);
@@ -89,8 +84,9 @@ fn adaptive_segment(acc: ptr<function, MarchComposite>, t0: f32, t1: f32, s0: f3
     }
 }
 
-/// (sample, weight of the next) of x on a table axis of `count` samples, clamped
-/// (preintegrate.rs lookup's axis).
+/// (sample, weight of the next) of fractional sample x on a table axis of `count`
+/// samples, clamped, NaN at sample 0 (integrate.rs table_cell): the lookup table's and
+/// the pre-integration table's. clamp() passes NaN on, so NaN is caught first.
 fn preint_axis(x: f32, count: u32) -> vec2<f32> {
     let c = select(clamp(x, 0.0, f32(count - 1u)), 0.0, x != x);
     let i = min(floor(c), f32(count - 2u));

@@ -184,7 +184,7 @@ pub struct GpuTf {
     pub lut_s0: f32,
     pub lut_per_unit: f32,
     pub lut_count: u32,
-    lut_texture: wgpu::Texture,
+    _lut_texture: wgpu::Texture,
     pub lut_view: wgpu::TextureView,
     pub preintegrated: Option<GpuPreintegratedTable>,
 }
@@ -233,15 +233,10 @@ impl GpuTf {
             lut_s0: lut.s0,
             lut_per_unit: lut.per_unit,
             lut_count: lut.values.len() as u32,
-            lut_texture,
+            _lut_texture: lut_texture,
             lut_view,
             preintegrated: None,
         }
-    }
-
-    /// The lookup-table texture (kept alive with its view).
-    pub fn lut_texture(&self) -> &wgpu::Texture {
-        &self.lut_texture
     }
 
     /// Builds `Preintegrated`'s table of `layout` from this TF unless it is built.

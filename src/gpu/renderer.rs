@@ -21,7 +21,7 @@ use crate::gpu::mesh_textures::{MeshFetch, MeshTextures, MESH_TEXTURE_WIDTH};
 use crate::gpu::skip::{ActiveSet, SkipPipelines};
 use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::integrate::TfTable;
-use crate::gpu::twin::preintegrate::TableLayout;
+use crate::gpu::twin::preintegrate::{MeshExtent, TableLayout};
 use crate::gpu::twin::skip::{active_arrays, active_tets, ZeroIntervals};
 use crate::gpu::twin::{base_dt_of, step_cap, v3, Integrator, DEFAULT_TERMINATION};
 use crate::gpu::visible_faces::{VisibleFaces, VisibleFacesPipelines};
@@ -283,6 +283,9 @@ pub struct GpuRenderer {
     tf: GpuTf,
     /// The TF's breakpoints as `tf` holds them (`Preintegrated`'s table spans them).
     tf_table: TfTable,
+    /// The field's range and longest edge, once per mesh, when `Preintegrated` first
+    /// asks (its table's layout).
+    extent: Option<MeshExtent>,
     base_dt: f32,
     step_cap: u32,
     entries_pipelines: EntriesPipelines,
@@ -387,6 +390,7 @@ impl GpuRenderer {
             zero,
             tf: gpu_tf,
             tf_table,
+            extent: None,
             base_dt: globals.base_dt,
             step_cap: globals.step_cap,
             entries_pipelines,
@@ -607,7 +611,9 @@ impl GpuRenderer {
     /// `Preintegrated`'s table on the device when this TF lacks one of its size.
     fn march_settings(&mut self, options: &GpuRenderOptions) -> Result<MarchSettings, GpuError> {
         if let Integrator::Preintegrated { size } = options.integrator {
-            let layout = TableLayout::new(&self.arrays, &self.tf_table, size);
+            let arrays = &self.arrays;
+            let extent = *self.extent.get_or_insert_with(|| MeshExtent::of(arrays));
+            let layout = TableLayout::new(extent, &self.tf_table, size);
             self.tf.ensure_preintegrated(&self.ctx, layout)?;
         }
         Ok(MarchSettings {

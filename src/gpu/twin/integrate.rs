@@ -161,11 +161,7 @@ impl TfLut {
     /// (fractional) entry of `s`, clamped to the table (NaN: entry 0), as the shader
     /// computes it: the cell's first entry and the weight of the next.
     fn cell(&self, s: f32) -> (usize, f32) {
-        let last = (self.values.len() - 1) as f32;
-        let x = ((s - self.s0) * self.per_unit).clamp(0.0, last);
-        let x = if x.is_nan() { 0.0 } else { x };
-        let i = (x.floor() as usize).min(self.values.len() - 2);
-        (i, x - i as f32)
+        table_cell((s - self.s0) * self.per_unit, self.values.len())
     }
 
     /// W(s), interpolated like [`TfLut::at`].
@@ -181,6 +177,16 @@ impl TfLut {
         let (a, b) = (self.values[i], self.values[i + 1]);
         [0, 1, 2, 3].map(|c| a[c] + w * (b[c] - a[c]))
     }
+}
+
+/// The cell of a table of `count` (≥ 2) samples at fractional sample `x`, clamped to the
+/// table (NaN: sample 0): its first sample and the weight of the next, as the shaders
+/// compute it (march_sampled.wgsl preint_axis).
+pub(crate) fn table_cell(x: f32, count: usize) -> (usize, f32) {
+    let x = x.clamp(0.0, (count - 1) as f32);
+    let x = if x.is_nan() { 0.0 } else { x };
+    let i = (x.floor() as usize).min(count - 2);
+    (i, x - i as f32)
 }
 
 /// Where a ray is in the TF: `k` = the number of breakpoints below `s`, strictly; the

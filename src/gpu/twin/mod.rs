@@ -30,7 +30,7 @@ use glam::Vec3;
 use integrate::{TfLut, TfTable};
 use march::{march_pixel, MarchInputs, PixelResult};
 use plucker::DecisionLine;
-use preintegrate::{PreintegratedTable, TableLayout};
+use preintegrate::{MeshExtent, PreintegratedTable, TableLayout};
 use rayon::prelude::*;
 
 /// Early ray termination by default: stop at this opacity. A terminated pixel's error is
@@ -247,6 +247,8 @@ pub struct TwinScene {
     pub step_cap: u32,
     /// Rays start on the sphere of this radius about the arrays' origin (as the GPU's).
     pub radius: f64,
+    /// The mesh's field range and longest edge, for `Preintegrated`'s table.
+    extent: MeshExtent,
     /// `Preintegrated`'s table, built for the last size asked for.
     preintegrated: std::sync::Mutex<Option<std::sync::Arc<PreintegratedTable>>>,
 }
@@ -267,12 +269,13 @@ impl TwinScene {
         let arrays = MeshArrays::new(mesh, topology, field).expect("mesh arrays");
         let tf = TfTable::new(tf);
         Self {
-            arrays,
             lut: TfLut::new(&tf),
             tf,
             base_dt: base_dt(mesh),
             step_cap: step_cap(mesh.tets.len()),
             radius: crate::gpu::renderer::PartGlobals::of(mesh).radius,
+            extent: MeshExtent::of(&arrays),
+            arrays,
             preintegrated: Default::default(),
         }
     }
@@ -283,7 +286,7 @@ impl TwinScene {
         match slot.as_ref() {
             Some(table) if table.layout.size == size => table.clone(),
             _ => {
-                let layout = TableLayout::new(&self.arrays, &self.tf, size);
+                let layout = TableLayout::new(self.extent, &self.tf, size);
                 let table = std::sync::Arc::new(PreintegratedTable::new(&self.tf, layout));
                 *slot = Some(table.clone());
                 table

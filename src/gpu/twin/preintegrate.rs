@@ -21,7 +21,9 @@
 //! Lookup: trilinear in (x, y, √(l / l_max)). The accuracy knob is `size`
 //! (`--table-size`); `lengths` = max(size / 4, 8).
 
-use super::integrate::{exact_segment, thin_absorbed, Composite, TfCursor, TfTable, THIN_DEPTH};
+use super::integrate::{
+    exact_segment, table_cell, thin_absorbed, Composite, TfCursor, TfTable, THIN_DEPTH,
+};
 use crate::gpu::mesh_buffers::MeshArrays;
 use glam::Vec3;
 
@@ -50,23 +52,21 @@ pub struct TableLayout {
     pub l_max: f32,
 }
 
-impl TableLayout {
-    /// The table of `size` samples per s axis for `arrays`' field and tets under `tf`.
-    pub fn new(arrays: &MeshArrays, tf: &TfTable, size: u32) -> Self {
-        let mut lo = f32::INFINITY;
-        let mut hi = f32::NEG_INFINITY;
-        for &s in arrays.scalars.iter().chain(&tf.s) {
-            if s.is_finite() {
-                lo = lo.min(s);
-                hi = hi.max(s);
-            }
-        }
-        if lo > hi {
-            (lo, hi) = (0.0, 1.0);
-        }
-        if hi <= lo {
-            hi = lo + 1.0;
-        }
+/// What a table's layout needs of the mesh, view-independent and TF-independent: the
+/// field's range and the longest tet edge. Computed once per mesh (it walks every tet),
+/// so that a TF change or a new table size costs no pass over the mesh.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MeshExtent {
+    pub s_min: f32,
+    pub s_max: f32,
+    pub l_max: f32,
+}
+
+impl MeshExtent {
+    pub fn of(arrays: &MeshArrays) -> Self {
+        let finite = arrays.scalars.iter().copied().filter(|s| s.is_finite());
+        let s_min = finite.clone().fold(f32::INFINITY, f32::min);
+        let s_max = finite.fold(f32::NEG_INFINITY, f32::max);
         let mut l_max = 0.0f32;
         for tet in &arrays.tets {
             let p = tet.map(|v| {
@@ -80,11 +80,35 @@ impl TableLayout {
             }
         }
         Self {
+            s_min,
+            s_max,
+            l_max,
+        }
+    }
+}
+
+impl TableLayout {
+    /// The table of `size` samples per s axis for a mesh of `extent` under `tf`.
+    pub fn new(extent: MeshExtent, tf: &TfTable, size: u32) -> Self {
+        let finite = tf.s.iter().copied().filter(|s| s.is_finite());
+        let mut lo = finite.clone().fold(extent.s_min, f32::min);
+        let mut hi = finite.fold(extent.s_max, f32::max);
+        if lo > hi {
+            (lo, hi) = (0.0, 1.0);
+        }
+        if hi <= lo {
+            hi = lo + 1.0;
+        }
+        Self {
             size,
             lengths: (size / 4).max(8),
             s0: lo,
             per_unit: ((size - 1) as f64 / (hi as f64 - lo as f64)) as f32,
-            l_max: if l_max > 0.0 { l_max } else { 1.0 },
+            l_max: if extent.l_max > 0.0 {
+                extent.l_max
+            } else {
+                1.0
+            },
         }
     }
 
@@ -154,11 +178,8 @@ impl PreintegratedTable {
     pub fn lookup(&self, sf: f32, sb: f32, l: f32) -> [f32; 4] {
         let t = &self.layout;
         let axis = |x: f32, count: u32| {
-            let last = (count - 1) as f32;
-            let x = x.clamp(0.0, last);
-            let x = if x.is_nan() { 0.0 } else { x };
-            let i = (x.floor() as u32).min(count - 2);
-            (i, x - i as f32)
+            let (i, w) = table_cell(x, count as usize);
+            (i as u32, w)
         };
         let (i, wx) = axis((sf - t.s0) * t.per_unit, t.size);
         let (j, wy) = axis((sb - t.s0) * t.per_unit, t.size);
