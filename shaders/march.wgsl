@@ -51,6 +51,9 @@
 /// fetch, because llvmpipe turns a storage-buffer load with per-lane indices into a loop
 /// over the lanes (src/gpu/mesh_textures.rs).
 @group(0) @binding(18) var tf_lut_texture: texture_2d<f32>;
+/// MARCH_PIXELS_LISTED: the pixels to march, [2 ..] (refine_decide.wgsl appends them;
+/// [0] their count, [1] the pixels interpolated). A 16-byte placeholder otherwise.
+@group(0) @binding(19) var<storage, read> refine_pixels: array<u32>;
 
 /// Whether this pipeline writes segments (src/gpu/march.rs rewrites this line): each
 /// start composites from zero into its own segment, termination is per segment, and
@@ -685,8 +688,23 @@ fn write_segment(px: ptr<function, Pixel>, slot: u32) {
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(@builtin(workgroup_id) wg: vec3<u32>, @builtin(local_invocation_index) lid: u32) {
-    // The dispatch covers the window only: its blocks count from its first pixel.
-    let pixel = window.pixel_begin + block_index(wg, params.workgroups_x) * WORKGROUP_SIZE + lid;
+    // The dispatch covers the window only: its blocks count from its first pixel; or
+    // the refinement's anchors, or its list (src/gpu/refine.rs).
+    let invocation = block_index(wg, params.workgroups_x) * WORKGROUP_SIZE + lid;
+    var pixel = window.pixel_begin + invocation;
+    if params.pixel_mode == MARCH_PIXELS_ANCHORS {
+        let across = (camera.width + 1u) / 2u;
+        let down = (camera.height + 1u) / 2u;
+        if invocation >= across * down {
+            return;
+        }
+        pixel = 2u * (invocation % across) + 2u * (invocation / across) * camera.width;
+    } else if params.pixel_mode == MARCH_PIXELS_LISTED {
+        if invocation >= refine_pixels[0] {
+            return;
+        }
+        pixel = refine_pixels[2u + invocation];
+    }
     let count = camera.width * camera.height;
     if pixel >= count || pixel < window.pixel_begin || pixel >= window.pixel_end {
         return;

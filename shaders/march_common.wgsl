@@ -13,6 +13,11 @@ const MARCH_ADAPTIVE: u32 = 2u;
 const MARCH_PREINTEGRATED: u32 = 3u;
 /// Most trapezoid steps of MARCH_ADAPTIVE per tet (integrate.rs ADAPTIVE_MAX_STEPS).
 const MARCH_ADAPTIVE_MAX_STEPS: f32 = 16.0;
+/// `MarchParams.pixel_mode`: the window's pixels, the refinement's anchors (pixels at
+/// even column and row), or the pixels of `refine_pixels` (src/gpu/refine.rs).
+const MARCH_PIXELS_ALL: u32 = 0u;
+const MARCH_PIXELS_ANCHORS: u32 = 1u;
+const MARCH_PIXELS_LISTED: u32 = 2u;
 /// "No tet" (topology NO_NEIGHBOR): also `MarchParams.eye_tet` when the eye is outside.
 const MARCH_NO_TET: u32 = 0xffffffffu;
 /// The march's scalar counters (src/gpu/march.rs SCALAR_COUNTERS), then its steps by
@@ -60,7 +65,8 @@ struct MarchParams {
     preint_s0: f32,
     preint_per_unit: f32,
     preint_l_max: f32,
-    preint_pad0: u32,
+    /// MARCH_PIXELS_ALL, MARCH_PIXELS_ANCHORS or MARCH_PIXELS_LISTED (src/gpu/refine.rs).
+    pixel_mode: u32,
     preint_pad1: u32,
     preint_pad2: u32,
 }

@@ -83,6 +83,9 @@ pub struct RenderStatsJson {
     /// (src/gpu/mesh_textures.rs).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub mesh_fetch: Option<&'static str>,
+    /// GPU: adaptive refinement's pixels {anchors, listed, interpolated} and its error
+    /// bound; `null` when every pixel was marched (`--no-refine`, parts, MPI).
+    pub refine: Option<serde_json::Value>,
     /// `null` unless `--estimate-error` (or `--target-psnr`).
     pub error_estimate: Option<ErrorEstimateStats>,
     /// `null` unless `--target-psnr`: {integrator, knob, predicted_db, target_db,

@@ -164,6 +164,18 @@ pub struct RenderArgs {
     /// tets the TF makes wholly transparent (culling them is on by default).
     #[arg(long)]
     pub no_cull: bool,
+    /// GPU, whole mesh: march every pixel. By default (adaptive refinement) a quarter of
+    /// the pixels are marched first and each other pixel is interpolated from its two or
+    /// four neighbours among them where its ray crosses as many entry faces as theirs,
+    /// they agree on whether anything was hit, and the interpolation's estimated error
+    /// is at most --refine-error per channel; the rest are marched (src/gpu/refine.rs).
+    /// Parts, MPI and frames whose entry lists need several windows march every pixel.
+    #[arg(long)]
+    pub no_refine: bool,
+    /// The refinement's largest estimated interpolation error per premultiplied RGBA
+    /// channel.
+    #[arg(long, value_name = "E", default_value_t = tetcast::gpu::refine::DEFAULT_REFINE_ERROR)]
+    pub refine_error: f32,
     /// GPU: estimate the image's error against the exact f64 reference from 1 % of its
     /// pixels (drawn where the image has contrast and spread over it, fixed seed) traced
     /// again: PSNR and an interval of ±3 standard errors (it held the truth in ≥ 97 % of
@@ -288,6 +300,8 @@ pub(crate) struct FrameCounts {
     pub entry_tiles: Option<u64>,
     /// GPU only: how the march read the mesh.
     pub mesh_fetch: Option<&'static str>,
+    /// GPU, refined frames: how the pixels were cast (src/gpu/refine.rs).
+    pub refine: Option<tetcast::gpu::refine::RefineCounts>,
 }
 
 /// What the arguments alone decide, checked before anything is loaded.
@@ -315,8 +329,17 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
     if !(termination > 0.0 && termination <= 1.0) {
         bail!("--termination {termination} must be in (0, 1]");
     }
-    if args.backend == Backend::Cpu && (args.no_skip || args.no_cull) {
-        bail!("--no-skip and --no-cull apply to --backend gpu (the reference marches every tet)");
+    if args.backend == Backend::Cpu && (args.no_skip || args.no_cull || args.no_refine) {
+        bail!(
+            "--no-skip, --no-cull and --no-refine apply to --backend gpu (the reference \
+             marches every tet of every pixel)"
+        );
+    }
+    if !(args.refine_error >= 0.0 && args.refine_error.is_finite()) {
+        bail!(
+            "--refine-error {} must be a finite number ≥ 0",
+            args.refine_error
+        );
     }
     if args.backend == Backend::Cpu && args.mesh_fetch != MeshFetchArg::Auto {
         bail!("--mesh-fetch applies to --backend gpu");
@@ -732,6 +755,14 @@ pub(crate) fn finish(
             entry_retries: (args.backend == Backend::Gpu).then_some(0),
             entry_tiles: stats.entry_tiles,
             mesh_fetch: stats.mesh_fetch,
+            refine: stats.refine.map(|r| {
+                serde_json::json!({
+                    "anchors": r.anchors,
+                    "listed": r.listed,
+                    "interpolated": r.interpolated,
+                    "error": args.refine_error,
+                })
+            }),
             error_estimate: error_estimate.as_ref().map(ErrorEstimateStats::of),
             integrator_choice: integrator_choice
                 .map(|c| serde_json::to_value(c).expect("plain data")),

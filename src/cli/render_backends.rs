@@ -80,6 +80,7 @@ pub(crate) fn render_cpu(
             step_cap_hits: stats.step_cap_hits,
             entry_tiles: None,
             mesh_fetch: None,
+            refine: None,
         },
         seconds: StageSeconds {
             view_indep_prep: Some(prep_seconds),
@@ -182,6 +183,7 @@ pub(crate) fn render_gpu(
     let cpu_adapter = ctx.info.device_type == wgpu::DeviceType::Cpu;
     let mut renderer = GpuRenderer::new(ctx, mesh, &topology, field, tf)?;
     renderer.set_skipping(!args.no_skip)?;
+    renderer.set_refinement((!args.no_refine).then_some(args.refine_error));
     if let Some(fetch) = args.mesh_fetch.forced() {
         renderer.set_mesh_fetch(fetch)?;
     }
@@ -255,6 +257,7 @@ pub(crate) fn render_gpu(
             step_cap_hits: stats.step_cap_hits,
             entry_tiles: Some(stats.entry_tiles),
             mesh_fetch: Some(renderer.mesh_fetch().name()),
+            refine: stats.refine,
         },
         seconds: StageSeconds {
             view_indep_prep: Some(prep_seconds),

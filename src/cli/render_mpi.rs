@@ -780,6 +780,7 @@ mod with_mpi {
                 step_cap_hits: sum(R_CAP),
                 entry_tiles: Some(sum(R_TILES)),
                 mesh_fetch: Some(mesh_fetch),
+                refine: None,
             },
             seconds: StageSeconds {
                 view_indep_prep: Some(start.partition_seconds + prep_seconds),

@@ -248,6 +248,7 @@ pub(crate) fn render_partitioned(
             step_cap_hits: stats.step_cap_hits(),
             entry_tiles: Some(sum(|p| p.entry_tiles)),
             mesh_fetch: Some(renderer.mesh_fetch().name()),
+            refine: None,
         },
         seconds: StageSeconds {
             view_indep_prep: Some(setup.prep_seconds + partition_seconds),

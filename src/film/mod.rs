@@ -15,6 +15,7 @@ mod compare;
 mod exr;
 mod npy;
 mod png;
+pub mod refine;
 mod resample;
 
 pub use compare::{

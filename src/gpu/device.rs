@@ -387,12 +387,27 @@ impl GpuContext {
         buffers: &[&wgpu::Buffer],
         textures: &[&wgpu::TextureView],
     ) -> wgpu::BindGroup {
+        self.bind_group_with_textures_then(label, pipeline, buffers, textures, &[])
+    }
+
+    /// [`GpuContext::bind_group_with_textures`] with `more_buffers` bound after the
+    /// textures.
+    pub fn bind_group_with_textures_then(
+        &self,
+        label: &str,
+        pipeline: &wgpu::ComputePipeline,
+        buffers: &[&wgpu::Buffer],
+        textures: &[&wgpu::TextureView],
+        more_buffers: &[&wgpu::Buffer],
+    ) -> wgpu::BindGroup {
         let buffer_entries = buffers.iter().map(|b| b.as_entire_binding());
         let texture_entries = textures
             .iter()
             .map(|&t| wgpu::BindingResource::TextureView(t));
+        let more_entries = more_buffers.iter().map(|b| b.as_entire_binding());
         let entries: Vec<wgpu::BindGroupEntry> = buffer_entries
             .chain(texture_entries)
+            .chain(more_entries)
             .enumerate()
             .map(|(i, resource)| wgpu::BindGroupEntry {
                 binding: i as u32,

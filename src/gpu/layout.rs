@@ -286,7 +286,10 @@ pub struct MarchParamsGpu {
     pub preint_s0: f32,
     pub preint_per_unit: f32,
     pub preint_l_max: f32,
-    pub preint_pad0: u32,
+    /// Which pixels one invocation each: MARCH_PIXELS_ALL (the window's), _ANCHORS (the
+    /// refinement's every other pixel of every other row) or _LISTED (its list), as
+    /// src/gpu/refine.rs says.
+    pub pixel_mode: u32,
     pub preint_pad1: u32,
     pub preint_pad2: u32,
 }
@@ -390,7 +393,7 @@ pub fn mirrored_structs() -> Vec<MirroredStruct> {
                 preint_s0,
                 preint_per_unit,
                 preint_l_max,
-                preint_pad0,
+                pixel_mode,
                 preint_pad1,
                 preint_pad2
             ]

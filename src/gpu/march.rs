@@ -14,6 +14,7 @@ use crate::gpu::layout::{
 use crate::gpu::mesh_buffers::GpuMesh;
 use crate::gpu::mesh_textures::{MeshFetch, MeshTextures};
 use crate::gpu::preintegrate::GpuPreintegratedTable;
+use crate::gpu::refine::RefinePass;
 use crate::gpu::shaders;
 use crate::gpu::twin::entries::{EntryLists, EyeStart};
 use crate::gpu::twin::integrate::{termination_depth, TfLut, TfTable};
@@ -37,6 +38,12 @@ const SEGMENTS_LINE: &str = "const MARCH_SEGMENTS: bool = false;";
 
 /// The line of [`SHADER`] that picks texel fetches over buffer loads ([`MeshFetch`]).
 const TEXTURE_FETCH_LINE: &str = "const MARCH_TEXTURE_FETCH: bool = false;";
+
+/// `MarchParams.pixel_mode` (shaders/march_common.wgsl MARCH_PIXELS_*): the window's
+/// pixels, the refinement's anchors, its list (src/gpu/refine.rs).
+const PIXELS_ALL: u32 = 0;
+const PIXELS_ANCHORS: u32 = 1;
+const PIXELS_LISTED: u32 = 2;
 
 /// Bytes of one segment slot: (r, g, b, alpha) and (t_in, t_out, optical depth, live).
 pub const SEGMENT_BYTES: u64 = 32;
@@ -74,6 +81,12 @@ fn pipeline_for(
             ),
         );
     ctx.compute_pipeline_from_source(SHADER, &source)
+}
+
+/// A march's workgroups: given, or read from a buffer on the device.
+enum Dispatch<'a> {
+    Direct(u32, u32),
+    Indirect(&'a wgpu::Buffer),
 }
 
 /// Counters of one march, as the shader sums them.
@@ -304,7 +317,11 @@ pub struct MarchPass {
     /// The integrator of the last `set_frame`, which picks the pipeline.
     integrator: AtomicU32,
     camera: wgpu::Buffer,
-    params: wgpu::Buffer,
+    /// The settings, one copy per `pixel_mode` (the dispatches of one submission see
+    /// one value of a buffer): MARCH_PIXELS_ALL, _ANCHORS, _LISTED.
+    params: [wgpu::Buffer; 3],
+    /// The listed mode's binding of a frame without refinement.
+    list_placeholder: wgpu::Buffer,
     rgba: wgpu::Buffer,
     depth: wgpu::Buffer,
     counters: wgpu::Buffer,
@@ -371,7 +388,9 @@ impl MarchPass {
                 "march camera",
                 bytemuck::bytes_of::<CameraUniform>(&zero_camera),
             ),
-            params: ctx.uniform_buffer("march params", bytemuck::bytes_of(&zero_params)),
+            params: [0, 1, 2]
+                .map(|_| ctx.uniform_buffer("march params", bytemuck::bytes_of(&zero_params))),
+            list_placeholder: ctx.storage_buffer_zeroed("march list placeholder", 16),
             rgba: ctx.storage_buffer_zeroed("march rgba", pixels * 16),
             depth: ctx.storage_buffer_zeroed("march depth", pixels * 4),
             counters: ctx.storage_buffer_zeroed("march counters", COUNTERS as u64 * 4),
@@ -484,15 +503,21 @@ impl MarchPass {
             preint_s0: table.map_or(0.0, |t| t.s0),
             preint_per_unit: table.map_or(0.0, |t| t.per_unit),
             preint_l_max: table.map_or(0.0, |t| t.l_max),
-            preint_pad0: 0,
+            pixel_mode: PIXELS_ALL,
             preint_pad1: 0,
             preint_pad2: 0,
         };
         self.integrator.store(integrator, Ordering::Relaxed);
         ctx.queue
             .write_buffer(&self.camera, 0, bytemuck::bytes_of(camera));
-        ctx.queue
-            .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
+        for (mode, buffer) in self.params.iter().enumerate() {
+            let params = MarchParamsGpu {
+                pixel_mode: mode as u32,
+                ..params
+            };
+            ctx.queue
+                .write_buffer(buffer, 0, bytemuck::bytes_of(&params));
+        }
         Ok(())
     }
 
@@ -528,6 +553,87 @@ impl MarchPass {
         clear_counters: bool,
         window_pixels: u32,
     ) {
+        if clear_counters {
+            encoder.clear_buffer(&self.counters, 0, None);
+        }
+        if self.segment_mode {
+            // Only the slots a window can use: its entries', then the eye slots.
+            let eye_base = self.segment_eye_base.load(Ordering::Relaxed) as u64;
+            let bytes =
+                ((eye_base + window_pixels as u64) * SEGMENT_BYTES).min(self.segments.size());
+            encoder.clear_buffer(&self.segments, 0, Some(bytes));
+        }
+        // The window's pixels only (march.wgsl counts from its first).
+        let [x, y] = crate::gpu::entries::window_grid(self.grid[0], window_pixels);
+        self.encode_dispatch(
+            ctx,
+            encoder,
+            mesh,
+            tf,
+            lists,
+            PIXELS_ALL,
+            &self.list_placeholder,
+            Dispatch::Direct(x, y),
+        );
+    }
+
+    /// Records a refined march of the whole image (one window of lists, not segment
+    /// mode; src/gpu/refine.rs): the counter reset, the anchors' march, the decision and
+    /// the march of the pixels it listed.
+    pub fn encode_refined(
+        &self,
+        ctx: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        mesh: MarchMesh,
+        tf: &GpuTf,
+        lists: &GpuEntryLists,
+        refine: &RefinePass,
+    ) {
+        assert!(!self.segment_mode, "segments are not refined");
+        encoder.clear_buffer(&self.counters, 0, None);
+        let anchors = self.width.div_ceil(2) * self.height.div_ceil(2);
+        let [x, y] = crate::gpu::entries::window_grid(self.grid[0], anchors);
+        let list = refine.list();
+        self.encode_dispatch(
+            ctx,
+            encoder,
+            mesh,
+            tf,
+            lists,
+            PIXELS_ANCHORS,
+            list,
+            Dispatch::Direct(x, y),
+        );
+        refine.encode(ctx, encoder, &lists.offsets, &self.rgba, &self.depth);
+        self.encode_dispatch(
+            ctx,
+            encoder,
+            mesh,
+            tf,
+            lists,
+            PIXELS_LISTED,
+            list,
+            Dispatch::Indirect(refine.dispatch()),
+        );
+    }
+
+    /// The march's workgroups along x (`MarchParams.workgroups_x`).
+    pub fn workgroups_x(&self) -> u32 {
+        self.grid[0]
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn encode_dispatch(
+        &self,
+        ctx: &GpuContext,
+        encoder: &mut wgpu::CommandEncoder,
+        mesh: MarchMesh,
+        tf: &GpuTf,
+        lists: &GpuEntryLists,
+        mode: u32,
+        list: &wgpu::Buffer,
+        dispatch: Dispatch,
+    ) {
         assert_eq!(
             (lists.width, lists.height),
             (self.width, self.height),
@@ -545,12 +651,12 @@ impl MarchPass {
         };
         let mesh = mesh.buffers;
         let views = textures.views();
-        let bind_group = ctx.bind_group_with_textures(
+        let bind_group = ctx.bind_group_with_textures_then(
             "march",
             pipeline,
             &[
                 &self.camera,
-                &self.params,
+                &self.params[mode as usize],
                 &mesh.points,
                 &mesh.tets,
                 &mesh.neighbors,
@@ -574,26 +680,18 @@ impl MarchPass {
                     .map_or(&self.table_placeholder, |t| &t.view),
                 &tf.lut_view,
             ],
+            &[list],
         );
-        if clear_counters {
-            encoder.clear_buffer(&self.counters, 0, None);
-        }
-        if self.segment_mode {
-            // Only the slots a window can use: its entries', then the eye slots.
-            let eye_base = self.segment_eye_base.load(Ordering::Relaxed) as u64;
-            let bytes =
-                ((eye_base + window_pixels as u64) * SEGMENT_BYTES).min(self.segments.size());
-            encoder.clear_buffer(&self.segments, 0, Some(bytes));
-        }
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("march"),
             timestamp_writes: None,
         });
         pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &bind_group, &[]);
-        // The window's pixels only (march.wgsl counts from its first).
-        let [x, y] = crate::gpu::entries::window_grid(self.grid[0], window_pixels);
-        pass.dispatch_workgroups(x, y, 1);
+        match dispatch {
+            Dispatch::Direct(x, y) => pass.dispatch_workgroups(x, y, 1),
+            Dispatch::Indirect(buffer) => pass.dispatch_workgroups_indirect(buffer, 0),
+        }
     }
 
     /// Encodes, submits and waits for one march.

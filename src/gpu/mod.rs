@@ -16,6 +16,7 @@ pub mod preintegrate;
 /// The measured alternative to the compute count pass (hardware raster, fragment-stage
 /// atomics), not used by the renderer: benches/raster_compare.rs times it.
 pub mod raster_hw;
+pub mod refine;
 pub mod renderer;
 pub mod shaders;
 pub mod skip;

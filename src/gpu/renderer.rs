@@ -18,6 +18,7 @@ use crate::gpu::march::{
 };
 use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays, MeshBuffersError};
 use crate::gpu::mesh_textures::{MeshFetch, MeshTextures, MESH_TEXTURE_WIDTH};
+use crate::gpu::refine::{RefineCounts, RefinePass};
 use crate::gpu::skip::{ActiveSet, SkipPipelines};
 use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::integrate::TfTable;
@@ -119,6 +120,10 @@ pub struct GpuFrameStats {
     /// count and scan): 1, or 0 for a task that marched lists an earlier task of the
     /// same frame built ([`GpuRenderer::share_lists`]) and for a culled part.
     pub list_builds: u64,
+    /// With refinement ([`GpuRenderer::set_refinement`]): the pixels marched as anchors,
+    /// marched after the decision and interpolated; `None` when the frame marched every
+    /// pixel.
+    pub refine: Option<RefineCounts>,
     pub seconds: GpuStageSeconds,
 }
 
@@ -184,6 +189,7 @@ impl GpuFrameStats {
             culled: false,
             band_steps: counters.band_steps,
             list_builds: 1,
+            refine: None,
             seconds,
         }
     }
@@ -208,6 +214,8 @@ struct SizedFrame {
     height: u32,
     entries: Entries,
     march: MarchPass,
+    /// Made on the first refined frame of this size.
+    refine: Option<RefinePass>,
     staging: wgpu::Buffer,
 }
 
@@ -311,6 +319,8 @@ pub struct GpuRenderer {
     /// ([`GpuRenderer::share_lists`]), and those lists once its first task built them.
     share_frame: Option<u64>,
     shared_lists: Option<SharedLists>,
+    /// Adaptive refinement's error bound, `None` off ([`GpuRenderer::set_refinement`]).
+    refine_error: Option<f32>,
 }
 
 /// Entry lists built for every row of a part frame and kept on the device, so that the
@@ -383,6 +393,7 @@ impl GpuRenderer {
             mesh: gpu_mesh,
             skip: None,
             culling: true,
+            refine_error: None,
             world_box: mesh.bounds(),
             any_active: true,
             skip_pipelines,
@@ -513,6 +524,26 @@ impl GpuRenderer {
     /// skipping is on, casts nothing and dispatches nothing.
     pub fn set_culling(&mut self, on: bool) {
         self.culling = on;
+    }
+
+    /// Turns adaptive image-space refinement on with the largest estimated interpolation
+    /// error per channel, or off with `None` (off by default: every pixel marched).
+    /// Frames of segments (parts) and frames whose lists need several windows, or whose
+    /// march is sliced, march every pixel (src/gpu/refine.rs).
+    pub fn set_refinement(&mut self, error: Option<f32>) {
+        self.refine_error = error;
+    }
+
+    /// The refinement's error bound, `None` when off.
+    pub fn refinement(&self) -> Option<f32> {
+        self.refine_error
+    }
+
+    /// The candidate entry count of every pixel's ray in the last frame's lists (one
+    /// window; for tests of the refinement against its twin, which decides by them).
+    pub fn read_entry_counts(&self) -> Result<Vec<u32>, GpuError> {
+        let frame = self.frame.as_ref().expect("a frame was rendered");
+        Ok(frame.entries.read_lists(&self.ctx)?.counts)
     }
 
     /// Whether a part frame of `camera` does no work (see [`GpuRenderer::set_culling`]).
@@ -701,6 +732,7 @@ impl GpuRenderer {
             height,
             entries,
             march,
+            refine: None,
             staging,
         });
         Ok(())
@@ -806,6 +838,13 @@ pub(crate) fn padded_box(arrays: &MeshArrays) -> (Vec3, Vec3) {
 
 /// RGBA (16 B), depth (4 B) per pixel, then the counters.
 fn readback_bytes(width: u32, height: u32) -> u64 {
+    REFINE_HEADER_BYTES + readback_image_bytes(width, height)
+}
+
+/// The refinement's counts after the counters in the frame readback.
+const REFINE_HEADER_BYTES: u64 = crate::gpu::refine::LIST_HEADER_WORDS * 4;
+
+fn readback_image_bytes(width: u32, height: u32) -> u64 {
     width as u64 * height as u64 * 20 + COUNTERS as u64 * 4
 }
 

@@ -59,6 +59,18 @@ pub const FILES: &[(&str, &str)] = &[
     ),
     ("march.wgsl", include_str!("../../shaders/march.wgsl")),
     (
+        "refine_cells.wgsl",
+        include_str!("../../shaders/refine_cells.wgsl"),
+    ),
+    (
+        "refine_decide.wgsl",
+        include_str!("../../shaders/refine_decide.wgsl"),
+    ),
+    (
+        "refine_dispatch.wgsl",
+        include_str!("../../shaders/refine_dispatch.wgsl"),
+    ),
+    (
         "preintegrate.wgsl",
         include_str!("../../shaders/preintegrate.wgsl"),
     ),
@@ -127,6 +139,9 @@ pub const ENTRY_POINTS: &[&str] = &[
     "skip_compact.wgsl",
     "skip_dispatch.wgsl",
     "march.wgsl",
+    "refine_cells.wgsl",
+    "refine_decide.wgsl",
+    "refine_dispatch.wgsl",
     "preintegrate.wgsl",
     "raster_grid.wgsl",
     "raster_dispatch.wgsl",

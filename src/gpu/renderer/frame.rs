@@ -10,6 +10,7 @@ use crate::film::Image;
 use crate::gpu::device::GpuError;
 use crate::gpu::layout::{CameraUniform, EntryWindowGpu};
 use crate::gpu::march::{MarchCounters, MarchMesh, COUNTERS};
+use crate::gpu::refine::{RefineCounts, RefinePass};
 use crate::gpu::twin::entries::{EyeLocator, EyeStart};
 use crate::gpu::twin::v3;
 use std::sync::mpsc;
@@ -91,6 +92,24 @@ impl GpuRenderer {
         // window is written.
         let lists = frame.entry_lists();
         let tiles = frame.entries.windows().len();
+        // Refinement: one window of lists marched whole (src/gpu/refine.rs).
+        let slices = if self.wait_between_windows {
+            self.march_slices.max(1)
+        } else {
+            1
+        };
+        let refine = match self.refine_error {
+            Some(error) if tiles == 1 && slices == 1 => {
+                let workgroups_x = frame.march.workgroups_x();
+                if frame.refine.is_none() {
+                    frame.refine = Some(RefinePass::new(ctx, width, height, workgroups_x)?);
+                }
+                let pass = frame.refine.as_ref().expect("made above");
+                pass.set_error(ctx, error);
+                Some(pass)
+            }
+            _ => None,
+        };
         let mut enc = encoder("frame");
         for tile in 0..tiles {
             if tile > 0 {
@@ -114,12 +133,12 @@ impl GpuRenderer {
             // The march in slices of the window's pixels, each waited for, the lists
             // filled once: a UI on the same queue waits for a slice, not a window.
             let window = frame.entries.windows()[tile];
-            let slices = if self.wait_between_windows {
-                self.march_slices.max(1)
-            } else {
-                1
-            };
-            for k in 0..slices {
+            if let Some(refine) = refine {
+                frame
+                    .march
+                    .encode_refined(ctx, &mut enc, march_mesh, &self.tf, &lists, refine);
+            }
+            for k in (0..slices).filter(|_| refine.is_none()) {
                 let slice = slice_window(&window, k, slices);
                 if slices > 1 {
                     // The fill, or the slice before: the window uniform then changes.
@@ -165,6 +184,10 @@ impl GpuRenderer {
             rgba_bytes + depth_bytes,
             COUNTERS as u64 * 4,
         );
+        let header_at = rgba_bytes + depth_bytes + COUNTERS as u64 * 4;
+        if let Some(refine) = refine {
+            enc.copy_buffer_to_buffer(refine.list(), 0, &frame.staging, header_at, 8);
+        }
         let (sender, receiver) = mpsc::channel();
         enc.map_buffer_on_submit(&frame.staging, wgpu::MapMode::Read, .., move |result| {
             let _ = sender.send(result);
@@ -178,13 +201,15 @@ impl GpuRenderer {
             .recv()
             .map_err(|_| readback_error("the map callback never ran".into()))?
             .map_err(|e| readback_error(e.to_string()))?;
-        let (image, counters) = {
+        let (image, counters, refined) = {
             let view = frame
                 .staging
                 .get_mapped_range(..)
                 .map_err(|e| readback_error(e.to_string()))?;
             let (rgba, rest) = view.split_at(rgba_bytes as usize);
             let (depth, counters) = rest.split_at(depth_bytes as usize);
+            let header: Vec<u32> =
+                bytemuck::pod_collect_to_vec(&counters[COUNTERS * 4..COUNTERS * 4 + 8]);
             let image = read_image.then(|| {
                 let mut image = Image::new(width, height);
                 image.rgba = bytemuck::pod_collect_to_vec(rgba);
@@ -196,14 +221,20 @@ impl GpuRenderer {
             });
             let c: Vec<u32> = bytemuck::pod_collect_to_vec(&counters[..COUNTERS * 4]);
             let counters = MarchCounters::from_words(&c);
-            (image, counters)
+            let refined = refine.map(|_| RefineCounts {
+                anchors: width.div_ceil(2) as u64 * height.div_ceil(2) as u64,
+                listed: header[0] as u64,
+                interpolated: header[1] as u64,
+            });
+            (image, counters, refined)
         };
         frame.staging.unmap();
         if instrument {
             lap(&mut seconds.readback, &mut stage_start);
         }
         seconds.frame = start.elapsed().as_secs_f64();
-        let stats = GpuFrameStats::of(pixels, total, &counters, tiles, eye.is_some(), seconds);
+        let mut stats = GpuFrameStats::of(pixels, total, &counters, tiles, eye.is_some(), seconds);
+        stats.refine = refined;
         Ok((image, stats))
     }
 }
