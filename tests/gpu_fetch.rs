@@ -167,6 +167,15 @@ fn bench_skip_reports_the_step_cost_of_both_fetches() {
     }
     // Skipping steps through fewer tets.
     assert!(steps[0]["tet_steps"].as_u64() <= steps[2]["tet_steps"].as_u64());
-    assert_eq!(all["mechanisms"].as_array().unwrap().len(), 12);
+    // Three TFs × five configurations; without refinement every pixel is marched.
+    let mechanisms = all["mechanisms"].as_array().unwrap();
+    assert_eq!(mechanisms.len(), 15);
+    for row in mechanisms {
+        let marched = row["pixels_marched"].as_u64().unwrap();
+        match row["refine"].as_bool().unwrap() {
+            false => assert_eq!(marched, 32 * 32, "{row}"),
+            true => assert!(marched <= 32 * 32, "{row}"),
+        }
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

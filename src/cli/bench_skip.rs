@@ -3,8 +3,9 @@
 //! forebody (or the scenes given), so that every default rests on a measurement.
 //!
 //! Mechanisms (the `render` flags that turn them off): empty-space skipping
-//! (`--no-skip`, src/gpu/skip.rs) and early ray termination at A = 0.999
-//! (`--termination 1`). Two renderers share the device, one with skipping and one
+//! (`--no-skip`, src/gpu/skip.rs), early ray termination at A = 0.999
+//! (`--termination 1`) and adaptive image-space refinement (`--no-refine`,
+//! src/gpu/refine.rs). Two renderers share the device, one with skipping and one
 //! without, so that no frame pays for rebuilding buffers; the configurations take turns
 //! frame by frame so that they share the machine's drift, and the median is reported.
 //! Each scene runs with three TFs: its own, one that hides 90 % of the tets (τ = 0 on
@@ -27,6 +28,7 @@ use tetcast::film::compare;
 use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::mesh_textures::MeshFetch;
 use tetcast::gpu::partitioned::PartitionedRenderer;
+use tetcast::gpu::refine::DEFAULT_REFINE_ERROR;
 use tetcast::gpu::renderer::{GpuRenderOptions, GpuRenderer};
 use tetcast::gpu::twin::skip::tf_hiding;
 use tetcast::gpu::twin::{Integrator, DEFAULT_TERMINATION};
@@ -109,6 +111,10 @@ struct SkipRow {
     flags: &'static str,
     skip: bool,
     termination: f64,
+    /// Adaptive refinement at its default bound (src/gpu/refine.rs).
+    refine: bool,
+    /// Pixels marched (all of them without refinement).
+    pixels_marched: u64,
     ms_per_frame: f64,
     tet_steps: u64,
     entries: u64,
@@ -118,12 +124,14 @@ struct SkipRow {
     speedup: f64,
 }
 
-/// (flags, skipping, termination) of each configuration; the last is everything off.
-const CONFIGS: [(&str, bool, f32); 4] = [
-    ("", true, DEFAULT_TERMINATION),
-    ("--no-skip", false, DEFAULT_TERMINATION),
-    ("--termination 1", true, 1.0),
-    ("--no-skip --termination 1", false, 1.0),
+/// (flags, skipping, termination, refinement) of each configuration; the last is
+/// everything off.
+const CONFIGS: [(&str, bool, f32, bool); 5] = [
+    ("", true, DEFAULT_TERMINATION, true),
+    ("--no-refine", true, DEFAULT_TERMINATION, false),
+    ("--no-skip", false, DEFAULT_TERMINATION, true),
+    ("--termination 1", true, 1.0, true),
+    ("--no-skip --termination 1 --no-refine", false, 1.0, false),
 ];
 
 pub fn run(args: &SkipArgs) -> Result<()> {
@@ -205,8 +213,9 @@ fn bench_scene(
     // Frame 0 is the warm-up (pipelines, buffers); the configurations take turns.
     for frame in 0..=args.frames {
         last.clear();
-        for (k, &(_, skip, termination)) in CONFIGS.iter().enumerate() {
+        for (k, &(_, skip, termination, refine)) in CONFIGS.iter().enumerate() {
             let renderer = if skip { &mut with_skip } else { &mut without };
+            renderer.set_refinement(refine.then_some(DEFAULT_REFINE_ERROR));
             let (image, stats) = renderer.render(&s.camera, size, size, &options(termination))?;
             if frame > 0 {
                 seconds[k].push(stats.seconds.frame);
@@ -219,24 +228,28 @@ fn bench_scene(
         .iter()
         .zip(&seconds)
         .zip(&last)
-        .map(|((&(flags, skip, termination), secs), (image, stats))| {
-            let diff = compare(image, &reference).expect("same size");
-            let frame = median(secs).unwrap_or(f64::NAN);
-            SkipRow {
-                mesh: mesh_name.clone(),
-                tf: tf_name,
-                size,
-                flags,
-                skip,
-                termination: termination as f64,
-                ms_per_frame: 1e3 * frame,
-                tet_steps: stats.tet_steps,
-                entries: stats.entries,
-                psnr_db: diff.psnr_db,
-                max_abs: diff.max_abs,
-                speedup: off / frame,
-            }
-        })
+        .map(
+            |((&(flags, skip, termination, refine), secs), (image, stats))| {
+                let diff = compare(image, &reference).expect("same size");
+                let frame = median(secs).unwrap_or(f64::NAN);
+                SkipRow {
+                    mesh: mesh_name.clone(),
+                    tf: tf_name,
+                    size,
+                    flags,
+                    skip,
+                    termination: termination as f64,
+                    refine,
+                    pixels_marched: stats.refine.map_or(stats.pixels, |r| r.anchors + r.listed),
+                    ms_per_frame: 1e3 * frame,
+                    tet_steps: stats.tet_steps,
+                    entries: stats.entries,
+                    psnr_db: diff.psnr_db,
+                    max_abs: diff.max_abs,
+                    speedup: off / frame,
+                }
+            },
+        )
         .collect();
     Ok(rows)
 }
@@ -394,8 +407,8 @@ fn print_culling(rows: &[CullRow]) {
 
 fn print_table(rows: &[SkipRow]) {
     println!(
-        "\n{:<20} {:<10} {:<28} {:>10} {:>12} {:>10} {:>9} {:>9}",
-        "mesh", "TF", "flags", "ms/frame", "tet steps", "PSNR dB", "max abs", "speed-up"
+        "\n{:<20} {:<10} {:<38} {:>10} {:>9} {:>12} {:>10} {:>9} {:>9}",
+        "mesh", "TF", "flags", "ms/frame", "marched", "tet steps", "PSNR dB", "max abs", "speed-up"
     );
     for r in rows {
         let flags = if r.flags.is_empty() {
@@ -404,8 +417,16 @@ fn print_table(rows: &[SkipRow]) {
             r.flags
         };
         println!(
-            "{:<20} {:<10} {:<28} {:>10.1} {:>12} {:>10.2} {:>9.1e} {:>8.2}×",
-            r.mesh, r.tf, flags, r.ms_per_frame, r.tet_steps, r.psnr_db, r.max_abs, r.speedup
+            "{:<20} {:<10} {:<38} {:>10.1} {:>8.1}% {:>12} {:>10.2} {:>9.1e} {:>8.2}×",
+            r.mesh,
+            r.tf,
+            flags,
+            r.ms_per_frame,
+            100.0 * r.pixels_marched as f64 / (r.size as f64 * r.size as f64),
+            r.tet_steps,
+            r.psnr_db,
+            r.max_abs,
+            r.speedup
         );
     }
 }

@@ -684,7 +684,16 @@ pub(crate) fn finish(
         Backend::Cpu => {
             "exact (f64 reference: per-tet segments split at TF breakpoints)".to_string()
         }
-        Backend::Gpu => integrator.description(),
+        Backend::Gpu => match stats.refine {
+            Some(r) => format!(
+                "{}; adaptive refinement (--refine-error {}): {} of {} pixels interpolated",
+                integrator.description(),
+                args.refine_error,
+                r.interpolated,
+                stats.pixels
+            ),
+            None => integrator.description(),
+        },
     };
     let metadata = render_metadata(camera, &loaded_tf.metadata().to_string(), &integrator_text);
     match ext.as_str() {
