@@ -81,14 +81,58 @@ struct BlockParams {
     _pad0: u32,
 }
 
-/// An exterior face: `tet_face = tet * 4 + local face` (also the index of its plane in
-/// the planes array), and its three vertex ids, counter-clockwise seen from outside.
+/// An exterior face: `tet_face = tet * 4 + local face`, and its three vertex ids,
+/// counter-clockwise seen from outside.
 /// Keep in sync with src/gpu/layout.rs `ExteriorFaceGpu`.
 struct ExteriorFace {
     tet_face: u32,
     v0: u32,
     v1: u32,
     v2: u32,
+}
+
+/// The outward plane of a face with vertex ids `ids` at p0, p1, p2, counter-clockwise
+/// seen from outside (local coordinates): (unit normal, n · p), the normal 0 for a face
+/// of no area. Computed with the vertices in ascending id order and negated when the
+/// face runs the other way round, so that the two tets (or parts) of a face get exact
+/// negations of one plane, and so the same entry t from either side. Derived from the
+/// vertices every pass that needs it loads anyway: no per-tet plane array is kept (it
+/// would be the mesh's largest, 64 B per tet). The one face plane of the raster and the
+/// visible-face pass; twin: src/gpu/twin/entries.rs `face_plane`, the same operations in
+/// the same order.
+fn face_plane(ids: vec3<u32>, p0: vec3<f32>, p1: vec3<f32>, p2: vec3<f32>) -> vec4<f32> {
+    // Sorting the three by id; each swap flips the orientation.
+    var ia = ids.x;
+    var ib = ids.y;
+    var ic = ids.z;
+    var a = p0;
+    var b = p1;
+    var c = p2;
+    var flipped = false;
+    if ia > ib {
+        let t = ia; ia = ib; ib = t;
+        let q = a; a = b; b = q;
+        flipped = !flipped;
+    }
+    if ib > ic {
+        let t = ib; ib = ic; ic = t;
+        let q = b; b = c; c = q;
+        flipped = !flipped;
+    }
+    if ia > ib {
+        let q = a; a = b; b = q;
+        flipped = !flipped;
+    }
+    let e1 = b - a;
+    let e2 = c - a;
+    let x = vec3<f32>(e1.y * e2.z - e2.y * e1.z, e1.z * e2.x - e2.z * e1.x, e1.x * e2.y - e2.x * e1.y);
+    let len = sqrt(x.x * x.x + x.y * x.y + x.z * x.z);
+    var n = vec3<f32>(0.0);
+    if len > 0.0 {
+        n = x / len;
+    }
+    let plane = vec4<f32>(n, n.x * a.x + n.y * a.y + n.z * a.z);
+    return select(plane, -plane, flipped);
 }
 
 /// The linear block index of a 2-D dispatch (dispatches are 2-D so that more than

@@ -3,7 +3,7 @@
 //! z = 0, a taller one in the bands of raster_count.wgsl — and writes (face, t) into
 //! every covered pixel's slot range through the pixel's atomic cursor (set to its
 //! offset by entry_offsets.wgsl); t is recomputed from the pixel's ray and the face's
-//! plane. The order within a list is then fixed by entries_sort.wgsl. CPU twin:
+//! plane (common.wgsl `face_plane`). The order within a list is then fixed by entries_sort.wgsl. CPU twin:
 //! src/gpu/twin/entries.rs `rasterize`, pass 2.
 
 //!include common.wgsl
@@ -17,11 +17,10 @@
 @group(0) @binding(3) var<storage, read> drawn: array<u32>;
 @group(0) @binding(4) var<storage, read> faces: array<ExteriorFace>;
 @group(0) @binding(5) var<storage, read> points: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read> planes: array<vec4<f32>>;
-@group(0) @binding(7) var<storage, read_write> cursors: array<atomic<u32>>;
-@group(0) @binding(8) var<storage, read_write> entries: array<PixelEntry>;
+@group(0) @binding(6) var<storage, read_write> cursors: array<atomic<u32>>;
+@group(0) @binding(7) var<storage, read_write> entries: array<PixelEntry>;
 /// Only this window's pixels are filled (the entry buffer holds its lists).
-@group(0) @binding(9) var<uniform> window: EntryWindow;
+@group(0) @binding(8) var<uniform> window: EntryWindow;
 
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(
@@ -46,10 +45,13 @@ fn main(
     }
     let f = faces[face];
     let ids = vec3<u32>(f.v0, f.v1, f.v2);
-    if !raster_setup(camera, ids, points[f.v0].xyz, points[f.v1].xyz, points[f.v2].xyz) {
+    let p0 = points[f.v0].xyz;
+    let p1 = points[f.v1].xyz;
+    let p2 = points[f.v2].xyz;
+    if !raster_setup(camera, ids, p0, p1, p2) {
         return;
     }
-    let plane = planes[f.tet_face];
+    let plane = face_plane(ids, p0, p1, p2);
     let capacity = arrayLength(&entries);
     // The rows of this invocation, as raster_grid.wgsl or raster_count.wgsl counted them.
     for (var j = raster_box.z + first_row; j <= raster_box.w; j += row_step) {

@@ -71,6 +71,25 @@ fn sort_range(start: u32, count: u32) {
     }
 }
 
+/// src/composite/mod.rs `DUPLICATE_SLACK`.
+const DUPLICATE_SLACK: f32 = 1e-6;
+
+/// Whether the pixel's sorted segment k lies within another (src/composite/mod.rs
+/// `duplicated`, the same expression): the same stretch entered twice.
+fn duplicated(start: u32, count: u32, k: u32) -> bool {
+    let s = sorted[start + k];
+    let length = s.t_out - s.t_in;
+    var found = false;
+    for (var m = 0u; m < count; m++) {
+        let r = sorted[start + m];
+        let slack = DUPLICATE_SLACK * max(abs(s.t_in), abs(r.t_in));
+        let longer = r.t_out - r.t_in;
+        found = found || (m != k && r.t_in <= s.t_in + slack && r.t_out >= s.t_out
+            && (longer > length || (longer == length && m < k)));
+    }
+    return found;
+}
+
 @compute @workgroup_size(WORKGROUP_SIZE)
 fn main(
     @builtin(workgroup_id) workgroup_id: vec3<u32>,
@@ -114,7 +133,10 @@ fn main(
                 large = true;
             }
         }
-        if k == 0u {
+        if duplicated(start, count, k) {
+            continue;
+        }
+        if depth == 3.4028235e38 {
             depth = s.t_in;
         } else if s.t_out <= reach {
             continue;

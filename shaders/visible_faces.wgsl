@@ -19,12 +19,10 @@
 @group(0) @binding(0) var<uniform> camera: Camera;
 @group(0) @binding(1) var<uniform> params: BlockParams;
 @group(0) @binding(2) var<storage, read> faces: array<ExteriorFace>;
-/// Outward planes (normal, offset) of every tet's 4 faces, index tet * 4 + face.
-@group(0) @binding(3) var<storage, read> planes: array<vec4<f32>>;
-@group(0) @binding(4) var<storage, read_write> flags: array<u32>;
-@group(0) @binding(5) var<storage, read_write> block_sums: array<u32>;
+@group(0) @binding(3) var<storage, read_write> flags: array<u32>;
+@group(0) @binding(4) var<storage, read_write> block_sums: array<u32>;
 /// x, y, z relative to the mesh origin; w the field.
-@group(0) @binding(6) var<storage, read> points: array<vec4<f32>>;
+@group(0) @binding(5) var<storage, read> points: array<vec4<f32>>;
 
 /// Relative width of the edge-on band (src/gpu/visible_faces.rs EDGE_ON_EPS).
 const EDGE_ON_EPS: f32 = 1e-5;
@@ -87,8 +85,11 @@ fn main(
     var flag = 0u;
     if face < params.item_count {
         let f = faces[face];
-        let plane = planes[f.tet_face];
-        let slack = facing_slack(points[f.v0].xyz, points[f.v1].xyz, points[f.v2].xyz);
+        let p0 = points[f.v0].xyz;
+        let p1 = points[f.v1].xyz;
+        let p2 = points[f.v2].xyz;
+        let plane = face_plane(vec3<u32>(f.v0, f.v1, f.v2), p0, p1, p2);
+        let slack = facing_slack(p0, p1, p2);
         if facing(plane) > -(EDGE_ON_EPS * facing_scale(plane) + slack) {
             flag = 1u;
         }

@@ -2,7 +2,7 @@
 //! read back. Today that is partitions: METIS on a 998,250-tet Kuhn grid takes 0.63–0.71 s
 //! on this project's 2-core machines, reading its 4 MB back a few milliseconds. Topology
 //! is not cached: it builds in 0.34 s per million tets, and what it holds (faces,
-//! neighbours, planes: ~180 MiB per million tets) would take a good part of that to read.
+//! neighbours, face planes: ~180 MiB per million tets) would take a good part of that to read.
 //!
 //! An entry is one file named by a BLAKE3 key over everything its result depends on: the
 //! kind of entry, tetcast's version, the parameters, and the mesh's content (its points

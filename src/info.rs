@@ -10,9 +10,14 @@ use std::fmt::Write as _;
 /// Bytes the GPU renderer keeps per point: position as f32 × 3 relative to a mesh-local
 /// origin and the field in w, one `vec4<f32>` (src/gpu/mesh_buffers.rs).
 pub const GPU_BYTES_PER_POINT: u64 = 16;
-/// Bytes per tet: 4 × u32 vertex ids, 4 × u32 neighbour ids, and 4 face planes as
-/// `vec4<f32>` (normal, offset) for cell-to-cell marching (src/gpu/mesh_buffers.rs).
-pub const GPU_BYTES_PER_TET: u64 = 16 + 16 + 64;
+/// Bytes per tet: 4 × u32 vertex ids and 4 × u32 neighbour ids (src/gpu/mesh_buffers.rs;
+/// no face planes: the passes derive them from the vertices).
+pub const GPU_BYTES_PER_TET: u64 = 16 + 16;
+/// Bytes per unique face of empty-space skipping's face slots (one [`ExteriorFace`]
+/// record each, the most a TF can make exterior; src/gpu/skip.rs): the largest array.
+///
+/// [`ExteriorFace`]: crate::topology::ExteriorFace
+pub const GPU_BYTES_PER_SKIP_FACE: u64 = 16;
 /// Bytes per exterior face: `tet * 4 + local face` and the 3 vertex ids as u32
 /// (src/gpu/mesh_buffers.rs).
 pub const GPU_BYTES_PER_EXTERIOR_FACE: u64 = 16;
@@ -53,8 +58,8 @@ pub struct GpuMemoryEstimate {
     pub bytes_per_tet: u64,
     pub bytes_per_exterior_face: u64,
     pub total_bytes: u64,
-    /// The largest single array (the face planes), which must fit one storage binding
-    /// (128 MiB on lavapipe).
+    /// The largest single array (skipping's face slots, one per unique face), which must
+    /// fit one storage binding (128 MiB on lavapipe).
     pub largest_array_bytes: u64,
 }
 
@@ -103,7 +108,8 @@ impl MeshInfo {
             })
             .collect();
         let n_exterior = topology.exterior_faces.len() as u64;
-        let planes = mesh.tets.len() as u64 * 64;
+        // Skipping's face slots, one per unique face (src/gpu/twin/skip.rs face_capacity).
+        let skip_faces = topology.face_count() as u64 * GPU_BYTES_PER_SKIP_FACE;
         MeshInfo {
             file: file.to_string(),
             points: mesh.points.len(),
@@ -133,7 +139,9 @@ impl MeshInfo {
                 total_bytes: mesh.points.len() as u64 * GPU_BYTES_PER_POINT
                     + mesh.tets.len() as u64 * GPU_BYTES_PER_TET
                     + n_exterior * GPU_BYTES_PER_EXTERIOR_FACE,
-                largest_array_bytes: planes,
+                largest_array_bytes: skip_faces
+                    .max(mesh.tets.len() as u64 * 16)
+                    .max(mesh.points.len() as u64 * GPU_BYTES_PER_POINT),
             },
             seconds,
         }

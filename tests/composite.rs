@@ -157,3 +157,46 @@ fn a_segment_inside_the_stretches_before_it_is_dropped() {
     };
     assert_eq!(composite_sorted(&[point]).rgba, [0.4; 4]);
 }
+
+/// The duplicate may also come first in depth order, a rounding before the genuine
+/// segment that holds it (kuhn8-grazing-faces in 4 parts: part 3's second walk from
+/// 0.616025388 to 0.741, part 2's segment from 0.616025448 to 0.866): it lies within
+/// the longer one and is dropped; two genuine segments that only abut both count.
+#[test]
+fn a_segment_within_a_later_starting_longer_one_is_dropped() {
+    let genuine = RaySegment {
+        pixel: 0,
+        part: 2,
+        t_in: 0.616_025_45,
+        t_out: 0.866_025_4,
+        rgba: [0.2, 0.2, 0.2, 0.2],
+    };
+    let duplicate = RaySegment {
+        part: 3,
+        t_in: 0.616_025_4,
+        t_out: 0.741_025_4,
+        rgba: [0.1, 0.1, 0.1, 0.1],
+        ..genuine
+    };
+    let before = RaySegment {
+        part: 3,
+        t_in: 0.366_025_4,
+        t_out: 0.616_025_4,
+        rgba: [0.2, 0.2, 0.2, 0.2],
+        ..genuine
+    };
+    let mut with = [genuine, duplicate, before];
+    let mut without = [genuine, before];
+    assert!(duplicate.t_in < genuine.t_in, "the duplicate sorts first");
+    assert_eq!(composite_pixel(&mut with), composite_pixel(&mut without));
+    // 0.2 + 0.8 · 0.2: both genuine segments, abutting at 0.616.
+    let c = composite_pixel(&mut without).rgba;
+    assert!(c.iter().all(|v| (v - 0.36).abs() < 1e-6), "{c:?}");
+    // Beyond the slack it is not a duplicate: a segment starting clearly earlier counts.
+    let earlier = RaySegment {
+        t_in: 0.5,
+        ..duplicate
+    };
+    let mut apart = [genuine, earlier, before];
+    assert_ne!(composite_pixel(&mut apart), composite_pixel(&mut without));
+}

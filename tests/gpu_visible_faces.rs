@@ -9,6 +9,7 @@ use std::time::Instant;
 use tetcast::camera::Camera;
 use tetcast::gpu::device::GpuContext;
 use tetcast::gpu::layout::CameraUniform;
+use tetcast::gpu::twin::entries::face_plane;
 use tetcast::gpu::visible_faces::{
     cpu_flags, cpu_visible_faces, facing, facing_scale, facing_slack, is_edge_on, VisibleFaces,
     VisibleFacesPipelines, EDGE_ON_EPS,
@@ -74,12 +75,13 @@ fn check(ctx: &GpuContext, scene: &Scene, camera: &Camera, what: &str) -> Vec<u3
     let mut front = Vec::new();
     let (origin, b) = (scene.arrays.origin, camera.basis());
     for (i, face) in scene.arrays.exterior_faces.iter().enumerate() {
-        let plane = scene.arrays.planes[face.tet_face as usize];
+        let points = [face.v0, face.v1, face.v2].map(|v| scene.arrays.points[v as usize]);
+        let p = points.map(|p| glam::Vec3::new(p[0], p[1], p[2]));
+        let plane = face_plane([face.v0, face.v1, face.v2], p);
         let band = is_edge_on(&cam, plane);
         edge_on += usize::from(band);
         // Candidates reach below zero by the slack: GPU and twin may differ in the band
         // around that threshold.
-        let points = [face.v0, face.v1, face.v2].map(|v| scene.arrays.points[v as usize]);
         let eps = EDGE_ON_EPS * facing_scale(&cam, plane);
         let threshold = eps + facing_slack(&cam, points);
         let at_threshold = (facing(&cam, plane) + threshold).abs() <= eps;

@@ -40,19 +40,24 @@ pub fn depth_order(a: &RaySegment, b: &RaySegment) -> std::cmp::Ordering {
 /// Front-to-back *over* of one pixel's segments, already in [`depth_order`]; stops early
 /// once the pixel is opaque (alpha exactly 1: nothing behind can show).
 ///
-/// A segment that ends where (or before) the segments before it already reach is the
-/// same stretch entered twice, and is dropped. A ray within rounding of a vertex can have
-/// f32 Plücker signs that enter two of the boundary faces around it (each edge has one
-/// sign, but near zero those signs need not all agree with one line); in the mesh whole
-/// the march never integrates a stretch twice (its `t_done`), and across parts this is
-/// the same rule (stress case kuhn8-grazing-faces, parts 0 and 1 both entering the
-/// first cell at a grid vertex). A part's own walk is continuous in t, so no genuine
-/// segment lies inside another part's.
+/// A segment that lies within another one ([`duplicated`]), or that ends where (or
+/// before) the segments before it already reach, is the same stretch entered twice, and
+/// is dropped. A ray within rounding of a vertex can have f32 Plücker signs that enter
+/// two of the boundary faces around it (each edge has one sign, but near zero those
+/// signs need not all agree with one line); in the mesh whole the march never
+/// integrates a stretch twice (its `t_done`), and across parts this is the same rule
+/// (stress case kuhn8-grazing-faces, 4 parts: part 3 enters its first cell twice at a
+/// grid vertex, and the second walk runs on to t = 0.741 inside what part 2's segment,
+/// starting a rounding later at 0.616, covers to 0.866). A part's own walk is
+/// continuous in t, so no genuine segment lies inside another part's.
 pub fn composite_sorted(segments: &[RaySegment]) -> Composited {
     let mut rgba = [0.0f32; 4];
     let mut depth = f32::INFINITY;
     let mut reach = f32::NEG_INFINITY;
-    for s in segments {
+    for (k, s) in segments.iter().enumerate() {
+        if duplicated(segments, k) {
+            continue;
+        }
         if depth == f32::INFINITY {
             depth = s.t_in;
         } else if s.t_out <= reach {
@@ -68,6 +73,28 @@ pub fn composite_sorted(segments: &[RaySegment]) -> Composited {
         }
     }
     Composited { rgba, depth }
+}
+
+/// Relative slack of [`duplicated`]'s start comparison: where two parts reach the same
+/// point by different roundings (a face's plane, a crossing's weights), their t differ
+/// by a few ulps.
+pub const DUPLICATE_SLACK: f32 = 1e-6;
+
+/// Whether segment `k` of a pixel's segments in [`depth_order`] lies within another:
+/// one that starts no later (within [`DUPLICATE_SLACK`] of its t), ends no sooner and is
+/// longer (or as long and earlier in the order). The same expression as
+/// shaders/segments_composite.wgsl `duplicated`.
+pub fn duplicated(segments: &[RaySegment], k: usize) -> bool {
+    let s = &segments[k];
+    let length = s.t_out - s.t_in;
+    segments.iter().enumerate().any(|(m, r)| {
+        let slack = DUPLICATE_SLACK * s.t_in.abs().max(r.t_in.abs());
+        let longer = r.t_out - r.t_in;
+        m != k
+            && r.t_in <= s.t_in + slack
+            && r.t_out >= s.t_out
+            && (longer > length || (longer == length && m < k))
+    })
 }
 
 /// Sorts one pixel's segments into [`depth_order`] and composites them.

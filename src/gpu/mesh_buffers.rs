@@ -7,9 +7,11 @@
 //!   (16 B; the march gets a vertex's position and value in one load)
 //! - tets        `vec4<u32>` vertex ids per tet (16 B)
 //! - neighbors   `vec4<u32>` tet across each local face or NO_NEIGHBOR (16 B)
-//! - planes      4 × `vec4<f32>` per tet: outward unit normal, offset relative to the
-//!   origin, index `tet * 4 + face` (64 B)
 //! - exterior faces  [`ExteriorFaceGpu`] per exterior face (16 B)
+//!
+//! No face planes: the passes that need a face's plane derive it from its three
+//! vertices, which they load anyway (shaders/common.wgsl `face_plane`); a per-tet plane
+//! array would be the largest, 64 B per tet.
 
 use crate::gpu::device::GpuContext;
 use crate::gpu::layout::ExteriorFaceGpu;
@@ -51,8 +53,6 @@ pub struct MeshArrays {
     pub scalars: Vec<f32>,
     pub tets: Vec<[u32; 4]>,
     pub neighbors: Vec<[u32; 4]>,
-    /// `(normal, offset)` per local face, 4 per tet, relative to `origin`.
-    pub planes: Vec<[f32; 4]>,
     pub exterior_faces: Vec<ExteriorFaceGpu>,
 }
 
@@ -110,18 +110,6 @@ impl MeshArrays {
                 [local.x as f32, local.y as f32, local.z as f32, s as f32]
             })
             .collect();
-        let planes = topology
-            .planes
-            .iter()
-            .flat_map(|tet_planes| {
-                tet_planes.map(|plane| {
-                    // n · (x − origin) = offset − n · origin, in f64 before rounding.
-                    let n = plane.normal;
-                    let offset_local = plane.offset - n.dot(origin);
-                    [n.x as f32, n.y as f32, n.z as f32, offset_local as f32]
-                })
-            })
-            .collect();
         let exterior_faces = topology
             .exterior_faces
             .iter()
@@ -133,13 +121,12 @@ impl MeshArrays {
             scalars: field.iter().map(|&s| s as f32).collect(),
             tets: mesh.tets.clone(),
             neighbors: topology.neighbors.clone(),
-            planes,
             exterior_faces,
         })
     }
 
     /// Each array's name and size in bytes, in upload order.
-    pub fn array_bytes(&self) -> [(&'static str, u64); 5] {
+    pub fn array_bytes(&self) -> [(&'static str, u64); 4] {
         fn bytes<T>(v: &[T]) -> u64 {
             std::mem::size_of_val(v) as u64
         }
@@ -147,7 +134,6 @@ impl MeshArrays {
             ("points", bytes(&self.points)),
             ("tets", bytes(&self.tets)),
             ("neighbors", bytes(&self.neighbors)),
-            ("planes", bytes(&self.planes)),
             ("exterior faces", bytes(&self.exterior_faces)),
         ]
     }
@@ -190,7 +176,6 @@ pub struct GpuMesh {
     pub points: wgpu::Buffer,
     pub tets: wgpu::Buffer,
     pub neighbors: wgpu::Buffer,
-    pub planes: wgpu::Buffer,
     pub exterior_faces: wgpu::Buffer,
     pub point_count: u32,
     pub tet_count: u32,
@@ -221,7 +206,6 @@ impl GpuMesh {
             points: b("points", bytemuck::cast_slice(&arrays.points)),
             tets: b("tets", bytemuck::cast_slice(&arrays.tets)),
             neighbors: b("neighbors", bytemuck::cast_slice(&arrays.neighbors)),
-            planes: b("planes", bytemuck::cast_slice(&arrays.planes)),
             exterior_faces: b(
                 "exterior faces",
                 bytemuck::cast_slice(&arrays.exterior_faces),
@@ -245,7 +229,7 @@ mod tests {
     use crate::info::{GPU_BYTES_PER_EXTERIOR_FACE, GPU_BYTES_PER_POINT, GPU_BYTES_PER_TET};
     use crate::mesh::generate::{generate, GridParams, MeshKind};
 
-    fn arrays() -> MeshArrays {
+    fn mesh_and_topology() -> (TetMesh, Topology) {
         let mut params = GridParams::new(MeshKind::Cavity, [3, 3, 3]);
         params.bounds = (
             DVec3::new(1000.0, 2000.0, 3000.0),
@@ -253,6 +237,11 @@ mod tests {
         );
         let mesh = generate(&params).expect("valid grid");
         let topology = Topology::build(&mesh);
+        (mesh, topology)
+    }
+
+    fn arrays() -> MeshArrays {
+        let (mesh, topology) = mesh_and_topology();
         let field = mesh.default_field().expect("a field").values.clone();
         MeshArrays::new(&mesh, &topology, &field).expect("fits")
     }
@@ -267,16 +256,29 @@ mod tests {
     }
 
     #[test]
-    fn origin_is_the_box_centre_and_planes_pass_through_local_points() {
-        let a = arrays();
+    fn origin_is_the_box_centre_and_derived_face_planes_are_the_f64_planes() {
+        let (mesh, topology) = mesh_and_topology();
+        let a = MeshArrays::new(&mesh, &topology, &vec![0.0; mesh.points.len()]).unwrap();
         assert_eq!(a.origin, DVec3::new(1000.5, 2001.0, 3001.5));
+        // Every face of every tet, in its outward order: the plane derived from the f32
+        // local points (what the passes use) is topology's f64 plane, moved to the origin.
         for (t, tet) in a.tets.iter().enumerate() {
-            for (face, plane) in a.planes[t * 4..t * 4 + 4].iter().enumerate() {
-                // The face's vertices are the tet's others; each lies on the plane.
-                for (i, &v) in tet.iter().enumerate().filter(|(i, _)| *i != face) {
-                    let p = a.points[v as usize];
-                    let s = plane[0] * p[0] + plane[1] * p[1] + plane[2] * p[2] - plane[3];
-                    assert!(s.abs() < 1e-5, "tet {t} face {face} vertex {i}: {s}");
+            for (face, local) in crate::topology::FACE_VERTICES.iter().enumerate() {
+                let p = local.map(|k| crate::gpu::twin::v3(a.points[tet[k] as usize]));
+                let ids = local.map(|k| tet[k]);
+                let derived = crate::gpu::twin::entries::face_plane(ids, p);
+                // The tet across the face gets the exact negation.
+                let mut reversed = (ids, p);
+                reversed.0.swap(0, 1);
+                reversed.1.swap(0, 1);
+                let back = crate::gpu::twin::entries::face_plane(reversed.0, reversed.1);
+                assert_eq!(back, derived.map(|v| -v), "tet {t} face {face}");
+                let exact = topology.planes[t][face];
+                let offset = exact.offset - exact.normal.dot(a.origin);
+                let want = [exact.normal.x, exact.normal.y, exact.normal.z, offset];
+                for k in 0..4 {
+                    let err = (derived[k] as f64 - want[k]).abs();
+                    assert!(err < 1e-5, "tet {t} face {face} component {k}: {err}");
                 }
             }
         }

@@ -108,8 +108,10 @@ pub fn imbalance(values: impl Iterator<Item = f64>) -> f64 {
     1.0 - v.iter().sum::<f64>() / v.len() as f64 / max
 }
 
-/// Device bytes per tet of the largest per-tet array (the planes: 4 × vec4<f32>).
-const PLANE_BYTES_PER_TET: u64 = 64;
+/// Device bytes per tet of the largest array at worst: empty-space skipping's face slots,
+/// one 16-byte record per unique face (src/gpu/skip.rs), at most 4 per tet (about 2 in
+/// a connected mesh, so this plans conservatively).
+const LARGEST_BYTES_PER_TET: u64 = 64;
 
 /// The largest array one binding may hold on `limits`' device.
 pub fn binding_bytes(limits: &wgpu::Limits) -> u64 {
@@ -119,10 +121,10 @@ pub fn binding_bytes(limits: &wgpu::Limits) -> u64 {
 }
 
 /// The fewest parts whose per-tet arrays each fit one binding, for a mesh of `tets`:
-/// the planes' bytes over the binding, with 10 % for METIS's imbalance (≤ 3 %) and the
+/// the largest array's bytes over the binding, with 10 % for METIS's imbalance (≤ 3 %) and the
 /// parts' cut-face overhead. 1 when the whole mesh fits.
 pub fn parts_needed(tets: usize, limits: &wgpu::Limits) -> usize {
-    let bytes = tets as u64 * PLANE_BYTES_PER_TET;
+    let bytes = tets as u64 * LARGEST_BYTES_PER_TET;
     let binding = binding_bytes(limits).max(1);
     if bytes <= binding {
         return 1;
@@ -148,7 +150,7 @@ pub fn apply_binding_limit_var(limits: &mut wgpu::Limits) -> Result<(), String> 
     Ok(())
 }
 
-/// Whether every part of `partition` fits one binding (its planes being the largest).
+/// Whether every part of `partition` fits one binding (its largest array at worst).
 pub fn parts_fit(partition: &Partition, limits: &wgpu::Limits) -> bool {
     oversized_part(partition, limits).is_none()
 }
@@ -160,7 +162,7 @@ pub fn oversized_part(partition: &Partition, limits: &wgpu::Limits) -> Option<(u
         .counts()
         .into_iter()
         .enumerate()
-        .find(|&(_, n)| n as u64 * PLANE_BYTES_PER_TET > binding)
+        .find(|&(_, n)| n as u64 * LARGEST_BYTES_PER_TET > binding)
 }
 
 /// Where a perspective eye is, as a start in one part: located in the whole mesh's

@@ -32,7 +32,7 @@
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::{BlockParams, CameraUniform, WORKGROUP_SIZE};
 use crate::gpu::mesh_buffers::{GpuMesh, MeshArrays};
-use crate::gpu::twin::entries::norm;
+use crate::gpu::twin::entries::{face_plane, norm};
 use crate::gpu::twin::plucker::side_error_bound;
 use crate::gpu::twin::v3;
 use bytemuck::Zeroable;
@@ -96,8 +96,8 @@ pub fn cpu_flags(camera: &CameraUniform, mesh: &MeshArrays) -> Vec<u32> {
     mesh.exterior_faces
         .iter()
         .map(|face| {
-            let plane = mesh.planes[face.tet_face as usize];
             let p = [face.v0, face.v1, face.v2].map(|v| mesh.points[v as usize]);
+            let plane = face_plane([face.v0, face.v1, face.v2], p.map(v3));
             let band = EDGE_ON_EPS * facing_scale(camera, plane) + facing_slack(camera, p);
             u32::from(facing(camera, plane) > -band)
         })
@@ -207,7 +207,6 @@ impl VisibleFaces {
                 &camera,
                 &params_buffer,
                 &mesh.exterior_faces,
-                &mesh.planes,
                 &flags,
                 &block_sums,
                 &mesh.points,

@@ -400,15 +400,48 @@ fn draw(camera: &CameraUniform, raster: &Raster, mut hit: impl FnMut(usize)) {
     }
 }
 
+/// The outward plane of a face with vertex ids `ids` at `p` (counter-clockwise seen from
+/// outside): (unit normal, n · p), the normal 0 for a face of no area; computed with the
+/// vertices in ascending id order and negated when the face runs the other way round,
+/// so that the two sides of a face get exact negations of one plane. The twin of
+/// shaders/common.wgsl `face_plane` (the same operations in the same order), the one
+/// face plane of the raster and the visible-face pass: derived from the vertices they
+/// load, so that no per-tet plane array is kept.
+pub fn face_plane(ids: [u32; 3], p: [Vec3; 3]) -> [f32; 4] {
+    let (mut ids, mut p, mut flipped) = (ids, p, false);
+    for (i, j) in [(0, 1), (1, 2), (0, 1)] {
+        if ids[i] > ids[j] {
+            ids.swap(i, j);
+            p.swap(i, j);
+            flipped = !flipped;
+        }
+    }
+    let [a, b, c] = p;
+    let (e1, e2) = (b - a, c - a);
+    let x = Vec3::new(
+        e1.y * e2.z - e2.y * e1.z,
+        e1.z * e2.x - e2.z * e1.x,
+        e1.x * e2.y - e2.x * e1.y,
+    );
+    let len = (x.x * x.x + x.y * x.y + x.z * x.z).sqrt();
+    let n = if len > 0.0 { x / len } else { Vec3::ZERO };
+    let plane = [n.x, n.y, n.z, n.x * a.x + n.y * a.y + n.z * a.z];
+    if flipped {
+        plane.map(|v| -v)
+    } else {
+        plane
+    }
+}
+
 /// The ray parameter where pixel (i, j)'s ray meets the plane of exterior face `face`.
 pub fn entry_t(camera: &CameraUniform, mesh: &MeshArrays, face: u32, i: u32, j: u32) -> f32 {
     let ray = pixel_ray(camera, i, j);
-    let plane = mesh.planes[mesh.exterior_faces[face as usize].tet_face as usize];
+    let f = mesh.exterior_faces[face as usize];
+    let p = [f.v0, f.v1, f.v2].map(|v| v3(mesh.points[v as usize]));
+    let plane = face_plane([f.v0, f.v1, f.v2], p);
     let n = Vec3::new(plane[0], plane[1], plane[2]);
     let denom = n.dot(ray.dir);
     if denom == 0.0 {
-        let f = mesh.exterior_faces[face as usize];
-        let p = [f.v0, f.v1, f.v2].map(|v| v3(mesh.points[v as usize]));
         return in_plane_t(ray.origin, ray.dir, n, p);
     }
     (plane[3] - n.dot(ray.origin)) / denom
