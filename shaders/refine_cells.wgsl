@@ -5,15 +5,7 @@
 //! count. One invocation per cell, computed once for the (up to five) pixels it serves.
 
 //!include common.wgsl
-
-struct RefineParams {
-    width: u32,
-    height: u32,
-    /// This pass's 2-D grid.
-    workgroups_x: u32,
-    /// The largest estimated interpolation error taken, per channel.
-    error: f32,
-}
+//!include refine_common.wgsl
 
 @group(0) @binding(0) var<uniform> refine: RefineParams;
 /// The entry lists' offsets (one window: pixel p has offsets[p + 1] − offsets[p]).
@@ -26,15 +18,8 @@ struct RefineParams {
 /// (src/gpu/mesh_textures.rs: a texel fetch, not llvmpipe's loop over the lanes).
 @group(0) @binding(4) var anchors: texture_2d<f32>;
 
-/// f32::MAX: the march's depth of a pixel with nothing integrated.
-const REFINE_NO_DEPTH: f32 = 3.40282347e38;
 /// A cell no pixel may be interpolated in.
 const REFINE_NO_CELL: u32 = 0xffffffffu;
-
-fn entries_at(i: u32, j: u32) -> u32 {
-    let p = j * refine.width + i;
-    return offsets[p + 1u] - offsets[p];
-}
 
 fn rgba_at(i: u32, j: u32) -> vec4<f32> {
     let p = j * refine.width + i;

@@ -5,15 +5,7 @@
 //! or is appended to the list the second march marches. One invocation per pixel.
 
 //!include common.wgsl
-
-struct RefineParams {
-    width: u32,
-    height: u32,
-    /// This pass's 2-D grid.
-    workgroups_x: u32,
-    /// The largest estimated interpolation error taken, per channel.
-    error: f32,
-}
+//!include refine_common.wgsl
 
 @group(0) @binding(0) var<uniform> refine: RefineParams;
 /// The entry lists' offsets (one window: pixel p has offsets[p + 1] − offsets[p]).
@@ -26,13 +18,6 @@ struct RefineParams {
 /// refine_cells.wgsl's word per anchor cell.
 @group(0) @binding(5) var<storage, read> cells: array<u32>;
 
-/// f32::MAX: the march's depth of a pixel with nothing integrated.
-const REFINE_NO_DEPTH: f32 = 3.40282347e38;
-
-fn entries_at(i: u32, j: u32) -> u32 {
-    let p = j * refine.width + i;
-    return offsets[p + 1u] - offsets[p];
-}
 
 /// Whether the cell whose top-left anchor is (i, j) allows a ray with `n` entries
 /// (i, j even; false for the cells left of column 0 or above row 0, whose index wraps).

@@ -59,6 +59,10 @@ pub const FILES: &[(&str, &str)] = &[
     ),
     ("march.wgsl", include_str!("../../shaders/march.wgsl")),
     (
+        "refine_common.wgsl",
+        include_str!("../../shaders/refine_common.wgsl"),
+    ),
+    (
         "refine_cells.wgsl",
         include_str!("../../shaders/refine_cells.wgsl"),
     ),
@@ -156,9 +160,11 @@ pub const ENTRY_POINTS: &[&str] = &[
     "display_rgba8.wgsl",
 ];
 
-/// Shared includes that read their includer's bindings (`params`, `tf`): they validate
+/// Shared includes that read their includer's bindings (`params`, `tf`; `refine`,
+/// `offsets`): they validate
 /// only inside the entry points that include them, not on their own.
-pub const BINDING_INCLUDES: &[&str] = &["tf_exact.wgsl", "march_sampled.wgsl"];
+pub const BINDING_INCLUDES: &[&str] =
+    &["tf_exact.wgsl", "march_sampled.wgsl", "refine_common.wgsl"];
 
 /// The entry point every tetcast compute shader uses.
 pub const ENTRY_POINT: &str = "main";
