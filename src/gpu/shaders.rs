@@ -160,9 +160,9 @@ pub const ENTRY_POINTS: &[&str] = &[
     "display_rgba8.wgsl",
 ];
 
-/// Shared includes that read their includer's bindings (`params`, `tf`; `refine`,
-/// `offsets`): they validate
-/// only inside the entry points that include them, not on their own.
+/// Shared includes that read their includer's bindings (`params` and `tf`, or `refine`
+/// and `offsets`): they validate only inside the entry points that include them, not on
+/// their own.
 pub const BINDING_INCLUDES: &[&str] =
     &["tf_exact.wgsl", "march_sampled.wgsl", "refine_common.wgsl"];
 
