@@ -14,16 +14,14 @@
 /// Out, per cell (column i / 2, row j / 2, (width + 1) / 2 cells a row): the corners'
 /// common entry count where the cell may be interpolated, REFINE_NO_CELL where not.
 @group(0) @binding(3) var<storage, read_write> cells: array<u32>;
-/// The march's image after the anchors' march, pixel p at texel (p mod 4096, p / 4096)
-/// (src/gpu/mesh_textures.rs: a texel fetch, not llvmpipe's loop over the lanes).
-@group(0) @binding(4) var anchors: texture_2d<f32>;
+/// The march's image after the anchors' march (only the anchors are read).
+@group(0) @binding(4) var<storage, read> rgba: array<vec4<f32>>;
 
 /// A cell no pixel may be interpolated in.
 const REFINE_NO_CELL: u32 = 0xffffffffu;
 
 fn rgba_at(i: u32, j: u32) -> vec4<f32> {
-    let p = j * refine.width + i;
-    return textureLoad(anchors, vec2<u32>(p & 4095u, p >> 12u), 0);
+    return rgba[j * refine.width + i];
 }
 
 /// The error of linear interpolation halfway between anchors b and c, estimated from

@@ -133,3 +133,60 @@ fn frames_in_windows_march_every_pixel() {
     assert!(stats.refine.is_none());
     assert_identical(&tiled, &whole, "tiled");
 }
+
+/// `tetcast render`: refinement is on by default and says so in the stats, `--no-refine`
+/// turns it off (stats `refine` null, every pixel marched), and a `--refine-error` that
+/// would be ignored or is not a bound is refused with its reason.
+#[test]
+fn render_refines_by_default_and_refuses_an_ignored_bound() {
+    let dir = std::env::temp_dir().join(format!("tetcast-refine-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mesh = support::data_dir().join("cube.vtu");
+    let cam = support::data_dir().join("cam_cube.json");
+    let (out, stats) = (dir.join("c.exr"), dir.join("s.json"));
+    let base = [
+        "render",
+        mesh.to_str().unwrap(),
+        "--camera",
+        cam.to_str().unwrap(),
+        "--size",
+        "128x128",
+        "-o",
+        out.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+    ];
+    let read = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap()
+    };
+    let (ok, _, err) = support::tetcast(&[&base[..], &["--refine-error", "0.001"]].concat());
+    assert!(ok, "{err}");
+    let json = read();
+    let refine = &json["refine"];
+    assert_eq!(refine["error"].as_f64(), Some(0.001), "{json}");
+    let (anchors, listed, interpolated) = (
+        refine["anchors"].as_u64().unwrap(),
+        refine["listed"].as_u64().unwrap(),
+        refine["interpolated"].as_u64().unwrap(),
+    );
+    assert_eq!(anchors, 64 * 64);
+    assert_eq!(anchors + listed + interpolated, 128 * 128, "{json}");
+    let (ok, _, err) = support::tetcast(&[&base[..], &["--no-refine"]].concat());
+    assert!(ok, "{err}");
+    assert!(read()["refine"].is_null());
+    for (extra, says) in [
+        (
+            &["--no-refine", "--refine-error", "0.001"][..],
+            "cannot be used with",
+        ),
+        (
+            &["--backend", "cpu", "--refine-error", "0.001"][..],
+            "applies to --backend gpu",
+        ),
+        (&["--refine-error=-1"][..], "must be a finite number"),
+    ] {
+        let (ok, _, err) = support::tetcast(&[&base[..], extra].concat());
+        assert!(!ok && err.contains(says), "{extra:?}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -173,9 +173,9 @@ pub struct RenderArgs {
     #[arg(long)]
     pub no_refine: bool,
     /// The refinement's largest estimated interpolation error per premultiplied RGBA
-    /// channel.
-    #[arg(long, value_name = "E", default_value_t = tetcast::gpu::refine::DEFAULT_REFINE_ERROR)]
-    pub refine_error: f32,
+    /// channel (default 1e-4).
+    #[arg(long, value_name = "E", conflicts_with = "no_refine")]
+    pub refine_error: Option<f32>,
     /// GPU: estimate the image's error against the exact f64 reference from 1 % of its
     /// pixels (drawn where the image has contrast and spread over it, fixed seed) traced
     /// again: PSNR and an interval of ±3 standard errors (it held the truth in ≥ 97 % of
@@ -289,6 +289,12 @@ pub(crate) fn check_pieces(args: &RenderArgs) -> Result<()> {
     Ok(())
 }
 
+/// The refinement's error bound: `--refine-error`, else the default.
+pub(crate) fn refine_error(args: &RenderArgs) -> f32 {
+    args.refine_error
+        .unwrap_or(tetcast::gpu::refine::DEFAULT_REFINE_ERROR)
+}
+
 /// What the stats report of a frame, from either backend.
 pub(crate) struct FrameCounts {
     pub pixels: u64,
@@ -335,11 +341,13 @@ pub(crate) fn settings(args: &RenderArgs) -> Result<Settings> {
              marches every tet of every pixel)"
         );
     }
-    if !(args.refine_error >= 0.0 && args.refine_error.is_finite()) {
-        bail!(
-            "--refine-error {} must be a finite number ≥ 0",
-            args.refine_error
-        );
+    if let Some(e) = args.refine_error {
+        if args.backend == Backend::Cpu {
+            bail!("--refine-error applies to --backend gpu (the reference marches every pixel)");
+        }
+        if !(e >= 0.0 && e.is_finite()) {
+            bail!("--refine-error {e} must be a finite number ≥ 0");
+        }
     }
     if args.backend == Backend::Cpu && args.mesh_fetch != MeshFetchArg::Auto {
         bail!("--mesh-fetch applies to --backend gpu");
@@ -688,7 +696,7 @@ pub(crate) fn finish(
             Some(r) => format!(
                 "{}; adaptive refinement (--refine-error {}): {} of {} pixels interpolated",
                 integrator.description(),
-                args.refine_error,
+                refine_error(args),
                 r.interpolated,
                 stats.pixels
             ),
@@ -769,7 +777,9 @@ pub(crate) fn finish(
                     "anchors": r.anchors,
                     "listed": r.listed,
                     "interpolated": r.interpolated,
-                    "error": args.refine_error,
+                    // Through its decimal text, so that 1e-4 reads 0.0001, not f32's
+                    // 9.99999974e-5.
+                    "error": refine_error(args).to_string().parse::<f64>().unwrap_or(f64::NAN),
                 })
             }),
             error_estimate: error_estimate.as_ref().map(ErrorEstimateStats::of),

@@ -183,7 +183,7 @@ pub(crate) fn render_gpu(
     let cpu_adapter = ctx.info.device_type == wgpu::DeviceType::Cpu;
     let mut renderer = GpuRenderer::new(ctx, mesh, &topology, field, tf)?;
     renderer.set_skipping(!args.no_skip)?;
-    renderer.set_refinement((!args.no_refine).then_some(args.refine_error));
+    renderer.set_refinement((!args.no_refine).then_some(super::render::refine_error(args)));
     if let Some(fetch) = args.mesh_fetch.forced() {
         renderer.set_mesh_fetch(fetch)?;
     }

@@ -21,6 +21,12 @@ pub struct RefineCounts {
     pub interpolated: u64,
 }
 
+/// The pixels a refined frame marches first (even column and row) of a `width` ×
+/// `height` image; march.wgsl maps its anchor invocations the same way.
+pub fn anchor_count(width: u32, height: u32) -> u64 {
+    width.div_ceil(2) as u64 * height.div_ceil(2) as u64
+}
+
 /// The estimated error of linear interpolation halfway between b and c, from anchors
 /// a, b, c, d two pixels apart on a line: (a − b − c + d)/16 per channel.
 fn midpoint_error(a: [f32; 4], b: [f32; 4], c: [f32; 4], d: [f32; 4]) -> [f32; 4] {
@@ -86,7 +92,7 @@ pub fn refine(full: &Image, entries: &[u32], error: f32) -> (Image, RefineCounts
     };
     let mut out = full.clone();
     let mut counts = RefineCounts {
-        anchors: (w.div_ceil(2) * h.div_ceil(2)) as u64,
+        anchors: anchor_count(full.width, full.height),
         ..RefineCounts::default()
     };
     for j in 0..h {

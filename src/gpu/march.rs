@@ -591,7 +591,7 @@ impl MarchPass {
     ) {
         assert!(!self.segment_mode, "segments are not refined");
         encoder.clear_buffer(&self.counters, 0, None);
-        let anchors = self.width.div_ceil(2) * self.height.div_ceil(2);
+        let anchors = crate::film::refine::anchor_count(self.width, self.height) as u32;
         let [x, y] = crate::gpu::entries::window_grid(self.grid[0], anchors);
         let list = refine.list();
         self.encode_dispatch(

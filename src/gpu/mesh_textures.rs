@@ -64,8 +64,7 @@ pub struct MeshTextures {
     neighbors: Texture,
 }
 
-/// One array as a texture of [`MESH_TEXTURE_WIDTH`]-texel rows (16-byte texels).
-pub(crate) struct Texture {
+struct Texture {
     texture: wgpu::Texture,
     view: wgpu::TextureView,
     /// Elements (texels in use).
@@ -161,12 +160,7 @@ fn encoder(ctx: &GpuContext) -> wgpu::CommandEncoder {
 }
 
 impl Texture {
-    pub(crate) fn new(
-        ctx: &GpuContext,
-        label: &str,
-        count: u32,
-        format: wgpu::TextureFormat,
-    ) -> Self {
+    fn new(ctx: &GpuContext, label: &str, count: u32, format: wgpu::TextureFormat) -> Self {
         let rows = count.div_ceil(MESH_TEXTURE_WIDTH).max(1);
         let texture = ctx.device.create_texture(&wgpu::TextureDescriptor {
             label: Some(label),
@@ -190,17 +184,13 @@ impl Texture {
         }
     }
 
-    pub(crate) fn view(&self) -> &wgpu::TextureView {
-        &self.view
-    }
-
     fn rows(&self) -> u32 {
         self.count.div_ceil(MESH_TEXTURE_WIDTH).max(1)
     }
 
     /// The buffer's `count` elements into the texture: the full rows in one copy, the
     /// last, partial row in another (a copy covers whole rows of its extent).
-    pub(crate) fn encode_copy(&self, encoder: &mut wgpu::CommandEncoder, buffer: &wgpu::Buffer) {
+    fn encode_copy(&self, encoder: &mut wgpu::CommandEncoder, buffer: &wgpu::Buffer) {
         let full_rows = self.count / MESH_TEXTURE_WIDTH;
         let rest = self.count % MESH_TEXTURE_WIDTH;
         let row_bytes = MESH_TEXTURE_WIDTH as u64 * TEXEL_BYTES;

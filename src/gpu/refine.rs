@@ -26,15 +26,20 @@
 pub use crate::film::refine::RefineCounts;
 use crate::gpu::device::{GpuContext, GpuError};
 use crate::gpu::layout::WORKGROUP_SIZE;
-use crate::gpu::mesh_textures::Texture;
 
 /// The default largest estimated interpolation error per channel (`render
-/// --refine-error`): a quarter of the tolerance helper's 2e-3, whose other part early
-/// termination at 0.999 may take.
+/// --refine-error`): a twentieth of the tolerance helper's 2e-3 max abs, since the
+/// estimate can be exceeded (the worst pixels measured at 512²: 3.6e-4 on the cube,
+/// 4.4e-4 on the forebody) and early termination at 0.999 may take another 1e-3.
 pub const DEFAULT_REFINE_ERROR: f32 = 1e-4;
 
 /// Words before the listed pixels in the list: listed, interpolated.
 pub const LIST_HEADER_WORDS: u64 = 2;
+
+/// shaders/refine_common.wgsl `RefineParams` of a pass over `grid`.
+fn refine_params(width: u32, height: u32, grid: [u32; 2], error: f32) -> [u32; 4] {
+    [width, height, grid[0], error.to_bits()]
+}
 
 /// The cells, decide and dispatch pipelines with the buffers of one image size.
 pub struct RefinePass {
@@ -52,10 +57,6 @@ pub struct RefinePass {
     /// The second march's workgroups x, y, z.
     dispatch: wgpu::Buffer,
     march_grid: wgpu::Buffer,
-    /// The march's image copied for the decision's reads: llvmpipe turns a storage
-    /// load with per-lane indices into a loop over the lanes (src/gpu/mesh_textures.rs),
-    /// and a cell reads twelve pixels.
-    image: Texture,
     width: u32,
     height: u32,
 }
@@ -71,11 +72,11 @@ impl RefinePass {
     ) -> Result<Self, GpuError> {
         let pixels = width as u64 * height as u64;
         let grid = ctx.dispatch_grid("refinement", pixels.div_ceil(WORKGROUP_SIZE as u64))?;
-        let params = [width, height, grid[0], DEFAULT_REFINE_ERROR.to_bits()];
+        let params = refine_params(width, height, grid, DEFAULT_REFINE_ERROR);
         let cell_count = width.div_ceil(2) as u64 * height.div_ceil(2) as u64;
         let cells_grid =
             ctx.dispatch_grid("refinement", cell_count.div_ceil(WORKGROUP_SIZE as u64))?;
-        let cells_params = [width, height, cells_grid[0], DEFAULT_REFINE_ERROR.to_bits()];
+        let cells_params = refine_params(width, height, cells_grid, DEFAULT_REFINE_ERROR);
         Ok(Self {
             cells_pipeline: ctx.compute_pipeline("refine_cells.wgsl")?,
             cells_params: ctx
@@ -92,12 +93,6 @@ impl RefinePass {
                 "refine march grid",
                 bytemuck::bytes_of(&[march_workgroups_x, 0, 0, 0]),
             ),
-            image: Texture::new(
-                ctx,
-                "refine image",
-                (pixels as u32).max(1),
-                wgpu::TextureFormat::Rgba32Float,
-            ),
             width,
             height,
         })
@@ -105,12 +100,14 @@ impl RefinePass {
 
     /// The error bound of the next frames.
     pub fn set_error(&self, ctx: &GpuContext, error: f32) {
-        let params = [self.width, self.height, self.grid[0], error.to_bits()];
-        ctx.queue
-            .write_buffer(&self.params, 0, bytemuck::bytes_of(&params));
-        let params = [self.width, self.height, self.cells_grid[0], error.to_bits()];
-        ctx.queue
-            .write_buffer(&self.cells_params, 0, bytemuck::bytes_of(&params));
+        for (buffer, grid) in [
+            (&self.params, self.grid),
+            (&self.cells_params, self.cells_grid),
+        ] {
+            let params = refine_params(self.width, self.height, grid, error);
+            ctx.queue
+                .write_buffer(buffer, 0, bytemuck::bytes_of(&params));
+        }
     }
 
     /// Records the decision over the march's image `rgba` / `depth` (the anchors
@@ -124,12 +121,10 @@ impl RefinePass {
         depth: &wgpu::Buffer,
     ) {
         encoder.clear_buffer(&self.list, 0, Some(LIST_HEADER_WORDS * 4));
-        self.image.encode_copy(encoder, rgba);
-        let cells = ctx.bind_group_with_textures(
+        let cells = ctx.bind_group(
             "refine cells",
             &self.cells_pipeline,
-            &[&self.cells_params, offsets, depth, &self.cells],
-            &[self.image.view()],
+            &[&self.cells_params, offsets, depth, &self.cells, rgba],
         );
         let decide = ctx.bind_group(
             "refine decide",

@@ -534,11 +534,6 @@ impl GpuRenderer {
         self.refine_error = error;
     }
 
-    /// The refinement's error bound, `None` when off.
-    pub fn refinement(&self) -> Option<f32> {
-        self.refine_error
-    }
-
     /// The candidate entry count of every pixel's ray in the last frame's lists (one
     /// window; for tests of the refinement against its twin, which decides by them).
     pub fn read_entry_counts(&self) -> Result<Vec<u32>, GpuError> {
@@ -836,16 +831,12 @@ pub(crate) fn padded_box(arrays: &MeshArrays) -> (Vec3, Vec3) {
     (lo - pad, hi + pad)
 }
 
-/// RGBA (16 B), depth (4 B) per pixel, then the counters.
+/// RGBA (16 B), depth (4 B) per pixel, then the counters, then the refinement's list
+/// header (listed, interpolated).
 fn readback_bytes(width: u32, height: u32) -> u64 {
-    REFINE_HEADER_BYTES + readback_image_bytes(width, height)
-}
-
-/// The refinement's counts after the counters in the frame readback.
-const REFINE_HEADER_BYTES: u64 = crate::gpu::refine::LIST_HEADER_WORDS * 4;
-
-fn readback_image_bytes(width: u32, height: u32) -> u64 {
-    width as u64 * height as u64 * 20 + COUNTERS as u64 * 4
+    width as u64 * height as u64 * 20
+        + COUNTERS as u64 * 4
+        + crate::gpu::refine::LIST_HEADER_WORDS * 4
 }
 
 /// The median of 5 empty submit-and-waits: the fixed cost each instrumented stage pays.

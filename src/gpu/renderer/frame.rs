@@ -6,6 +6,7 @@
 
 use super::{GpuFrameStats, GpuRenderError, GpuRenderOptions, GpuRenderer, GpuStageSeconds};
 use crate::camera::Camera;
+use crate::film::refine::anchor_count;
 use crate::film::Image;
 use crate::gpu::device::GpuError;
 use crate::gpu::layout::{CameraUniform, EntryWindowGpu};
@@ -133,12 +134,16 @@ impl GpuRenderer {
             // The march in slices of the window's pixels, each waited for, the lists
             // filled once: a UI on the same queue waits for a slice, not a window.
             let window = frame.entries.windows()[tile];
-            if let Some(refine) = refine {
+            // A refined frame marches in encode_refined's passes, not in slices.
+            let slices = if let Some(refine) = refine {
                 frame
                     .march
                     .encode_refined(ctx, &mut enc, march_mesh, &self.tf, &lists, refine);
-            }
-            for k in (0..slices).filter(|_| refine.is_none()) {
+                0
+            } else {
+                slices
+            };
+            for k in 0..slices {
                 let slice = slice_window(&window, k, slices);
                 if slices > 1 {
                     // The fill, or the slice before: the window uniform then changes.
@@ -222,7 +227,7 @@ impl GpuRenderer {
             let c: Vec<u32> = bytemuck::pod_collect_to_vec(&counters[..COUNTERS * 4]);
             let counters = MarchCounters::from_words(&c);
             let refined = refine.map(|_| RefineCounts {
-                anchors: width.div_ceil(2) as u64 * height.div_ceil(2) as u64,
+                anchors: anchor_count(width, height),
                 listed: header[0] as u64,
                 interpolated: header[1] as u64,
             });
